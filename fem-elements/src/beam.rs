@@ -1,0 +1,172 @@
+//! The planar Euler–Bernoulli beam element (the paper's Eq. 2).
+
+use fem_core::{Dof, DofKind, Element, NodeId};
+use nalgebra::{Matrix4, Vector4, matrix};
+
+use crate::error::{ElementError, positive};
+
+/// A two-node Euler–Bernoulli beam bending in the x–y plane.
+///
+/// Local DOF order `[Uy_a, Rz_a, Uy_b, Rz_b]` (m, rad, m, rad), rotation counter-clockwise
+/// positive, node `a` at the smaller x. The stiffness is the standard cubic-Hermite matrix
+///
+/// ```text
+///         ⎡ 12   6L  −12   6L ⎤
+/// EI/L³ · ⎢ 6L  4L²  −6L  2L² ⎥
+///         ⎢−12  −6L   12  −6L ⎥
+///         ⎣ 6L  2L²  −6L  4L² ⎦
+/// ```
+///
+/// (Przemieniecki, *Theory of Matrix Structural Analysis*, 1968, §5.2; Luo et al. 2021, Eq. 2).
+/// Axial and shear deformation are neglected.
+#[derive(Debug, Clone, PartialEq)]
+pub struct EulerBernoulliBeam {
+    dofs: [Dof; 4],
+    /// Element length, in m.
+    pub length: f64,
+    /// Young's modulus E, in Pa.
+    pub youngs_modulus: f64,
+    /// Second moment of area I of the cross-section, in m⁴.
+    pub second_moment_of_area: f64,
+}
+
+impl EulerBernoulliBeam {
+    const NAME: &'static str = "Euler-Bernoulli beam";
+
+    /// A beam from node `a` to node `b` of `length` (m), modulus (Pa) and second moment (m⁴).
+    pub fn try_new(
+        a: NodeId,
+        b: NodeId,
+        length: f64,
+        youngs_modulus: f64,
+        second_moment_of_area: f64,
+    ) -> Result<Self, ElementError> {
+        if a == b {
+            return Err(ElementError {
+                element: Self::NAME,
+                field: "end nodes",
+                value: a.0 as f64,
+                requirement: "two different nodes",
+            });
+        }
+        Ok(Self {
+            dofs: [
+                Dof::new(a, DofKind::Uy),
+                Dof::new(a, DofKind::Rz),
+                Dof::new(b, DofKind::Uy),
+                Dof::new(b, DofKind::Rz),
+            ],
+            length: positive(Self::NAME, "length (m)", length)?,
+            youngs_modulus: positive(Self::NAME, "Young's modulus (Pa)", youngs_modulus)?,
+            second_moment_of_area: positive(Self::NAME, "second moment of area (m^4)", second_moment_of_area)?,
+        })
+    }
+
+    /// Flexural rigidity EI, in N·m².
+    pub fn flexural_rigidity(&self) -> f64 {
+        self.youngs_modulus * self.second_moment_of_area
+    }
+
+    /// The local stiffness matrix (Eq. 2), units N/m, N, N, N·m per DOF pair.
+    pub fn local_stiffness(&self) -> Matrix4<f64> {
+        hermite_stiffness(self.flexural_rigidity(), self.length)
+    }
+
+    /// The nodes `(a, b)`.
+    pub fn nodes(&self) -> (NodeId, NodeId) {
+        (self.dofs[0].node, self.dofs[2].node)
+    }
+}
+
+/// The Eq. 2 matrix for flexural rigidity `ei` (N·m²) and length `l` (m).
+pub fn hermite_stiffness(ei: f64, l: f64) -> Matrix4<f64> {
+    let k = ei / (l * l * l);
+    k * matrix![
+        12.0,      6.0 * l,      -12.0,      6.0 * l;
+        6.0 * l,   4.0 * l * l,  -6.0 * l,   2.0 * l * l;
+        -12.0,     -6.0 * l,     12.0,       -6.0 * l;
+        6.0 * l,   2.0 * l * l,  -6.0 * l,   4.0 * l * l
+    ]
+}
+
+/// Cubic Hermite shape functions at ξ = (x − x_a)/L ∈ [0, 1], in the local DOF order. The
+/// rotation functions carry the factor L so that `N · [u_a, θ_a, u_b, θ_b]` is a deflection in m.
+pub fn hermite_shape(xi: f64, length: f64) -> Vector4<f64> {
+    let (x2, x3) = (xi * xi, xi * xi * xi);
+    Vector4::new(1.0 - 3.0 * x2 + 2.0 * x3, length * (xi - 2.0 * x2 + x3), 3.0 * x2 - 2.0 * x3, length * (x3 - x2))
+}
+
+/// Deflection (m) at ξ ∈ [0, 1] of a beam of `length` (m) with nodal values
+/// `[u_a, θ_a, u_b, θ_b]` (m, rad). Exact for an element without distributed load.
+pub fn hermite_deflection(xi: f64, length: f64, nodal: [f64; 4]) -> f64 {
+    hermite_shape(xi, length).dot(&Vector4::from(nodal))
+}
+
+impl Element for EulerBernoulliBeam {
+    fn dofs(&self) -> &[Dof] {
+        &self.dofs
+    }
+
+    fn stiffness_into(&self, k: &mut [f64]) {
+        k.copy_from_slice(self.local_stiffness().as_slice());
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn beam(l: f64, ei: f64) -> EulerBernoulliBeam {
+        EulerBernoulliBeam::try_new(NodeId(0), NodeId(1), l, ei, 1.0).unwrap()
+    }
+
+    #[test]
+    fn entries_match_closed_form() {
+        let (l, ei) = (0.2e-3, 8.7e-8);
+        let k = beam(l, ei).local_stiffness();
+        let close = |a: f64, b: f64| (a - b).abs() <= 1e-14 * b.abs();
+        assert!(close(k[(0, 0)], 12.0 * ei / l.powi(3)));
+        assert!(close(k[(0, 1)], 6.0 * ei / l.powi(2)));
+        assert!(close(k[(1, 1)], 4.0 * ei / l));
+        assert!(close(k[(1, 3)], 2.0 * ei / l));
+        assert!(close(k[(2, 3)], -6.0 * ei / l.powi(2)));
+        assert_eq!(k, k.transpose());
+    }
+
+    #[test]
+    fn rigid_body_modes_cost_nothing_and_bending_does() {
+        let l = 0.3;
+        let k = beam(l, 2.0).local_stiffness();
+        let translation = Vector4::new(1.0, 0.0, 1.0, 0.0);
+        let rotation = Vector4::new(0.0, 1.0, l, 1.0); // rotation about node a
+        // Exact zero up to rounding of entries of size ~EI/L³.
+        let scale = k.abs().max();
+        assert!((k * translation).abs().max() <= 1e-13 * scale);
+        assert!((k * rotation).abs().max() <= 1e-13 * scale);
+        let eig = k.symmetric_eigen().eigenvalues;
+        let positive = eig.iter().filter(|&&v| v > 1e-9 * scale).count();
+        assert_eq!(positive, 2, "two rigid-body modes, two bending modes: {eig}");
+    }
+
+    #[test]
+    fn shape_functions_interpolate_nodes_and_rigid_motion() {
+        let l = 0.7;
+        let nodal = [0.1, -0.3, 0.4, 0.25];
+        assert!((hermite_deflection(0.0, l, nodal) - 0.1).abs() < 1e-15);
+        assert!((hermite_deflection(1.0, l, nodal) - 0.4).abs() < 1e-15);
+        // A rigid rotation θ about node a: u(x) = u_a + θ x, reproduced exactly.
+        let theta = 0.2;
+        for xi in [0.1, 0.5, 0.9] {
+            let u = hermite_deflection(xi, l, [1.0, theta, 1.0 + theta * l, theta]);
+            assert!((u - (1.0 + theta * xi * l)).abs() < 1e-14);
+        }
+    }
+
+    #[test]
+    fn invalid_parameters_are_rejected() {
+        assert!(EulerBernoulliBeam::try_new(NodeId(0), NodeId(1), 0.0, 1.0, 1.0).is_err());
+        assert!(EulerBernoulliBeam::try_new(NodeId(0), NodeId(1), 1.0, f64::NAN, 1.0).is_err());
+        assert!(EulerBernoulliBeam::try_new(NodeId(0), NodeId(1), 1.0, 1.0, -1.0).is_err());
+        assert!(EulerBernoulliBeam::try_new(NodeId(2), NodeId(2), 1.0, 1.0, 1.0).is_err());
+    }
+}
