@@ -88,6 +88,7 @@ impl SparsePattern {
     }
 
     /// The dense matrix (row-major rows of length `n`) for values `a`. For small systems only.
+    #[allow(clippy::needless_range_loop)] // `j` is the column index of the sparse pattern too
     pub fn to_dense(&self, a: &[f64]) -> Vec<Vec<f64>> {
         let mut dense = vec![vec![0.0; self.n]; self.n];
         for j in 0..self.n {

@@ -151,10 +151,11 @@ impl CholeskySolver {
             return Err(FactorError::NotPositiveDefinite { row });
         }
         if let SymbolicCholeskyRaw::Simplicial(s) = self.symbolic.raw() {
-            let col_ptr = s.col_ptr();
-            for k in 0..n {
-                let l_kk = self.l_values[col_ptr[k]];
-                if !(l_kk * l_kk >= MIN_SCALED_PIVOT) {
+            // Each simplicial column starts with its diagonal entry.
+            for (k, &start) in s.col_ptr()[..n].iter().enumerate() {
+                let l_kk = self.l_values[start];
+                let pivot_ok = l_kk * l_kk >= MIN_SCALED_PIVOT; // false for NaN too
+                if !pivot_ok {
                     return Err(FactorError::NotPositiveDefinite { row: perm_fwd(k) });
                 }
             }

@@ -1,0 +1,58 @@
+//! The `follicle` command line: one module per subcommand.
+
+use std::path::PathBuf;
+
+use clap::{Parser, Subcommand};
+
+use crate::error::ModelError;
+
+pub mod solve;
+
+/// follicle: the whisker-follicle model of Luo et al. (2021) and other beam-and-spring models.
+#[derive(Debug, Parser)]
+#[command(name = "follicle", version, about, long_about = None)]
+pub struct Cli {
+    /// What to run.
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+/// The subcommands.
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Solve a model statically and report displacements, r(x) and its shape.
+    Solve(solve::SolveArgs),
+}
+
+/// Runs a parsed command line.
+pub fn run(cli: Cli) -> Result<(), ModelError> {
+    match cli.command {
+        Command::Solve(args) => solve::run(&args),
+    }
+}
+
+/// Parses `NAME=VALUE` (VALUE a number, SI units unless the parameter says otherwise).
+pub fn parse_override(text: &str) -> Result<(String, f64), ModelError> {
+    let bad = |message: &str| ModelError::BadOverride { text: text.to_string(), message: message.to_string() };
+    let (name, value) = text.split_once('=').ok_or_else(|| bad("missing `=`"))?;
+    let name = name.trim();
+    if name.is_empty() {
+        return Err(bad("missing parameter name before `=`"));
+    }
+    let value: f64 = value.trim().parse().map_err(|_| bad(&format!("`{}` is not a number", value.trim())))?;
+    if !value.is_finite() {
+        return Err(bad("the value must be a finite number"));
+    }
+    Ok((name.to_string(), value))
+}
+
+/// Common output options.
+#[derive(Debug, Clone, clap::Args)]
+pub struct OutputArgs {
+    /// Print one JSON object on stdout instead of the readable summary (SI units).
+    #[arg(long)]
+    pub json: bool,
+    /// Write tables (CSV) and figures (SVG, PNG) into this folder (created if needed).
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+}

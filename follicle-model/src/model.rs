@@ -1,0 +1,683 @@
+//! A validated model: names resolved, topology fixed, values computed from parameters on demand.
+//!
+//! [`Model`] is built once from a [`ModelSpec`]; its DOF numbering and sparsity pattern depend
+//! only on the topology. Each parameter point ([`Model::evaluate`]) gives an [`Instance`], the
+//! concrete elements and prescribed values, which a [`ModelSolver`] solves reusing the pattern
+//! and the symbolic factorization.
+
+use std::collections::HashMap;
+use std::path::Path;
+
+use fem_core::{
+    Assembler, ConstraintMethod, CoreError, Dof, DofKind, DofMap, Element, MassLumping, MatrixKind, NodeId,
+    StaticSolution, StaticSolver,
+};
+use fem_elements::{ElementError, EulerBernoulliBeam, RigidBeam, Spring, circular_second_moment};
+
+use crate::error::ModelError;
+use crate::expr::Expr;
+use crate::params::{Parameters, compile_value};
+use crate::spec::{ConstraintSpec, ElementSpec, LoadSpec, ModelSpec, SCHEMA_VERSION, SectionSpec, ValueSpec};
+
+/// How Dirichlet constraints are imposed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum BcMethod {
+    /// The paper's penalty method (Eqs. 5–6), β from the model's `penalty`.
+    #[default]
+    Penalty,
+    /// Exact elimination of the constrained DOFs.
+    Elimination,
+}
+
+/// Any element a model file can declare (static dispatch for assembly).
+#[derive(Debug, Clone, PartialEq)]
+pub enum AnyElement {
+    /// Euler–Bernoulli beam.
+    Beam(EulerBernoulliBeam),
+    /// Stiff beam for a rigid body.
+    Rigid(RigidBeam),
+    /// Linear spring.
+    Spring(Spring),
+}
+
+impl Element for AnyElement {
+    fn dofs(&self) -> &[Dof] {
+        match self {
+            AnyElement::Beam(e) => e.dofs(),
+            AnyElement::Rigid(e) => e.dofs(),
+            AnyElement::Spring(e) => e.dofs(),
+        }
+    }
+    fn stiffness_into(&self, k: &mut [f64]) {
+        match self {
+            AnyElement::Beam(e) => e.stiffness_into(k),
+            AnyElement::Rigid(e) => e.stiffness_into(k),
+            AnyElement::Spring(e) => e.stiffness_into(k),
+        }
+    }
+    fn mass_into(&self, m: &mut [f64], lumping: MassLumping) {
+        match self {
+            AnyElement::Beam(e) => e.mass_into(m, lumping),
+            AnyElement::Rigid(e) => e.mass_into(m, lumping),
+            AnyElement::Spring(e) => e.mass_into(m, lumping),
+        }
+    }
+    fn damping_into(&self, c: &mut [f64]) {
+        match self {
+            AnyElement::Beam(e) => e.damping_into(c),
+            AnyElement::Rigid(e) => e.damping_into(c),
+            AnyElement::Spring(e) => e.damping_into(c),
+        }
+    }
+}
+
+#[derive(Debug, Clone, PartialEq)]
+enum SectionDef {
+    Circular(Expr),
+    General(Expr),
+}
+
+#[derive(Debug, Clone, PartialEq)]
+enum ElementKindDef {
+    Beam { a: NodeId, b: NodeId, e: Expr, section: SectionDef },
+    Rigid { a: NodeId, b: NodeId, e: Expr, section: SectionDef, factor: Expr },
+    Spring { a: Dof, b: Dof, k: Expr },
+}
+
+/// An element as declared: name, topology and value expressions.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ElementDef {
+    /// Element name from the file.
+    pub name: String,
+    kind: ElementKindDef,
+}
+
+impl ElementDef {
+    /// Whether this is a spring (its force is reported).
+    pub fn is_spring(&self) -> bool {
+        matches!(self.kind, ElementKindDef::Spring { .. })
+    }
+}
+
+/// A constraint as declared.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ConstraintDef {
+    /// The constrained DOF.
+    pub dof: Dof,
+    value: Expr,
+}
+
+/// The follicle post-processing description, resolved.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FollicleDef {
+    /// Whisker nodes from base to entrance.
+    pub whisker: Vec<NodeId>,
+    /// Wall nodes from base to apex.
+    pub wall: Vec<NodeId>,
+    rs: Expr,
+    landmarks: Vec<(String, Expr)>,
+}
+
+/// A validated model.
+#[derive(Debug, Clone)]
+pub struct Model {
+    /// Model name.
+    pub name: String,
+    /// Description from the file.
+    pub description: String,
+    path: String,
+    params: Parameters,
+    node_names: Vec<String>,
+    node_x: Vec<Expr>,
+    elements: Vec<ElementDef>,
+    constraints: Vec<ConstraintDef>,
+    loads: Vec<(Dof, Expr)>,
+    penalty: Option<Expr>,
+    follicle: Option<FollicleDef>,
+    map: DofMap,
+    assembler: Assembler,
+}
+
+/// The model at one parameter point: concrete elements and values, SI units.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Instance {
+    /// Parameter values, in the order of [`Model::parameters`].
+    pub parameters: Vec<f64>,
+    /// Node positions, in m.
+    pub node_x: Vec<f64>,
+    /// The elements, in file order.
+    pub elements: Vec<AnyElement>,
+    /// Prescribed values of the constraints, in m or rad, in file order.
+    pub prescribed: Vec<f64>,
+    /// Nodal load vector in equation order, in N or N·m.
+    pub loads: Vec<f64>,
+    /// Penalty stiffness β, if the model defines one.
+    pub penalty: Option<f64>,
+}
+
+/// A solved instance.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Solution {
+    /// The instance solved.
+    pub instance: Instance,
+    /// Displacements (m, rad) and reactions (N, N·m).
+    pub solution: StaticSolution,
+}
+
+fn ron_options() -> ron::Options {
+    ron::Options::default().with_default_extension(ron::extensions::Extensions::IMPLICIT_SOME)
+}
+
+/// Parses RON text into `T`, reporting errors as `path:line:col: message`.
+pub fn parse_ron<T: serde::de::DeserializeOwned>(text: &str, path: &str) -> Result<T, ModelError> {
+    ron_options().from_str(text).map_err(|e| ModelError::Parse {
+        path: path.to_string(),
+        line: e.span.start.line,
+        column: e.span.start.col,
+        message: e.code.to_string(),
+    })
+}
+
+/// Reads a file into a string.
+pub fn read_file(path: &Path) -> Result<String, ModelError> {
+    std::fs::read_to_string(path).map_err(|source| ModelError::Io { path: path.to_path_buf(), source })
+}
+
+impl Model {
+    /// Loads and validates a model file.
+    pub fn from_file(path: impl AsRef<Path>) -> Result<Self, ModelError> {
+        let path = path.as_ref();
+        Self::from_ron(&read_file(path)?, &path.display().to_string())
+    }
+
+    /// Loads and validates model text; `path` labels error messages.
+    pub fn from_ron(text: &str, path: &str) -> Result<Self, ModelError> {
+        Self::from_spec(parse_ron(text, path)?, path)
+    }
+
+    /// Validates a parsed specification.
+    pub fn from_spec(spec: ModelSpec, path: &str) -> Result<Self, ModelError> {
+        let invalid =
+            |location: String, message: String| ModelError::Invalid { path: path.to_string(), location, message };
+        if spec.schema_version != SCHEMA_VERSION {
+            return Err(invalid(
+                "schema_version".into(),
+                format!(
+                    "version {} is not supported; this program reads version {SCHEMA_VERSION}",
+                    spec.schema_version
+                ),
+            ));
+        }
+        let params = Parameters::try_new(&spec.parameters)
+            .map_err(|e| invalid(format!("parameter \"{}\"", e.name), e.message))?;
+        let lookup = |n: &str| params.index(n);
+        let known = || params.names();
+        let value =
+            |v: &ValueSpec, location: String| compile_value(v, &lookup, &known).map_err(|m| invalid(location, m));
+
+        let mut node_index: HashMap<String, NodeId> = HashMap::new();
+        let mut node_names = Vec::new();
+        let mut node_x = Vec::new();
+        for n in &spec.nodes {
+            if node_index.insert(n.name.clone(), NodeId(node_names.len())).is_some() {
+                return Err(invalid(
+                    format!("node \"{}\"", n.name),
+                    "defined twice; give each node a unique name".into(),
+                ));
+            }
+            node_x.push(value(&n.x, format!("node \"{}\" field x", n.name))?);
+            node_names.push(n.name.clone());
+        }
+        let node = |name: &str, location: &str| {
+            node_index.get(name).copied().ok_or_else(|| {
+                invalid(
+                    location.to_string(),
+                    format!("unknown node \"{name}\"; known nodes: {}", node_names.join(", ")),
+                )
+            })
+        };
+
+        let mut elements = Vec::new();
+        let mut element_names = HashMap::new();
+        for (i, e) in spec.elements.iter().enumerate() {
+            let name = e.name().to_string();
+            let loc = format!("element #{} \"{name}\"", i + 1);
+            if element_names.insert(name.clone(), i).is_some() {
+                return Err(invalid(
+                    loc,
+                    "an element with this name exists already; give each element a unique name".into(),
+                ));
+            }
+            let section = |s: &SectionSpec| -> Result<SectionDef, ModelError> {
+                Ok(match s {
+                    SectionSpec::Circular { radius } => {
+                        SectionDef::Circular(value(radius, format!("{loc} field radius"))?)
+                    }
+                    SectionSpec::General { second_moment_of_area } => {
+                        SectionDef::General(value(second_moment_of_area, format!("{loc} field second_moment_of_area"))?)
+                    }
+                })
+            };
+            let kind = match e {
+                ElementSpec::Beam { from, to, youngs_modulus, section: s, .. } => ElementKindDef::Beam {
+                    a: node(from, &format!("{loc} field from"))?,
+                    b: node(to, &format!("{loc} field to"))?,
+                    e: value(youngs_modulus, format!("{loc} field youngs_modulus"))?,
+                    section: section(s)?,
+                },
+                ElementSpec::RigidBeam { from, to, youngs_modulus, section: s, rigid_factor, .. } => {
+                    ElementKindDef::Rigid {
+                        a: node(from, &format!("{loc} field from"))?,
+                        b: node(to, &format!("{loc} field to"))?,
+                        e: value(youngs_modulus, format!("{loc} field youngs_modulus"))?,
+                        section: section(s)?,
+                        factor: value(rigid_factor, format!("{loc} field rigid_factor"))?,
+                    }
+                }
+                ElementSpec::Spring { from, to, stiffness, dof, .. } => ElementKindDef::Spring {
+                    a: Dof::new(node(from, &format!("{loc} field from"))?, *dof),
+                    b: Dof::new(node(to, &format!("{loc} field to"))?, *dof),
+                    k: value(stiffness, format!("{loc} field stiffness"))?,
+                },
+            };
+            elements.push(ElementDef { name, kind });
+        }
+        if elements.is_empty() {
+            return Err(invalid("elements".into(), "the model has no elements; add at least one".into()));
+        }
+
+        let mut constraints = Vec::new();
+        for (i, c) in spec.constraints.iter().enumerate() {
+            let loc = format!("constraint #{}", i + 1);
+            let (n, kind, v) = match c {
+                ConstraintSpec::Fix { node: n, dof } => (n, *dof, Expr::Number(0.0)),
+                ConstraintSpec::Prescribe { node: n, dof, value: v } => {
+                    (n, *dof, value(v, format!("{loc} field value"))?)
+                }
+            };
+            constraints.push(ConstraintDef { dof: Dof::new(node(n, &format!("{loc} field node"))?, kind), value: v });
+        }
+        let mut loads = Vec::new();
+        for (i, l) in spec.loads.iter().enumerate() {
+            let loc = format!("load #{}", i + 1);
+            let LoadSpec::Force { node: n, dof, value: v } = l;
+            loads.push((
+                Dof::new(node(n, &format!("{loc} field node"))?, *dof),
+                value(v, format!("{loc} field value"))?,
+            ));
+        }
+        let penalty = match &spec.penalty {
+            Some(v) => Some(value(v, "penalty".into())?),
+            None => params
+                .index("E")
+                .map(|e| Expr::Binary(crate::expr::Op::Mul, Box::new(Expr::Number(1e7)), Box::new(Expr::Index(e)))),
+        };
+        let follicle = match &spec.follicle {
+            None => None,
+            Some(f) => {
+                let chain = |names: &[String], what: &str| -> Result<Vec<NodeId>, ModelError> {
+                    if names.len() < 2 {
+                        return Err(invalid(
+                            format!("follicle field {what}"),
+                            "list at least two nodes, base first".into(),
+                        ));
+                    }
+                    names.iter().map(|n| node(n, &format!("follicle field {what}"))).collect()
+                };
+                Some(FollicleDef {
+                    whisker: chain(&f.whisker, "whisker")?,
+                    wall: chain(&f.wall, "wall")?,
+                    rs: value(&f.rs, "follicle field rs".into())?,
+                    landmarks: f
+                        .landmarks
+                        .iter()
+                        .map(|(name, v)| Ok((name.clone(), value(v, format!("follicle landmark \"{name}\""))?)))
+                        .collect::<Result<_, ModelError>>()?,
+                })
+            }
+        };
+
+        // Topology: build the elements once at the base values to learn their DOFs. The empty
+        // numbering and assembler are replaced as soon as those are known.
+        let empty = DofMap::from_elements::<AnyElement>(&[]);
+        let mut model = Model {
+            name: spec.name.clone(),
+            description: spec.description.clone(),
+            path: path.to_string(),
+            params,
+            node_names: node_names.clone(),
+            node_x,
+            elements,
+            constraints,
+            loads,
+            penalty,
+            follicle,
+            assembler: Assembler::try_new::<AnyElement>(&empty, &[])
+                .map_err(|e| invalid("model".into(), e.to_string()))?,
+            map: empty,
+        };
+        let base = model.evaluate(&[])?;
+        let elements = model.build_elements(&base)?;
+        let map = match &spec.dof_order {
+            None => DofMap::from_elements(&elements),
+            Some(order) => {
+                let dofs = order
+                    .iter()
+                    .map(|(n, k)| Ok(Dof::new(node(n, "dof_order")?, *k)))
+                    .collect::<Result<Vec<_>, ModelError>>()?;
+                DofMap::try_with_order(&dofs, &elements)
+                    .map_err(|e| invalid("dof_order".into(), model.describe_core(&e)))?
+            }
+        };
+        for (i, c) in model.constraints.iter().enumerate() {
+            if map.index(c.dof).is_none() {
+                return Err(invalid(
+                    format!("constraint #{}", i + 1),
+                    format!(
+                        "{} has no such DOF: no element uses it; constrain a DOF an element connects",
+                        model.dof_name(c.dof)
+                    ),
+                ));
+            }
+        }
+        for (i, (d, _)) in model.loads.iter().enumerate() {
+            if map.index(*d).is_none() {
+                return Err(invalid(
+                    format!("load #{}", i + 1),
+                    format!(
+                        "{} has no such DOF: no element uses it; load a DOF an element connects",
+                        model.dof_name(*d)
+                    ),
+                ));
+            }
+        }
+        let assembler = Assembler::try_new(&map, &elements).map_err(|e| model.core_error(e))?;
+        model.map = map;
+        model.assembler = assembler;
+        model.instance(&base)?;
+        Ok(model)
+    }
+
+    /// The file this model was read from (or the label given).
+    pub fn path(&self) -> &str {
+        &self.path
+    }
+
+    /// The parameter table.
+    pub fn parameters(&self) -> &Parameters {
+        &self.params
+    }
+
+    /// Node names, indexed by `NodeId`.
+    pub fn node_names(&self) -> &[String] {
+        &self.node_names
+    }
+
+    /// The element declarations.
+    pub fn elements(&self) -> &[ElementDef] {
+        &self.elements
+    }
+
+    /// The constraint declarations.
+    pub fn constraints(&self) -> &[ConstraintDef] {
+        &self.constraints
+    }
+
+    /// The follicle description, if the model has one.
+    pub fn follicle(&self) -> Option<&FollicleDef> {
+        self.follicle.as_ref()
+    }
+
+    /// The global DOF numbering.
+    pub fn dof_map(&self) -> &DofMap {
+        &self.map
+    }
+
+    /// The assembler (pattern built once).
+    pub fn assembler(&self) -> &Assembler {
+        &self.assembler
+    }
+
+    /// "W4 Rz" for a DOF.
+    pub fn dof_name(&self, dof: Dof) -> String {
+        format!("{} {}", self.node_names.get(dof.node.0).map_or("?", String::as_str), dof.kind)
+    }
+
+    /// The paper's label of equation `i` (0-based): "u1", "θ2", ... (Eq. 1).
+    pub fn dof_label(&self, i: usize) -> String {
+        let symbol = match self.map.dofs()[i].kind {
+            DofKind::Ux => "ux",
+            DofKind::Uy => "u",
+            DofKind::Rz => "θ",
+        };
+        format!("{symbol}{}", i + 1)
+    }
+
+    /// Resolves `NAME=VALUE` pairs to parameter indices.
+    pub fn overrides(&self, pairs: &[(String, f64)]) -> Result<Vec<(usize, f64)>, ModelError> {
+        pairs
+            .iter()
+            .map(|(name, v)| {
+                self.params
+                    .index(name)
+                    .map(|i| (i, *v))
+                    .ok_or_else(|| ModelError::UnknownParameter { name: name.clone(), known: self.params.names() })
+            })
+            .collect()
+    }
+
+    /// Evaluates all parameters with `overrides` applied.
+    pub fn evaluate(&self, overrides: &[(usize, f64)]) -> Result<Vec<f64>, ModelError> {
+        self.params.evaluate(overrides).map_err(|e| ModelError::Invalid {
+            path: self.path.clone(),
+            location: format!("parameter \"{}\"", e.name),
+            message: e.message,
+        })
+    }
+
+    fn invalid(&self, location: String, message: String) -> ModelError {
+        ModelError::Invalid { path: self.path.clone(), location, message }
+    }
+
+    fn eval_field(&self, expr: &Expr, values: &[f64], location: impl FnOnce() -> String) -> Result<f64, ModelError> {
+        let v = expr.eval(values);
+        if v.is_finite() {
+            Ok(v)
+        } else {
+            Err(self.invalid(location(), format!("evaluates to {v}; check the parameters it uses")))
+        }
+    }
+
+    fn build_elements(&self, values: &[f64]) -> Result<Vec<AnyElement>, ModelError> {
+        let xs = self.node_positions(values)?;
+        let mut out = Vec::with_capacity(self.elements.len());
+        for (i, def) in self.elements.iter().enumerate() {
+            let loc = || format!("element #{} \"{}\"", i + 1, def.name);
+            let field = |expr: &Expr, f: &str| self.eval_field(expr, values, || format!("{} field {f}", loc()));
+            let element_err =
+                |e: ElementError| self.invalid(loc(), format!("{e}; change the value or the parameter it refers to"));
+            let second_moment = |s: &SectionDef| -> Result<f64, ModelError> {
+                match s {
+                    SectionDef::Circular(r) => {
+                        let r = field(r, "radius")?;
+                        if r <= 0.0 {
+                            return Err(self.invalid(
+                                format!("{} field radius", loc()),
+                                format!("radius = {r} m is invalid; it must be > 0"),
+                            ));
+                        }
+                        Ok(circular_second_moment(r))
+                    }
+                    SectionDef::General(i) => field(i, "second_moment_of_area"),
+                }
+            };
+            let length = |a: NodeId, b: NodeId| -> Result<f64, ModelError> {
+                let l = xs[b.0] - xs[a.0];
+                if l > 0.0 {
+                    Ok(l)
+                } else {
+                    Err(self.invalid(
+                        loc(),
+                        format!(
+                            "nodes \"{}\" (x = {} m) and \"{}\" (x = {} m) {}; a beam runs from the node with the \
+                             smaller x (`from`) to the one with the larger x (`to`)",
+                            self.node_names[a.0],
+                            xs[a.0],
+                            self.node_names[b.0],
+                            xs[b.0],
+                            if l == 0.0 { "coincide" } else { "are in reverse order" }
+                        ),
+                    ))
+                }
+            };
+            out.push(match &def.kind {
+                ElementKindDef::Beam { a, b, e, section } => AnyElement::Beam(
+                    EulerBernoulliBeam::try_new(
+                        *a,
+                        *b,
+                        length(*a, *b)?,
+                        field(e, "youngs_modulus")?,
+                        second_moment(section)?,
+                    )
+                    .map_err(element_err)?,
+                ),
+                ElementKindDef::Rigid { a, b, e, section, factor } => {
+                    let reference = field(e, "youngs_modulus")? * second_moment(section)?;
+                    AnyElement::Rigid(
+                        RigidBeam::try_new(*a, *b, length(*a, *b)?, reference, field(factor, "rigid_factor")?)
+                            .map_err(element_err)?,
+                    )
+                }
+                ElementKindDef::Spring { a, b, k } => {
+                    AnyElement::Spring(Spring::try_new(*a, *b, field(k, "stiffness")?).map_err(element_err)?)
+                }
+            });
+        }
+        Ok(out)
+    }
+
+    fn node_positions(&self, values: &[f64]) -> Result<Vec<f64>, ModelError> {
+        self.node_x
+            .iter()
+            .enumerate()
+            .map(|(i, x)| self.eval_field(x, values, || format!("node \"{}\" field x", self.node_names[i])))
+            .collect()
+    }
+
+    /// The model at parameter values `values` (from [`Model::evaluate`]).
+    pub fn instance(&self, values: &[f64]) -> Result<Instance, ModelError> {
+        let node_x = self.node_positions(values)?;
+        let elements = self.build_elements(values)?;
+        let prescribed = self
+            .constraints
+            .iter()
+            .enumerate()
+            .map(|(i, c)| self.eval_field(&c.value, values, || format!("constraint #{} field value", i + 1)))
+            .collect::<Result<Vec<_>, _>>()?;
+        let mut loads = vec![0.0; self.map.len()];
+        for (i, (dof, expr)) in self.loads.iter().enumerate() {
+            let v = self.eval_field(expr, values, || format!("load #{} field value", i + 1))?;
+            if let Some(j) = self.map.index(*dof) {
+                loads[j] += v;
+            }
+        }
+        let penalty = match &self.penalty {
+            None => None,
+            Some(p) => {
+                let beta = self.eval_field(p, values, || "penalty".into())?;
+                if beta <= 0.0 {
+                    return Err(self.invalid("penalty".into(), format!("β = {beta} N/m is invalid; it must be > 0")));
+                }
+                Some(beta)
+            }
+        };
+        Ok(Instance { parameters: values.to_vec(), node_x, elements, prescribed, loads, penalty })
+    }
+
+    /// Evaluates the follicle's RS depth and landmarks at `values`, in m.
+    pub fn follicle_depths(&self, values: &[f64]) -> Option<(f64, Vec<(String, f64)>)> {
+        let f = self.follicle.as_ref()?;
+        Some((f.rs.eval(values), f.landmarks.iter().map(|(n, e)| (n.clone(), e.eval(values))).collect()))
+    }
+
+    /// A solver for this model with constraints imposed by `method`.
+    pub fn solver(&self, method: BcMethod) -> Result<ModelSolver<'_>, ModelError> {
+        Ok(ModelSolver { model: self, method, solver: None, k: self.assembler.zero_values() })
+    }
+
+    /// Evaluates, builds and solves at `overrides` (convenience for single solves).
+    pub fn solve(&self, overrides: &[(usize, f64)], method: BcMethod) -> Result<Solution, ModelError> {
+        let values = self.evaluate(overrides)?;
+        self.solver(method)?.solve(&values)
+    }
+
+    fn describe_core(&self, e: &CoreError) -> String {
+        let mut text = e.to_string();
+        for (i, name) in self.node_names.iter().enumerate() {
+            text = text.replace(&format!("node #{i} "), &format!("node \"{name}\" "));
+        }
+        text
+    }
+
+    /// Maps a core error to a model error with node names.
+    pub fn core_error(&self, e: CoreError) -> ModelError {
+        match e {
+            CoreError::SingularSystem { dofs } => {
+                ModelError::Singular { path: self.path.clone(), dofs: dofs.iter().map(|&d| self.dof_name(d)).collect() }
+            }
+            other => ModelError::Invalid {
+                path: self.path.clone(),
+                location: "model".into(),
+                message: self.describe_core(&other),
+            },
+        }
+    }
+}
+
+/// Solves a model at many parameter points, reusing pattern, symbolic factorization and buffers.
+#[derive(Debug, Clone)]
+pub struct ModelSolver<'m> {
+    model: &'m Model,
+    method: BcMethod,
+    solver: Option<(f64, StaticSolver)>,
+    k: Vec<f64>,
+}
+
+impl ModelSolver<'_> {
+    /// Builds and solves the instance at parameter `values`.
+    pub fn solve(&mut self, values: &[f64]) -> Result<Solution, ModelError> {
+        let model = self.model;
+        let instance = model.instance(values)?;
+        model
+            .assembler
+            .assemble_into(&instance.elements, MatrixKind::Stiffness, &mut self.k)
+            .map_err(|e| model.core_error(e))?;
+        let method = match self.method {
+            BcMethod::Elimination => ConstraintMethod::Elimination,
+            BcMethod::Penalty => ConstraintMethod::Penalty {
+                beta: instance.penalty.ok_or_else(|| {
+                    model.invalid(
+                        "penalty".into(),
+                        "the penalty method needs a `penalty: \"...\"` stiffness (or a parameter E for the default 1e7·E); \
+                         add one or use --bc elimination"
+                            .into(),
+                    )
+                })?,
+            },
+        };
+        let beta = match method {
+            ConstraintMethod::Penalty { beta } => beta,
+            ConstraintMethod::Elimination => 0.0,
+        };
+        if self.solver.as_ref().is_none_or(|(b, _)| *b != beta) {
+            let dofs: Vec<Dof> = model.constraints.iter().map(|c| c.dof).collect();
+            let s = StaticSolver::try_new(&model.map, model.assembler.pattern().clone(), &dofs, method)
+                .map_err(|e| model.core_error(e))?;
+            self.solver = Some((beta, s));
+        }
+        let (_, solver) = self.solver.as_mut().expect("set above");
+        let solution = solver.solve(&self.k, &instance.loads, &instance.prescribed).map_err(|e| model.core_error(e))?;
+        Ok(Solution { instance, solution })
+    }
+}

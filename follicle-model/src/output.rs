@@ -1,0 +1,135 @@
+//! Writing results: atomic file writes, CSV tables and the JSON report of a solve.
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+use serde::Serialize;
+
+use crate::error::ModelError;
+use crate::model::{BcMethod, Model, Solution};
+use crate::profile::{FollicleResult, Reaction, SpringForce, reactions, spring_forces};
+
+fn io_error(path: &Path) -> impl FnOnce(std::io::Error) -> ModelError + '_ {
+    move |source| ModelError::Io { path: path.to_path_buf(), source }
+}
+
+/// Creates `dir` (and parents) if needed.
+pub fn ensure_dir(dir: &Path) -> Result<(), ModelError> {
+    std::fs::create_dir_all(dir).map_err(io_error(dir))
+}
+
+/// Writes `bytes` to `path` through a temporary file in the same folder and a rename, so that a
+/// failure never leaves a half-written file behind.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), ModelError> {
+    let tmp: PathBuf = {
+        let mut name = path.file_name().map(|n| n.to_os_string()).unwrap_or_default();
+        name.push(format!(".tmp-{}", std::process::id()));
+        path.with_file_name(name)
+    };
+    let result = (|| {
+        let mut file = std::fs::File::create(&tmp)?;
+        file.write_all(bytes)?;
+        file.sync_all()?;
+        std::fs::rename(&tmp, path)
+    })();
+    if result.is_err() {
+        let _ = std::fs::remove_file(&tmp);
+    }
+    result.map_err(io_error(path))
+}
+
+/// Builds a CSV document from a header and rows of numbers (full precision, SI).
+pub fn csv_bytes(header: &[&str], rows: impl IntoIterator<Item = Vec<f64>>) -> Vec<u8> {
+    let mut w = csv::Writer::from_writer(Vec::new());
+    w.write_record(header).expect("in-memory write");
+    for row in rows {
+        w.write_record(row.iter().map(|v| format!("{v:e}"))).expect("in-memory write");
+    }
+    w.into_inner().expect("in-memory flush")
+}
+
+/// The profile table: x, u, f, r in SI with units in the header.
+pub fn profile_csv(result: &FollicleResult) -> Vec<u8> {
+    let p = &result.profile;
+    csv_bytes(&["x_m", "u_m", "f_m", "r_m"], (0..p.x.len()).map(|i| vec![p.x[i], p.u[i], p.f[i], p.r[i]]))
+}
+
+/// One numbered DOF in the report.
+#[derive(Debug, Clone, Serialize)]
+pub struct DofValue {
+    /// The paper's label ("u1", "θ2", ...).
+    pub label: String,
+    /// "node kind".
+    pub dof: String,
+    /// Value in m or rad.
+    pub value: f64,
+    /// "m" or "rad".
+    pub unit: &'static str,
+}
+
+/// The machine-readable report of `follicle solve --json` (SI units throughout).
+#[derive(Debug, Clone, Serialize)]
+pub struct SolveReport {
+    /// Model name.
+    pub model: String,
+    /// Model file.
+    pub file: String,
+    /// Constraint method.
+    pub bc: BcMethod,
+    /// Penalty stiffness used, in N/m (null with elimination).
+    pub penalty_beta: Option<f64>,
+    /// Units of every quantity below.
+    pub units: serde_json::Value,
+    /// Parameter values after overrides, by name.
+    pub parameters: serde_json::Map<String, serde_json::Value>,
+    /// DOF values in equation (Eq. 1) order, in m and rad.
+    pub dofs: Vec<f64>,
+    /// The same values with labels.
+    pub dof_table: Vec<DofValue>,
+    /// Spring forces.
+    pub spring_forces: Vec<SpringForce>,
+    /// Constraint reactions.
+    pub reactions: Vec<Reaction>,
+    /// r at the RS, in m (follicle models only).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub r_rs: Option<f64>,
+    /// Follicle post-processing (flattened: x_rs, shape, sign_changes, landmarks, profile).
+    #[serde(flatten, skip_serializing_if = "Option::is_none")]
+    pub follicle: Option<FollicleResult>,
+}
+
+impl SolveReport {
+    /// Collects the report of a solved model.
+    pub fn new(model: &Model, solution: &Solution, bc: BcMethod, follicle: Option<FollicleResult>) -> Self {
+        let map = model.dof_map();
+        let d = &solution.solution.displacements;
+        Self {
+            model: model.name.clone(),
+            file: model.path().to_string(),
+            bc,
+            penalty_beta: if bc == BcMethod::Penalty { solution.instance.penalty } else { None },
+            units: serde_json::json!({
+                "length": "m", "displacement": "m", "rotation": "rad", "force": "N", "moment": "N m",
+                "stiffness": "N/m", "modulus": "Pa"
+            }),
+            parameters: model
+                .parameters()
+                .list()
+                .iter()
+                .zip(&solution.instance.parameters)
+                .map(|(p, v)| (p.name.clone(), serde_json::json!(v)))
+                .collect(),
+            dofs: d.clone(),
+            dof_table: (0..map.len())
+                .map(|i| {
+                    let dof = map.dofs()[i];
+                    DofValue { label: model.dof_label(i), dof: model.dof_name(dof), value: d[i], unit: dof.kind.unit() }
+                })
+                .collect(),
+            spring_forces: spring_forces(model, solution),
+            reactions: reactions(model, solution),
+            r_rs: follicle.as_ref().map(|f| f.r_rs),
+            follicle,
+        }
+    }
+}

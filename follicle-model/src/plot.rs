@@ -1,0 +1,175 @@
+//! Figures: line plots with marked depths, rendered to SVG and PNG with an embedded font.
+//!
+//! Text uses DejaVu Sans (shipped inside the `dejavu` crate, so no system font is needed).
+//! Both files are rendered in memory and written atomically.
+
+use std::path::Path;
+use std::sync::Once;
+
+use plotters::prelude::*;
+use plotters::style::{FontStyle, RGBColor, register_font};
+
+use crate::error::ModelError;
+use crate::output::write_atomic;
+
+/// Font family name registered for all figures.
+pub const FONT: &str = "sans-serif";
+
+/// A qualitative palette (Okabe–Ito, colour-blind safe).
+pub const PALETTE: [RGBColor; 7] = [
+    RGBColor(0, 114, 178),
+    RGBColor(230, 159, 0),
+    RGBColor(0, 158, 115),
+    RGBColor(213, 94, 0),
+    RGBColor(204, 121, 167),
+    RGBColor(86, 180, 233),
+    RGBColor(0, 0, 0),
+];
+
+/// Registers the embedded font once per process.
+pub fn init_fonts() {
+    static ONCE: Once = Once::new();
+    ONCE.call_once(|| {
+        // The bytes are a valid TTF shipped by the crate; failure would be a packaging bug.
+        assert!(register_font(FONT, FontStyle::Normal, dejavu::sans::regular()).is_ok(), "embedded DejaVu Sans");
+        assert!(register_font(FONT, FontStyle::Bold, dejavu::sans::bold()).is_ok(), "embedded DejaVu Sans Bold");
+    });
+}
+
+/// One curve of a line figure.
+#[derive(Debug, Clone)]
+pub struct Series {
+    /// Legend text (empty: no legend entry).
+    pub label: String,
+    /// x values, in display units.
+    pub x: Vec<f64>,
+    /// y values, in display units.
+    pub y: Vec<f64>,
+    /// Line colour.
+    pub color: RGBColor,
+    /// Line width in pixels.
+    pub width: u32,
+}
+
+/// A line figure with optional vertical markers (e.g. follicle landmarks).
+#[derive(Debug, Clone)]
+pub struct LineFigure {
+    /// Title above the plot.
+    pub title: String,
+    /// x-axis label with unit.
+    pub x_label: String,
+    /// y-axis label with unit.
+    pub y_label: String,
+    /// Curves.
+    pub series: Vec<Series>,
+    /// Vertical dashed markers: (label, x in display units).
+    pub markers: Vec<(String, f64)>,
+    /// Whether to draw the y = 0 line.
+    pub zero_line: bool,
+}
+
+fn range_of(values: impl Iterator<Item = f64>, pad: f64) -> (f64, f64) {
+    let (lo, hi) =
+        values.filter(|v| v.is_finite()).fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| (a.min(v), b.max(v)));
+    if !lo.is_finite() {
+        return (0.0, 1.0);
+    }
+    let span = if hi > lo { hi - lo } else { hi.abs().max(1.0) };
+    (lo - pad * span, hi + pad * span)
+}
+
+fn draw_err<E: std::fmt::Debug>(path: &Path) -> impl FnOnce(E) -> ModelError + '_ {
+    move |e| ModelError::Io {
+        path: path.to_path_buf(),
+        source: std::io::Error::other(format!("drawing failed: {e:?}")),
+    }
+}
+
+impl LineFigure {
+    fn draw<DB: DrawingBackend>(
+        &self,
+        root: DrawingArea<DB, plotters::coord::Shift>,
+    ) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
+        root.fill(&WHITE)?;
+        let (x0, x1) = range_of(self.series.iter().flat_map(|s| s.x.iter().copied()), 0.0);
+        let (y0, y1) =
+            range_of(self.series.iter().flat_map(|s| s.y.iter().copied()).chain(self.zero_line.then_some(0.0)), 0.08);
+        let mut chart = ChartBuilder::on(&root)
+            .caption(&self.title, (FONT, 22))
+            .margin(16)
+            .x_label_area_size(48)
+            .y_label_area_size(72)
+            .build_cartesian_2d(x0..x1, y0..y1)?;
+        chart
+            .configure_mesh()
+            .x_desc(&self.x_label)
+            .y_desc(&self.y_label)
+            .axis_desc_style((FONT, 18))
+            .label_style((FONT, 15))
+            .light_line_style(RGBColor(235, 235, 235))
+            .draw()?;
+        if self.zero_line {
+            chart.draw_series(LineSeries::new([(x0, 0.0), (x1, 0.0)], BLACK.mix(0.6).stroke_width(1)))?;
+        }
+        for (i, (label, x)) in self.markers.iter().enumerate() {
+            let style = RGBColor(120, 120, 120).stroke_width(1);
+            let steps = 40;
+            // A dashed line drawn as short segments (plotters 0.3 has no dash style for lines).
+            for k in (0..steps).step_by(2) {
+                let a = y0 + (y1 - y0) * k as f64 / steps as f64;
+                let b = y0 + (y1 - y0) * (k + 1) as f64 / steps as f64;
+                chart.draw_series(LineSeries::new([(*x, a), (*x, b)], style))?;
+            }
+            // Alternate label heights so that close markers do not overlap.
+            let y_text = y1 - (y1 - y0) * (0.02 + 0.06 * (i % 2) as f64);
+            chart.draw_series(std::iter::once(Text::new(
+                label.clone(),
+                (*x + (x1 - x0) * 0.006, y_text),
+                (FONT, 15).into_font().color(&RGBColor(80, 80, 80)),
+            )))?;
+        }
+        for s in &self.series {
+            let color = s.color;
+            let drawn = chart.draw_series(LineSeries::new(
+                s.x.iter().copied().zip(s.y.iter().copied()),
+                color.stroke_width(s.width),
+            ))?;
+            if !s.label.is_empty() {
+                drawn
+                    .label(s.label.clone())
+                    .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], color.stroke_width(3)));
+            }
+        }
+        if self.series.iter().any(|s| !s.label.is_empty()) {
+            chart
+                .configure_series_labels()
+                .position(SeriesLabelPosition::LowerLeft)
+                .background_style(WHITE.mix(0.85))
+                .border_style(RGBColor(180, 180, 180))
+                .label_font((FONT, 15))
+                .draw()?;
+        }
+        root.present()?;
+        Ok(())
+    }
+
+    /// Writes `<stem>.svg` and `<stem>.png` (size in pixels).
+    pub fn write(&self, stem: &Path, size: (u32, u32)) -> Result<(), ModelError> {
+        init_fonts();
+        let svg_path = stem.with_extension("svg");
+        let mut svg = String::new();
+        self.draw(SVGBackend::with_string(&mut svg, size).into_drawing_area()).map_err(draw_err(&svg_path))?;
+        write_atomic(&svg_path, svg.as_bytes())?;
+        let png_path = stem.with_extension("png");
+        let mut rgb = vec![0u8; (size.0 * size.1 * 3) as usize];
+        self.draw(BitMapBackend::with_buffer(&mut rgb, size).into_drawing_area()).map_err(draw_err(&png_path))?;
+        write_atomic(&png_path, &encode_png(&rgb, size).map_err(draw_err(&png_path))?)
+    }
+}
+
+/// Encodes an RGB8 buffer as PNG.
+pub fn encode_png(rgb: &[u8], size: (u32, u32)) -> Result<Vec<u8>, image::ImageError> {
+    let mut out = std::io::Cursor::new(Vec::new());
+    image::write_buffer_with_format(&mut out, rgb, size.0, size.1, image::ColorType::Rgb8, image::ImageFormat::Png)?;
+    Ok(out.into_inner())
+}
