@@ -294,7 +294,8 @@ fn check_len(what: &'static str, got: usize, expected: usize) -> Result<(), Core
 /// The rows that take part in the softest mode of the symmetric matrix `a`, largest first.
 ///
 /// The matrix is Jacobi-scaled (rows with a zero or negative diagonal are returned directly), so
-/// the mode is the one with the least energy relative to each DOF's own stiffness.
+/// the mode is the one with the least energy relative to each DOF's own stiffness; participation
+/// is then measured on the unscaled mode, in which a rigid translation moves every DOF equally.
 pub fn mechanism_rows(pattern: &SparsePattern, a: &[f64]) -> Vec<usize> {
     let n = pattern.n();
     let diag: Vec<f64> = (0..n).map(|j| a[pattern.position(j, j).expect("diagonal stored")]).collect();
@@ -307,8 +308,10 @@ pub fn mechanism_rows(pattern: &SparsePattern, a: &[f64]) -> Vec<usize> {
     let Ok(eig) = scaled.self_adjoint_eigen(Side::Lower) else {
         return Vec::new();
     };
-    let mode = eig.U().col(0);
-    let peak = (0..n).map(|i| mode[i].abs()).fold(0.0, f64::max);
+    // Back to physical coordinates (v = D^-1/2 y), where a rigid translation has equal entries.
+    let scaled_mode = eig.U().col(0);
+    let mode: Vec<f64> = (0..n).map(|i| scaled_mode[i] / diag[i].sqrt()).collect();
+    let peak = mode.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
     let mut rows: Vec<usize> = (0..n).filter(|&i| mode[i].abs() >= 0.1 * peak).collect();
     rows.sort_by(|&x, &y| mode[y].abs().total_cmp(&mode[x].abs()));
     rows

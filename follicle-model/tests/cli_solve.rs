@@ -1,0 +1,191 @@
+//! The `follicle solve` command end to end: readable, JSON and file output, and clear errors for
+//! bad input (non-zero exit, a message that locates the problem, never a panic).
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn baseline_path() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../models/luo2021.ron")
+}
+
+fn baseline_text() -> String {
+    std::fs::read_to_string(baseline_path()).unwrap()
+}
+
+fn follicle(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_follicle")).args(args).output().expect("the binary runs")
+}
+
+/// A fresh folder under the system temp dir for one test.
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("follicle-cli-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+/// Writes `text` as a model file and runs `follicle solve` on it; returns (exit ok, stderr).
+fn solve_text(name: &str, text: &str, extra: &[&str]) -> (bool, String) {
+    let dir = scratch(name);
+    let path = dir.join("model.ron");
+    std::fs::write(&path, text).unwrap();
+    let mut args = vec!["solve", path.to_str().unwrap()];
+    args.extend_from_slice(extra);
+    let out = follicle(&args);
+    let stderr = String::from_utf8_lossy(&out.stderr).into_owned();
+    assert!(!stderr.contains("panicked"), "{name}: panic: {stderr}");
+    (out.status.success(), stderr)
+}
+
+/// Asserts that the modified baseline fails with a message containing every `needle`.
+fn assert_rejected(name: &str, text: &str, extra: &[&str], needles: &[&str]) {
+    let (ok, stderr) = solve_text(name, text, extra);
+    assert!(!ok, "{name}: expected a failure");
+    for n in needles {
+        assert!(stderr.contains(n), "{name}: `{n}` missing from: {stderr}");
+    }
+}
+
+fn replaced(from: &str, to: &str) -> String {
+    let text = baseline_text();
+    assert!(text.contains(from), "test setup: `{from}` not in the baseline");
+    text.replacen(from, to, 1)
+}
+
+#[test]
+fn json_output_has_the_documented_fields() {
+    let out = follicle(&["solve", baseline_path().to_str().unwrap(), "--json"]);
+    assert!(out.status.success());
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("one JSON object on stdout");
+    assert_eq!(v["dofs"].as_array().unwrap().len(), 20);
+    // θ8 is imposed: −10° in rad (penalty error ~1e-8 relative).
+    let theta8 = v["dofs"][7].as_f64().unwrap();
+    assert!((theta8 - (-10f64).to_radians()).abs() < 1e-8);
+    let r_rs = v["r_rs"].as_f64().unwrap();
+    assert!(r_rs > 1e-6 && r_rs < 1e-5, "r_rs in m: {r_rs}");
+    assert!(["C", "S1", "S2"].contains(&v["shape"].as_str().unwrap()));
+    for key in ["x", "u", "f", "r"] {
+        assert_eq!(v["profile"][key].as_array().unwrap().len(), v["profile"]["x"].as_array().unwrap().len());
+    }
+    // r = u − f at every sample.
+    let p = &v["profile"];
+    for i in (0..p["x"].as_array().unwrap().len()).step_by(50) {
+        let (u, f, r) = (p["u"][i].as_f64().unwrap(), p["f"][i].as_f64().unwrap(), p["r"][i].as_f64().unwrap());
+        assert!((u - f - r).abs() <= 1e-15 * u.abs().max(f.abs()).max(1e-12));
+    }
+}
+
+#[test]
+fn set_overrides_a_parameter_and_changes_the_result() {
+    let run = |extra: &[&str]| -> f64 {
+        let mut args = vec!["solve", baseline_path().to_str().unwrap().to_owned().leak() as &str, "--json"];
+        args.extend_from_slice(extra);
+        let out = follicle(&args);
+        assert!(out.status.success());
+        let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        v["r_rs"].as_f64().unwrap()
+    };
+    let base = run(&[]);
+    let stiff = run(&["--set", "k3=1e6"]);
+    // Paper, Fig 8: a tenfold k3 reduces r(RS) to about 11 % (checked precisely in the
+    // integration tests); here only that --set reaches the model.
+    assert!(stiff < 0.2 * base, "{stiff} vs {base}");
+    let elim = run(&["--bc", "elimination"]);
+    assert!((elim - base).abs() < 1e-6 * base);
+}
+
+#[test]
+fn out_dir_gets_csv_svg_png_and_json() {
+    let dir = scratch("out");
+    let out = follicle(&["solve", baseline_path().to_str().unwrap(), "--out", dir.to_str().unwrap()]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let csv = std::fs::read_to_string(dir.join("profile.csv")).unwrap();
+    assert_eq!(csv.lines().next().unwrap(), "x_m,u_m,f_m,r_m");
+    assert_eq!(csv.lines().count(), 1 + follicle_model::profile::PROFILE_POINTS);
+    let png = std::fs::read(dir.join("r_profile.png")).unwrap();
+    assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n");
+    let svg = std::fs::read_to_string(dir.join("r_profile.svg")).unwrap();
+    assert!(svg.contains("<svg") && svg.contains("r (µm)"));
+    let json: serde_json::Value = serde_json::from_slice(&std::fs::read(dir.join("solution.json")).unwrap()).unwrap();
+    assert!(json["r_rs"].is_number());
+    // No temporary files are left behind.
+    assert!(std::fs::read_dir(&dir).unwrap().all(|e| !e.unwrap().file_name().to_string_lossy().contains(".tmp-")));
+}
+
+#[test]
+fn human_summary_shows_units_r_and_shape() {
+    let out = follicle(&["solve", baseline_path().to_str().unwrap()]);
+    assert!(out.status.success());
+    let text = String::from_utf8(out.stdout).unwrap();
+    for needle in ["µm", "deg", "θ8", "r = +", "shape of r(x): S", "reactions"] {
+        assert!(text.contains(needle), "`{needle}` missing:\n{text}");
+    }
+}
+
+#[test]
+fn ron_syntax_errors_report_line_and_column() {
+    // Drop the comma after the first parameter entry: an error on that line.
+    let text = replaced("source: \"paper, Methods: Young's modulus of the vibrissa 3.5 GPa [43,44]\"),", "source: \"x\")");
+    let line = text.lines().position(|l| l.contains("source: \"x\")")).unwrap() + 2;
+    let (ok, stderr) = solve_text("syntax", &text, &[]);
+    assert!(!ok);
+    assert!(stderr.contains(&format!("model.ron:{line}:")), "expected line {line}: {stderr}");
+}
+
+#[test]
+fn unknown_fields_are_rejected_with_the_expected_ones() {
+    assert_rejected("unknown-field", &replaced("stiffness: \"k1\")", "stifness: \"k1\")"), &[], &["stifness", "stiffness"]);
+}
+
+#[test]
+fn references_to_missing_nodes_and_parameters_are_named() {
+    assert_rejected(
+        "missing-node",
+        &replaced("Spring(name: \"k3\", from: \"W3\"", "Spring(name: \"k3\", from: \"W9\""),
+        &[],
+        &["element #10 \"k3\"", "unknown node \"W9\"", "known nodes"],
+    );
+    assert_rejected(
+        "missing-param",
+        &replaced("stiffness: \"k4\"", "stiffness: \"k44\""),
+        &[],
+        &["element #11 \"k4\"", "unknown parameter `k44`", "known parameters"],
+    );
+}
+
+#[test]
+fn impossible_values_are_rejected_with_the_element_and_field() {
+    assert_rejected("negative-k", &replaced("stiffness: \"k3\"", "stiffness: \"-k3\""), &[], &["\"k3\"", "stiffness", ">= 0"]);
+    assert_rejected("zero-modulus", &replaced("value: 3.5e9", "value: 0.0"), &[], &["Young's modulus", "> 0"]);
+    assert_rejected("nan-radius", &replaced("value: 75e-6", "value: NaN"), &[], &["radius"]);
+    assert_rejected("inf-k", &replaced("value: 1e6, unit: \"N/m\"", "value: inf, unit: \"N/m\""), &[], &["k4"]);
+    assert_rejected(
+        "coincident",
+        &replaced("Node(name: \"W2\", x: \"x_cs\")", "Node(name: \"W2\", x: \"x_hb\")"),
+        &[],
+        &["element #1", "coincide"],
+    );
+    assert_rejected("div-zero", &replaced("value: \"7 / 3\"", "value: \"7 / 0\""), &[], &["k6_over_k5", "inf"]);
+}
+
+#[test]
+fn an_unconstrained_model_is_reported_as_a_mechanism() {
+    // Without u19 = u20 = 0 the whole structure can translate and rotate freely.
+    let text = replaced("Fix(node: \"G5\", dof: Uy),", "").replacen("Fix(node: \"G6\", dof: Uy),", "", 1);
+    for bc in ["penalty", "elimination"] {
+        assert_rejected(&format!("mechanism-{bc}"), &text, &["--bc", bc], &["singular", "mechanism", "G5 Uy"]);
+    }
+}
+
+#[test]
+fn bad_overrides_are_rejected() {
+    let text = baseline_text();
+    assert_rejected("unknown-set", &text, &["--set", "k7=1"], &["unknown parameter `k7`", "k1, k2"]);
+    assert_rejected("bad-set", &text, &["--set", "k3"], &["NAME=VALUE"]);
+    assert_rejected("nan-set", &text, &["--set", "k3=abc"], &["not a number"]);
+    let (ok, _) = solve_text("missing-file", &text, &[]);
+    assert!(ok);
+    let out = follicle(&["solve", "/nonexistent/model.ron"]);
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("/nonexistent/model.ron"));
+}
