@@ -26,17 +26,71 @@ impl SparsePattern {
     ///
     /// Panics if an index is `>= n`: callers derive indices from a [`DofMap`].
     pub fn from_entries(n: usize, entries: impl IntoIterator<Item = (usize, usize)>) -> Self {
-        let mut tri = sprs::TriMat::<u8>::new((n, n));
-        for i in 0..n {
-            tri.add_triplet(i, i, 1);
+        let entries: Vec<(usize, usize)> = entries.into_iter().collect();
+        Self::from_entry_fn(n, |emit| entries.iter().for_each(|&(r, c)| emit(r, c)))
+    }
+
+    /// Builds a pattern from a generator that calls `emit(row, col)` for every entry (it is called
+    /// twice: once to count, once to fill), adding the full diagonal and merging duplicates.
+    ///
+    /// This is the counting-sort construction of compressed columns (as in CSparse's `cs_compress`).
+    /// It replaces `sprs::TriMat::to_csc`, which was measured at 5.5 s and 270 MB of triplets for a
+    /// 2e6-DOF beam (16e6 entries); this takes a fraction of that and stores only row indices.
+    pub fn from_entry_fn(n: usize, entries: impl Fn(&mut dyn FnMut(usize, usize))) -> Self {
+        let mut count = vec![1usize; n]; // the diagonal
+        entries(&mut |r, c| {
+            assert!(r < n && c < n, "entry ({r}, {c}) outside a {n}×{n} pattern");
+            count[c] += 1;
+        });
+        let mut start = Vec::with_capacity(n + 1);
+        start.push(0);
+        for c in 0..n {
+            start.push(start[c] + count[c]);
         }
-        for (i, j) in entries {
-            tri.add_triplet(i, j, 1);
+        assert!(n < u32::MAX as usize, "more than 2^32 - 1 rows");
+        let mut fill = start[..n].to_vec();
+        // u32 while duplicates are still in: this buffer is the construction's peak memory.
+        let mut rows = vec![0u32; start[n]];
+        for (c, slot) in fill.iter_mut().enumerate() {
+            rows[*slot] = c as u32;
+            *slot += 1;
         }
-        // `to_csc` sums duplicates and sorts each column's row indices.
-        let csc: sprs::CsMat<u8> = tri.to_csc();
-        let (indptr, indices, _) = csc.into_raw_storage();
-        Self { n, col_ptr: indptr, row_idx: indices }
+        entries(&mut |r, c| {
+            rows[fill[c]] = r as u32;
+            fill[c] += 1;
+        });
+        // Sort and deduplicate each column, compacting in place.
+        let mut col_ptr = Vec::with_capacity(n + 1);
+        col_ptr.push(0);
+        let mut write = 0;
+        for c in 0..n {
+            let column = &mut rows[start[c]..start[c + 1]];
+            column.sort_unstable();
+            let mut last = u32::MAX;
+            for k in start[c]..start[c + 1] {
+                let r = rows[k];
+                if r != last {
+                    rows[write] = r;
+                    write += 1;
+                    last = r;
+                }
+            }
+            col_ptr.push(write);
+        }
+        let row_idx = rows[..write].iter().map(|&r| r as usize).collect();
+        Self { n, col_ptr, row_idx }
+    }
+
+    /// A pattern from compressed columns that are already sorted and duplicate-free, each holding
+    /// its diagonal. Used to derive patterns (e.g. a reduced system) without re-sorting.
+    pub(crate) fn from_sorted_columns(n: usize, col_ptr: Vec<usize>, row_idx: Vec<usize>) -> Self {
+        debug_assert_eq!(col_ptr.len(), n + 1);
+        Self { n, col_ptr, row_idx }
+    }
+
+    /// Positions of the diagonal entries in the value array, column by column.
+    pub fn diagonal_positions(&self) -> Vec<usize> {
+        (0..self.n).map(|j| self.position(j, j).expect("the pattern stores the diagonal")).collect()
     }
 
     /// Number of rows (= columns).
@@ -117,31 +171,47 @@ pub struct Assembler {
     /// `offsets[e]..offsets[e + 1]` indexes `scatter` for element `e` (its `n_e²` entries,
     /// column-major).
     offsets: Vec<usize>,
-    scatter: Vec<usize>,
+    /// Value positions, u32 to halve the largest array of a big model (checked at construction).
+    scatter: Vec<u32>,
     max_local: usize,
 }
 
 impl Assembler {
     /// Builds the pattern and scatter map for `elements` numbered by `map`.
     pub fn try_new<E: Element>(map: &DofMap, elements: &[E]) -> Result<Self, CoreError> {
-        let mut globals: Vec<Vec<usize>> = Vec::with_capacity(elements.len());
+        // All elements' global indices in one flat array (no allocation per element).
+        let mut starts = Vec::with_capacity(elements.len() + 1);
+        let mut flat = Vec::with_capacity(elements.len() * 4);
+        starts.push(0);
         for element in elements {
-            let idx = element.dofs().iter().map(|&d| map.try_index(d)).collect::<Result<Vec<_>, _>>()?;
-            globals.push(idx);
+            for &d in element.dofs() {
+                flat.push(map.try_index(d)?);
+            }
+            starts.push(flat.len());
         }
-        let pattern = SparsePattern::from_entries(
-            map.len(),
-            globals.iter().flat_map(|g| g.iter().flat_map(move |&c| g.iter().map(move |&r| (r, c)))),
-        );
+        let globals = |e: usize| &flat[starts[e]..starts[e + 1]];
+        let pattern = SparsePattern::from_entry_fn(map.len(), |emit| {
+            for e in 0..elements.len() {
+                let g = globals(e);
+                for &c in g {
+                    for &r in g {
+                        emit(r, c);
+                    }
+                }
+            }
+        });
         let mut offsets = Vec::with_capacity(elements.len() + 1);
-        let mut scatter = Vec::new();
+        let total: usize = (0..elements.len()).map(|e| globals(e).len().pow(2)).sum();
+        assert!(pattern.nnz() < u32::MAX as usize, "more than 2^32 - 1 stored entries");
+        let mut scatter = Vec::with_capacity(total);
         offsets.push(0);
         let mut max_local = 0;
-        for g in &globals {
+        for e in 0..elements.len() {
+            let g = globals(e);
             max_local = max_local.max(g.len());
             for &c in g {
                 for &r in g {
-                    scatter.push(pattern.position(r, c).expect("entry inserted above"));
+                    scatter.push(pattern.position(r, c).expect("entry inserted above") as u32);
                 }
             }
             offsets.push(scatter.len());
@@ -193,7 +263,7 @@ impl Assembler {
                 return Err(CoreError::NonFinite { what: format!("the matrix of element #{e}") });
             }
             for (&p, &v) in slots.iter().zip(buf.iter()) {
-                values[p] += v;
+                values[p as usize] += v;
             }
         }
         Ok(())

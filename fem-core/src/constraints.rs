@@ -49,6 +49,9 @@ pub trait ConstraintStrategy: Debug + Send + Sync {
     /// Pattern of the system that is factored.
     fn pattern(&self) -> &SparsePattern;
 
+    /// The same pattern, shared (so that a solver need not copy it).
+    fn shared_pattern(&self) -> Arc<SparsePattern>;
+
     /// For each row of the factored system, the full equation index it stands for.
     fn system_dofs(&self) -> &[usize];
 
@@ -152,6 +155,10 @@ impl ConstraintStrategy for Penalty {
         &self.pattern
     }
 
+    fn shared_pattern(&self) -> Arc<SparsePattern> {
+        self.pattern.clone()
+    }
+
     fn system_dofs(&self) -> &[usize] {
         &self.identity
     }
@@ -179,11 +186,11 @@ impl ConstraintStrategy for Penalty {
 /// Exact elimination of the constrained DOFs.
 #[derive(Debug, Clone)]
 pub struct Elimination {
-    reduced: SparsePattern,
+    reduced: Arc<SparsePattern>,
     free: Vec<usize>,
     rows: ReactionRows,
     /// Full value position of each reduced value.
-    gather: Vec<usize>,
+    gather: Vec<u32>,
     /// (full position, free row, constraint index) of each K_fp entry.
     coupling: Vec<(usize, usize, usize)>,
 }
@@ -193,6 +200,7 @@ impl Elimination {
     pub fn try_new(map: &DofMap, pattern: &SparsePattern, constrained: &[Dof]) -> Result<Self, CoreError> {
         let constrained = constrained_indices(map, constrained)?;
         let n = pattern.n();
+        assert!(pattern.nnz() < u32::MAX as usize, "more than 2^32 - 1 stored entries");
         let mut constraint_of = vec![None; n];
         for (c, &i) in constrained.iter().enumerate() {
             constraint_of[i] = Some(c);
@@ -202,27 +210,29 @@ impl Elimination {
         for (r, &i) in free.iter().enumerate() {
             free_of[i] = Some(r);
         }
-        let mut entries = Vec::new();
+        // The free rows of each free column, in the full pattern's (sorted) order, are already the
+        // reduced column: filter instead of rebuilding.
+        let mut col_ptr = Vec::with_capacity(free.len() + 1);
+        col_ptr.push(0);
+        let mut row_idx = Vec::new();
+        let mut gather = Vec::new();
         let mut coupling = Vec::new();
         for j in 0..n {
             for (i, p) in pattern.column(j) {
                 match (free_of[i], free_of[j], constraint_of[j]) {
-                    (Some(ri), Some(rj), _) => entries.push((ri, rj)),
+                    (Some(ri), Some(_), _) => {
+                        row_idx.push(ri);
+                        gather.push(p as u32);
+                    }
                     (Some(ri), None, Some(c)) => coupling.push((p, ri, c)),
                     _ => {}
                 }
             }
-        }
-        let reduced = SparsePattern::from_entries(free.len(), entries.iter().copied());
-        let mut gather = vec![usize::MAX; reduced.nnz()];
-        for j in 0..n {
-            let Some(rj) = free_of[j] else { continue };
-            for (i, p) in pattern.column(j) {
-                if let Some(ri) = free_of[i] {
-                    gather[reduced.position(ri, rj).expect("entry inserted above")] = p;
-                }
+            if free_of[j].is_some() {
+                col_ptr.push(row_idx.len());
             }
         }
+        let reduced = Arc::new(SparsePattern::from_sorted_columns(free.len(), col_ptr, row_idx));
         Ok(Self { reduced, free, rows: ReactionRows::new(pattern, constrained), gather, coupling })
     }
 }
@@ -232,13 +242,17 @@ impl ConstraintStrategy for Elimination {
         &self.reduced
     }
 
+    fn shared_pattern(&self) -> Arc<SparsePattern> {
+        self.reduced.clone()
+    }
+
     fn system_dofs(&self) -> &[usize] {
         &self.free
     }
 
     fn reduce_matrix_into(&self, k: &[f64], a: &mut [f64]) {
         for (a, &p) in a.iter_mut().zip(&self.gather) {
-            *a = k[p];
+            *a = k[p as usize];
         }
     }
 

@@ -1,6 +1,5 @@
 //! Degrees of freedom: node identifiers, DOF kinds and the global numbering.
 
-use std::collections::{BTreeSet, HashMap};
 use std::fmt;
 
 use serde::{Deserialize, Serialize};
@@ -27,6 +26,14 @@ pub enum DofKind {
 }
 
 impl DofKind {
+    /// All kinds, in numbering order.
+    pub const ALL: [DofKind; 3] = [DofKind::Ux, DofKind::Uy, DofKind::Rz];
+
+    /// Position of this kind in [`DofKind::ALL`].
+    pub const fn slot(self) -> usize {
+        self as usize
+    }
+
     /// Whether this kind is a rotation (rad) rather than a translation (m).
     pub fn is_rotation(self) -> bool {
         matches!(self, DofKind::Rz)
@@ -71,43 +78,78 @@ impl fmt::Display for Dof {
 }
 
 /// Global DOF numbering: a one-to-one map between [`Dof`]s and equation indices `0..len`.
+///
+/// Lookup is a dense table indexed by node and kind (node ids are dense by construction), so it
+/// costs one memory access and no hashing, and scales to millions of nodes.
 #[derive(Debug, Clone, PartialEq)]
 pub struct DofMap {
     dofs: Vec<Dof>,
-    lookup: HashMap<Dof, usize>,
+    /// `table[node][kind.slot()]` is the equation index, or `NONE`.
+    table: Vec<[u32; 3]>,
+}
+
+const NONE: u32 = u32::MAX;
+
+/// Marks every DOF the elements use in a node × kind table.
+fn used_table<E: Element>(elements: &[E]) -> Vec<[bool; 3]> {
+    let nodes = elements.iter().flat_map(|e| e.dofs().iter().map(|d| d.node.0 + 1)).max().unwrap_or(0);
+    let mut used = vec![[false; 3]; nodes];
+    for e in elements {
+        for d in e.dofs() {
+            used[d.node.0][d.kind.slot()] = true;
+        }
+    }
+    used
 }
 
 impl DofMap {
     /// Numbers every DOF the elements use, node by node in `NodeId` order and, within a node,
     /// kind by kind in [`DofKind`] order.
     pub fn from_elements<E: Element>(elements: &[E]) -> Self {
-        let used: BTreeSet<Dof> = elements.iter().flat_map(|e| e.dofs().iter().copied()).collect();
-        Self::from_vec(used.into_iter().collect())
+        let used = used_table(elements);
+        let mut dofs = Vec::new();
+        for (node, kinds) in used.iter().enumerate() {
+            for kind in DofKind::ALL {
+                if kinds[kind.slot()] {
+                    dofs.push(Dof::new(NodeId(node), kind));
+                }
+            }
+        }
+        Self::from_vec(dofs, used.len())
     }
 
     /// Numbers the DOFs in exactly the given order (e.g. the paper's Eq. 1).
     ///
     /// The order must list every DOF the elements use, each once, and nothing else.
     pub fn try_with_order<E: Element>(order: &[Dof], elements: &[E]) -> Result<Self, CoreError> {
-        let used: BTreeSet<Dof> = elements.iter().flat_map(|e| e.dofs().iter().copied()).collect();
-        let mut seen = BTreeSet::new();
+        let used = used_table(elements);
+        let is_used = |d: Dof| used.get(d.node.0).is_some_and(|k| k[d.kind.slot()]);
+        let mut seen = vec![[false; 3]; used.len()];
         for &dof in order {
-            if !seen.insert(dof) {
-                return Err(CoreError::DuplicateDof { dof });
-            }
-            if !used.contains(&dof) {
+            if !is_used(dof) {
                 return Err(CoreError::UnusedDof { dof });
             }
+            if std::mem::replace(&mut seen[dof.node.0][dof.kind.slot()], true) {
+                return Err(CoreError::DuplicateDof { dof });
+            }
         }
-        if let Some(&dof) = used.difference(&seen).next() {
-            return Err(CoreError::MissingDof { dof });
+        for (node, kinds) in used.iter().enumerate() {
+            for kind in DofKind::ALL {
+                if kinds[kind.slot()] && !seen[node][kind.slot()] {
+                    return Err(CoreError::MissingDof { dof: Dof::new(NodeId(node), kind) });
+                }
+            }
         }
-        Ok(Self::from_vec(order.to_vec()))
+        Ok(Self::from_vec(order.to_vec(), used.len()))
     }
 
-    fn from_vec(dofs: Vec<Dof>) -> Self {
-        let lookup = dofs.iter().enumerate().map(|(i, &d)| (d, i)).collect();
-        Self { dofs, lookup }
+    fn from_vec(dofs: Vec<Dof>, nodes: usize) -> Self {
+        assert!(dofs.len() < NONE as usize, "more than 2^32 - 1 DOFs");
+        let mut table = vec![[NONE; 3]; nodes];
+        for (i, d) in dofs.iter().enumerate() {
+            table[d.node.0][d.kind.slot()] = i as u32;
+        }
+        Self { dofs, table }
     }
 
     /// Number of equations.
@@ -127,7 +169,10 @@ impl DofMap {
 
     /// The equation index of `dof`, if it is numbered.
     pub fn index(&self, dof: Dof) -> Option<usize> {
-        self.lookup.get(&dof).copied()
+        match self.table.get(dof.node.0)?[dof.kind.slot()] {
+            NONE => None,
+            i => Some(i as usize),
+        }
     }
 
     /// The equation index of `dof`, or [`CoreError::UnknownDof`].

@@ -31,15 +31,15 @@ pub const DENSE_DIAGNOSIS_LIMIT: usize = 2000;
 ///
 /// The symbolic analysis (fill-reducing ordering and factor structure) is done once in
 /// [`CholeskySolver::try_new`]; [`CholeskySolver::factor`] redoes only the numeric work, with no
-/// allocation. The matrix is scaled to unit diagonal first (Jacobi scaling), which makes the pivot
-/// test scale-free and keeps penalty stiffnesses from swamping the rest of the system.
+/// allocation. Each pivot is tested against its own diagonal entry (L_kk² / A_kk, the pivot of the
+/// Jacobi-scaled matrix), so the test is scale-free; Cholesky itself is invariant to diagonal
+/// scaling, so the values are factored as given.
 #[derive(Debug, Clone)]
 pub struct CholeskySolver {
-    pattern: SparsePattern,
+    pattern: Arc<SparsePattern>,
+    diagonal: Vec<usize>,
     symbolic: Arc<SymbolicCholesky<usize>>,
     l_values: Vec<f64>,
-    scaled: Vec<f64>,
-    scale: Vec<f64>,
     factor_mem: MemBufferCell,
     solve_mem: MemBufferCell,
     factored: bool,
@@ -84,22 +84,35 @@ pub enum FactorError {
 impl CholeskySolver {
     /// Symbolic analysis of `pattern` (only its lower triangle is read).
     pub fn try_new(pattern: &SparsePattern) -> Result<Self, CoreError> {
+        Self::try_new_shared(Arc::new(pattern.clone()))
+    }
+
+    /// As [`CholeskySolver::try_new`], sharing the caller's pattern instead of copying it.
+    pub fn try_new_shared(pattern: Arc<SparsePattern>) -> Result<Self, CoreError> {
         let params = CholeskySymbolicParams {
             // The simplicial factor stores each column's diagonal first, which the pivot check
             // reads; for the banded systems of beam-and-spring models it is as fast as supernodal.
             supernodal_flop_ratio_threshold: SupernodalThreshold::FORCE_SIMPLICIAL,
             ..Default::default()
         };
-        let symbolic = factorize_symbolic_cholesky(pattern.as_faer(), Side::Lower, SymmetricOrdering::Amd, params)
+        // The natural order is passed as an explicit identity permutation rather than
+        // `SymmetricOrdering::Identity`: faer then stores the factor exactly as with AMD (each
+        // column's diagonal first), which the pivot check relies on.
+        let identity: Vec<usize> = (0..pattern.n()).collect();
+        let ordering = if natural_order_is_banded(&pattern) {
+            SymmetricOrdering::Custom(faer::perm::PermRef::new_checked(&identity, &identity, pattern.n()))
+        } else {
+            SymmetricOrdering::Amd
+        };
+        let symbolic = factorize_symbolic_cholesky(pattern.as_faer(), Side::Lower, ordering, params)
             .map_err(|e| CoreError::Backend(format!("{e:?}")))?;
         let factor_mem =
             MemBufferCell::try_new(symbolic.factorize_numeric_llt_scratch::<f64>(Par::Seq, Default::default()))?;
         let solve_mem = MemBufferCell::try_new(symbolic.solve_in_place_scratch::<f64>(1, Par::Seq))?;
         Ok(Self {
             l_values: vec![0.0; symbolic.len_val()],
-            scaled: vec![0.0; pattern.nnz()],
-            scale: vec![0.0; pattern.n()],
-            pattern: pattern.clone(),
+            diagonal: pattern.diagonal_positions(),
+            pattern,
             symbolic: Arc::new(symbolic),
             factor_mem,
             solve_mem,
@@ -116,20 +129,14 @@ impl CholeskySolver {
     pub fn factor(&mut self, a: &[f64]) -> Result<(), FactorError> {
         self.factored = false;
         let n = self.pattern.n();
-        for j in 0..n {
-            let d = a[self.pattern.position(j, j).expect("diagonal stored")];
+        for (j, &p) in self.diagonal.iter().enumerate() {
+            let d = a[p];
             if !(d > 0.0 && d.is_finite()) {
                 return Err(FactorError::NotPositiveDefinite { row: Some(j) });
             }
-            self.scale[j] = 1.0 / d.sqrt();
-        }
-        for j in 0..n {
-            for (i, p) in self.pattern.column(j) {
-                self.scaled[p] = a[p] * self.scale[i] * self.scale[j];
-            }
         }
         let sym = SymbolicSparseColMatRef::new_checked(n, n, self.pattern.col_ptr(), None, self.pattern.row_idx());
-        let mat = SparseColMatRef::new(sym, &self.scaled);
+        let mat = SparseColMatRef::new(sym, a);
         let stack = MemStack::new(&mut self.factor_mem.buf);
         let result = self.symbolic.factorize_numeric_llt::<f64>(
             &mut self.l_values,
@@ -154,7 +161,8 @@ impl CholeskySolver {
             // Each simplicial column starts with its diagonal entry.
             for (k, &start) in s.col_ptr()[..n].iter().enumerate() {
                 let l_kk = self.l_values[start];
-                let pivot_ok = l_kk * l_kk >= MIN_SCALED_PIVOT; // false for NaN too
+                let Some(row) = perm_fwd(k) else { continue };
+                let pivot_ok = l_kk * l_kk >= MIN_SCALED_PIVOT * a[self.diagonal[row]]; // false for NaN too
                 if !pivot_ok {
                     return Err(FactorError::NotPositiveDefinite { row: perm_fwd(k) });
                 }
@@ -168,16 +176,24 @@ impl CholeskySolver {
     pub fn solve_in_place(&mut self, b: &mut [f64]) {
         assert!(self.factored, "solve_in_place called without a successful factorization");
         let n = self.pattern.n();
-        for (bi, s) in b.iter_mut().zip(&self.scale) {
-            *bi *= s;
-        }
         let llt = LltRef::<usize, f64>::new(&self.symbolic, &self.l_values);
         let rhs = MatMut::from_column_major_slice_mut(b, n, 1);
         llt.solve_in_place_with_conj(Conj::No, rhs, Par::Seq, MemStack::new(&mut self.solve_mem.buf));
-        for (bi, s) in b.iter_mut().zip(&self.scale) {
-            *bi *= s;
-        }
     }
+}
+
+/// Whether the matrix's own numbering keeps the Cholesky factor small: its envelope (the fill
+/// bound for an unpermuted factorization) is at most four times the stored entries. Beam chains
+/// numbered along their length are like that; a fill-reducing ordering would only cost time
+/// (measured: AMD took 3 s of symbolic analysis on a 2e6-DOF beam that needs none).
+fn natural_order_is_banded(pattern: &SparsePattern) -> bool {
+    let envelope: usize = (0..pattern.n())
+        .map(|j| {
+            let first = pattern.row_idx()[pattern.col_ptr()[j]];
+            j.saturating_sub(first)
+        })
+        .sum();
+    envelope <= 4 * pattern.nnz()
 }
 
 /// The result of a static solve, on the full DOF numbering.
@@ -220,7 +236,7 @@ impl StaticSolver {
             ConstraintMethod::Penalty { beta } => Arc::new(Penalty::try_new(map, pattern, constrained, beta)?),
             ConstraintMethod::Elimination => Arc::new(Elimination::try_new(map, &pattern, constrained)?),
         };
-        let cholesky = CholeskySolver::try_new(strategy.pattern())?;
+        let cholesky = CholeskySolver::try_new_shared(strategy.shared_pattern())?;
         let m = strategy.pattern();
         Ok(Self {
             a: vec![0.0; m.nnz()],
