@@ -62,6 +62,24 @@ pub enum CoreError {
         /// Length required.
         expected: usize,
     },
+    /// Analysis settings out of range (time step, end time, number of modes, ...).
+    #[error("invalid analysis settings: {message}")]
+    InvalidAnalysis {
+        /// What is wrong and how to fix it.
+        message: String,
+    },
+    /// The mass matrix is negative or not positive definite on the DOFs that carry mass.
+    #[error(
+        "the mass matrix is not positive definite on {}; check the densities, masses and rotary inertias there (they must be >= 0)",
+        list(dofs)
+    )]
+    IndefiniteMass {
+        /// The DOFs concerned.
+        dofs: Vec<Dof>,
+    },
+    /// No free DOF carries mass, so there is nothing to vibrate.
+    #[error("no free DOF carries mass; give the beams a density or add point masses")]
+    NoMass,
     /// A failure inside the linear-algebra backend (out of memory, invalid structure).
     #[error("linear-algebra backend failed: {0}")]
     Backend(String),

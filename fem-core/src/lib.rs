@@ -3,7 +3,8 @@
 //! A small, model-agnostic finite-element core: DOF numbering ([`DofMap`]), the [`Element`]
 //! interface, sparse assembly on a pattern built once ([`Assembler`]), Dirichlet constraints as
 //! swappable strategies ([`Penalty`], [`Elimination`]) and a sparse Cholesky solve with a cached
-//! symbolic factorization ([`StaticSolver`]).
+//! symbolic factorization ([`StaticSolver`]); for dynamics, modal analysis ([`try_modes`]) and
+//! Newmark / HHT-α time integration ([`TransientSolver`]) on the same assembled K, M and C.
 //!
 //! Units are SI throughout: m, rad, N, N·m, Pa. The core knows nothing about any particular model.
 //!
@@ -35,13 +36,20 @@ mod constraints;
 mod dof;
 mod element;
 mod error;
+mod modal;
+mod skyline;
 mod solve;
+mod transient;
 
 pub use assembly::{Assembler, SparsePattern};
 pub use constraints::{Constraint, ConstraintMethod, ConstraintStrategy, Elimination, Penalty};
 pub use dof::{Dof, DofKind, DofMap, NodeId};
 pub use element::{Element, MassLumping, MatrixKind};
 pub use error::CoreError;
+pub use modal::{Modes, try_modes};
+pub use skyline::Skyline;
 pub use solve::{
-    CholeskySolver, DENSE_DIAGNOSIS_LIMIT, FactorError, MIN_SCALED_PIVOT, StaticSolution, StaticSolver, mechanism_rows,
+    CholeskySolver, DENSE_DIAGNOSIS_LIMIT, FactorError, MIN_SCALED_EIGENVALUE, StaticSolution, StaticSolver,
+    mechanism_rows,
 };
+pub use transient::{Excitation, Integrator, TimeFunction, TransientSolver};

@@ -5,10 +5,8 @@ use std::sync::Arc;
 
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::cholesky::llt::factor::LltRegularization;
-use faer::sparse::linalg::SupernodalThreshold;
 use faer::sparse::linalg::cholesky::{
-    CholeskySymbolicParams, LltRef, SymbolicCholesky, SymbolicCholeskyRaw, SymmetricOrdering,
-    factorize_symbolic_cholesky,
+    CholeskySymbolicParams, LltRef, SymbolicCholesky, SymmetricOrdering, factorize_symbolic_cholesky,
 };
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMatRef};
 use faer::{Conj, MatMut, Par, Side};
@@ -17,32 +15,52 @@ use crate::assembly::SparsePattern;
 use crate::constraints::{ConstraintMethod, ConstraintStrategy, Elimination, Penalty};
 use crate::dof::{Dof, DofMap};
 use crate::error::CoreError;
+use crate::skyline::Skyline;
 
-/// Smallest pivot accepted in the Jacobi-scaled factorization (unit diagonal). A smaller one
-/// means the matrix is singular to within about twelve digits, which would leave fewer digits than
-/// any result here is reported with: it is reported as a mechanism rather than solved.
-pub const MIN_SCALED_PIVOT: f64 = 1e-12;
+/// Smallest accepted eigenvalue of the Jacobi-scaled matrix D^-1/2 A D^-1/2 (unit diagonal),
+/// estimated after each factorization by inverse iteration. An exactly singular matrix gives about
+/// machine epsilon here (its factorization only has rounding noise where a zero pivot should be,
+/// which can be as large as 1e-10 relative when stiffnesses differ by 1e6, so pivots alone cannot
+/// tell); a well-posed but ill-conditioned model such as a finely meshed beam on a soft foundation
+/// stays orders of magnitude above it. Below it, the system is reported as a mechanism.
+pub const MIN_SCALED_EIGENVALUE: f64 = 1e-12;
 
 /// Largest system whose mechanism is found by a dense eigen-decomposition (O(n³)); above it, the
 /// error names the DOF at which the factorization broke down.
 pub const DENSE_DIAGNOSIS_LIMIT: usize = 2000;
 
-/// A sparse LLᵀ factorization of a symmetric positive-definite matrix on a fixed pattern.
+/// An LLᵀ factorization of a symmetric positive-definite matrix on a fixed pattern.
 ///
-/// The symbolic analysis (fill-reducing ordering and factor structure) is done once in
-/// [`CholeskySolver::try_new`]; [`CholeskySolver::factor`] redoes only the numeric work, with no
-/// allocation. Each pivot is tested against its own diagonal entry (L_kk² / A_kk, the pivot of the
-/// Jacobi-scaled matrix), so the test is scale-free; Cholesky itself is invariant to diagonal
-/// scaling, so the values are factored as given.
+/// All structural work is done once in [`CholeskySolver::try_new`]; [`CholeskySolver::factor`]
+/// redoes only the numeric work, with no allocation. Two backends, chosen from the pattern:
+/// - a profile ([`Skyline`]) factorization when the profile, in the pattern's own order or in
+///   reverse Cuthill–McKee order, stores at most four times the matrix's entries: banded
+///   beam-and-spring systems of any size;
+/// - faer's sparse Cholesky with an AMD ordering otherwise (2D and 3D meshes).
+///
+/// After each factorization the smallest eigenvalue of the Jacobi-scaled matrix is estimated by
+/// inverse iteration and compared with [`MIN_SCALED_EIGENVALUE`], so that a mechanism is reported
+/// instead of a solution dominated by rounding noise.
 #[derive(Debug, Clone)]
 pub struct CholeskySolver {
     pattern: Arc<SparsePattern>,
     diagonal: Vec<usize>,
-    symbolic: Arc<SymbolicCholesky<usize>>,
-    l_values: Vec<f64>,
-    factor_mem: MemBufferCell,
-    solve_mem: MemBufferCell,
+    backend: Backend,
+    /// Scratch vectors for the inverse-iteration check.
+    probe: Vec<f64>,
+    image: Vec<f64>,
     factored: bool,
+}
+
+#[derive(Debug, Clone)]
+enum Backend {
+    Skyline(Skyline),
+    Sparse {
+        symbolic: Arc<SymbolicCholesky<usize>>,
+        l_values: Vec<f64>,
+        factor_mem: MemBufferCell,
+        solve_mem: MemBufferCell,
+    },
 }
 
 /// A `MemBuffer` that clones as a fresh buffer of the same size (it only holds scratch space).
@@ -73,8 +91,9 @@ impl MemBufferCell {
 /// Why a factorization failed.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum FactorError {
-    /// A pivot was not positive or below [`MIN_SCALED_PIVOT`]; `row` is the system row (in the
-    /// caller's numbering) at which that happened, if known.
+    /// A pivot was not positive, or the smallest scaled eigenvalue is below
+    /// [`MIN_SCALED_EIGENVALUE`]; `row` is the system row (in the caller's numbering) at which that
+    /// happened, or that moves most in the softest mode, if known.
     NotPositiveDefinite {
         /// The row of the failing pivot.
         row: Option<usize>,
@@ -82,40 +101,40 @@ pub enum FactorError {
 }
 
 impl CholeskySolver {
-    /// Symbolic analysis of `pattern` (only its lower triangle is read).
+    /// Structural analysis of `pattern` (symmetric, diagonal stored).
     pub fn try_new(pattern: &SparsePattern) -> Result<Self, CoreError> {
         Self::try_new_shared(Arc::new(pattern.clone()))
     }
 
     /// As [`CholeskySolver::try_new`], sharing the caller's pattern instead of copying it.
     pub fn try_new_shared(pattern: Arc<SparsePattern>) -> Result<Self, CoreError> {
-        let params = CholeskySymbolicParams {
-            // The simplicial factor stores each column's diagonal first, which the pivot check
-            // reads; for the banded systems of beam-and-spring models it is as fast as supernodal.
-            supernodal_flop_ratio_threshold: SupernodalThreshold::FORCE_SIMPLICIAL,
-            ..Default::default()
+        let n = pattern.n();
+        let backend = match Skyline::try_new(&pattern, 4 * pattern.nnz() + n) {
+            Some(skyline) => Backend::Skyline(skyline),
+            None => {
+                let symbolic = factorize_symbolic_cholesky(
+                    pattern.as_faer(),
+                    Side::Lower,
+                    SymmetricOrdering::Amd,
+                    CholeskySymbolicParams::default(),
+                )
+                .map_err(|e| CoreError::Backend(format!("{e:?}")))?;
+                Backend::Sparse {
+                    factor_mem: MemBufferCell::try_new(
+                        symbolic.factorize_numeric_llt_scratch::<f64>(Par::Seq, Default::default()),
+                    )?,
+                    solve_mem: MemBufferCell::try_new(symbolic.solve_in_place_scratch::<f64>(1, Par::Seq))?,
+                    l_values: vec![0.0; symbolic.len_val()],
+                    symbolic: Arc::new(symbolic),
+                }
+            }
         };
-        // The natural order is passed as an explicit identity permutation rather than
-        // `SymmetricOrdering::Identity`: faer then stores the factor exactly as with AMD (each
-        // column's diagonal first), which the pivot check relies on.
-        let identity: Vec<usize> = (0..pattern.n()).collect();
-        let ordering = if natural_order_is_banded(&pattern) {
-            SymmetricOrdering::Custom(faer::perm::PermRef::new_checked(&identity, &identity, pattern.n()))
-        } else {
-            SymmetricOrdering::Amd
-        };
-        let symbolic = factorize_symbolic_cholesky(pattern.as_faer(), Side::Lower, ordering, params)
-            .map_err(|e| CoreError::Backend(format!("{e:?}")))?;
-        let factor_mem =
-            MemBufferCell::try_new(symbolic.factorize_numeric_llt_scratch::<f64>(Par::Seq, Default::default()))?;
-        let solve_mem = MemBufferCell::try_new(symbolic.solve_in_place_scratch::<f64>(1, Par::Seq))?;
         Ok(Self {
-            l_values: vec![0.0; symbolic.len_val()],
             diagonal: pattern.diagonal_positions(),
+            probe: vec![0.0; n],
+            image: vec![0.0; n],
+            backend,
             pattern,
-            symbolic: Arc::new(symbolic),
-            factor_mem,
-            solve_mem,
             factored: false,
         })
     }
@@ -125,7 +144,12 @@ impl CholeskySolver {
         self.pattern.n()
     }
 
-    /// Numeric factorization of the matrix with values `a` on the pattern.
+    /// Whether the profile (skyline) backend is in use.
+    pub fn uses_profile_backend(&self) -> bool {
+        matches!(self.backend, Backend::Skyline(_))
+    }
+
+    /// Numeric factorization of the matrix with values `a` on the pattern, then the mechanism check.
     pub fn factor(&mut self, a: &[f64]) -> Result<(), FactorError> {
         self.factored = false;
         let n = self.pattern.n();
@@ -135,65 +159,94 @@ impl CholeskySolver {
                 return Err(FactorError::NotPositiveDefinite { row: Some(j) });
             }
         }
-        let sym = SymbolicSparseColMatRef::new_checked(n, n, self.pattern.col_ptr(), None, self.pattern.row_idx());
-        let mat = SparseColMatRef::new(sym, a);
-        let stack = MemStack::new(&mut self.factor_mem.buf);
-        let result = self.symbolic.factorize_numeric_llt::<f64>(
-            &mut self.l_values,
-            mat,
-            Side::Lower,
-            LltRegularization::default(),
-            Par::Seq,
-            stack,
-            Default::default(),
-        );
-        // faer reports the pivot in its permuted order; map it back (it may be out of range).
-        let perm_fwd = |k: usize| match self.symbolic.perm() {
-            Some(p) => p.arrays().0.get(k).copied(),
-            None => (k < n).then_some(k),
-        };
-        if let Err(e) = result {
-            let faer::linalg::cholesky::llt::factor::LltError::NonPositivePivot { index } = e;
-            let row = perm_fwd(index);
-            return Err(FactorError::NotPositiveDefinite { row });
-        }
-        if let SymbolicCholeskyRaw::Simplicial(s) = self.symbolic.raw() {
-            // Each simplicial column starts with its diagonal entry.
-            for (k, &start) in s.col_ptr()[..n].iter().enumerate() {
-                let l_kk = self.l_values[start];
-                let Some(row) = perm_fwd(k) else { continue };
-                let pivot_ok = l_kk * l_kk >= MIN_SCALED_PIVOT * a[self.diagonal[row]]; // false for NaN too
-                if !pivot_ok {
-                    return Err(FactorError::NotPositiveDefinite { row: perm_fwd(k) });
+        match &mut self.backend {
+            Backend::Skyline(s) => s.factor(a).map_err(|row| FactorError::NotPositiveDefinite { row: Some(row) })?,
+            Backend::Sparse { symbolic, l_values, factor_mem, .. } => {
+                let sym =
+                    SymbolicSparseColMatRef::new_checked(n, n, self.pattern.col_ptr(), None, self.pattern.row_idx());
+                let result = symbolic.factorize_numeric_llt::<f64>(
+                    l_values,
+                    SparseColMatRef::new(sym, a),
+                    Side::Lower,
+                    LltRegularization::default(),
+                    Par::Seq,
+                    MemStack::new(&mut factor_mem.buf),
+                    Default::default(),
+                );
+                if let Err(faer::linalg::cholesky::llt::factor::LltError::NonPositivePivot { index }) = result {
+                    // faer reports the pivot in its permuted order; map it back.
+                    let row = match symbolic.perm() {
+                        Some(p) => p.arrays().0.get(index).copied(),
+                        None => (index < n).then_some(index),
+                    };
+                    return Err(FactorError::NotPositiveDefinite { row });
                 }
             }
         }
+        // The factor is usable for the check's own solves; it is kept only if the check passes.
         self.factored = true;
+        let (rho, peak_row) = self.smallest_scaled_eigenvalue(a);
+        let definite = rho >= MIN_SCALED_EIGENVALUE; // false for NaN too
+        if !definite {
+            self.factored = false;
+            return Err(FactorError::NotPositiveDefinite { row: Some(peak_row) });
+        }
         Ok(())
+    }
+
+    /// Two steps of inverse iteration from a fixed pseudo-random start, then the Rayleigh quotient
+    /// yᵀAy / yᵀDy with the *given* matrix (not the factor), which estimates the smallest
+    /// eigenvalue of the Jacobi-scaled matrix. Returns it with the row of the largest entry of the
+    /// iterate (the DOF that moves most in the softest mode).
+    fn smallest_scaled_eigenvalue(&mut self, a: &[f64]) -> (f64, usize) {
+        let n = self.pattern.n();
+        if n == 0 {
+            return (f64::INFINITY, 0); // nothing free: nothing can move
+        }
+        let mut y = std::mem::take(&mut self.probe);
+        for (i, yi) in y.iter_mut().enumerate() {
+            // Scaled start vector w (entries in [-1, 1), no structure), z = D^1/2 w.
+            let w = ((i as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15) >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0;
+            *yi = w * a[self.diagonal[i]].sqrt();
+        }
+        for step in 0..2 {
+            if step > 0 {
+                // Next start z = D y (the scaled iterate mapped back).
+                for (i, yi) in y.iter_mut().enumerate() {
+                    *yi *= a[self.diagonal[i]];
+                }
+            }
+            self.solve_in_place(&mut y);
+            let norm = y.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
+            if !(norm.is_finite() && norm > 0.0) {
+                self.probe = y;
+                return (f64::NAN, 0);
+            }
+            y.iter_mut().for_each(|v| *v /= norm);
+        }
+        let mut image = std::mem::take(&mut self.image);
+        self.pattern.mul_vec_into(a, &y, &mut image);
+        let energy: f64 = y.iter().zip(&image).map(|(p, q)| p * q).sum();
+        let weight: f64 = (0..n).map(|i| a[self.diagonal[i]] * y[i] * y[i]).sum();
+        let peak_row = (0..n).max_by(|&i, &j| y[i].abs().total_cmp(&y[j].abs())).unwrap_or(0);
+        self.probe = y;
+        self.image = image;
+        (energy / weight, peak_row)
     }
 
     /// Solves A x = b in place (`b` becomes x). Requires a successful [`CholeskySolver::factor`].
     pub fn solve_in_place(&mut self, b: &mut [f64]) {
         assert!(self.factored, "solve_in_place called without a successful factorization");
         let n = self.pattern.n();
-        let llt = LltRef::<usize, f64>::new(&self.symbolic, &self.l_values);
-        let rhs = MatMut::from_column_major_slice_mut(b, n, 1);
-        llt.solve_in_place_with_conj(Conj::No, rhs, Par::Seq, MemStack::new(&mut self.solve_mem.buf));
+        match &mut self.backend {
+            Backend::Skyline(s) => s.solve_in_place(b),
+            Backend::Sparse { symbolic, l_values, solve_mem, .. } => {
+                let llt = LltRef::<usize, f64>::new(symbolic, l_values);
+                let rhs = MatMut::from_column_major_slice_mut(b, n, 1);
+                llt.solve_in_place_with_conj(Conj::No, rhs, Par::Seq, MemStack::new(&mut solve_mem.buf));
+            }
+        }
     }
-}
-
-/// Whether the matrix's own numbering keeps the Cholesky factor small: its envelope (the fill
-/// bound for an unpermuted factorization) is at most four times the stored entries. Beam chains
-/// numbered along their length are like that; a fill-reducing ordering would only cost time
-/// (measured: AMD took 3 s of symbolic analysis on a 2e6-DOF beam that needs none).
-fn natural_order_is_banded(pattern: &SparsePattern) -> bool {
-    let envelope: usize = (0..pattern.n())
-        .map(|j| {
-            let first = pattern.row_idx()[pattern.col_ptr()[j]];
-            j.saturating_sub(first)
-        })
-        .sum();
-    envelope <= 4 * pattern.nnz()
 }
 
 /// The result of a static solve, on the full DOF numbering.
@@ -314,6 +367,9 @@ fn check_len(what: &'static str, got: usize, expected: usize) -> Result<(), Core
 /// is then measured on the unscaled mode, in which a rigid translation moves every DOF equally.
 pub fn mechanism_rows(pattern: &SparsePattern, a: &[f64]) -> Vec<usize> {
     let n = pattern.n();
+    if n == 0 {
+        return Vec::new();
+    }
     let diag: Vec<f64> = (0..n).map(|j| a[pattern.position(j, j).expect("diagonal stored")]).collect();
     let bad: Vec<usize> = (0..n).filter(|&j| !(diag[j] > 0.0 && diag[j].is_finite())).collect();
     if !bad.is_empty() {

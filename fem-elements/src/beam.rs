@@ -1,9 +1,9 @@
 //! The planar Euler–Bernoulli beam element (the paper's Eq. 2).
 
-use fem_core::{Dof, DofKind, Element, NodeId};
+use fem_core::{Dof, DofKind, Element, MassLumping, NodeId};
 use nalgebra::{Matrix4, Vector4, matrix};
 
-use crate::error::{ElementError, positive};
+use crate::error::{ElementError, non_negative, positive};
 
 /// A two-node Euler–Bernoulli beam bending in the x–y plane.
 ///
@@ -19,9 +19,24 @@ use crate::error::{ElementError, positive};
 ///
 /// (Przemieniecki, *Theory of Matrix Structural Analysis*, 1968, §5.2; Luo et al. 2021, Eq. 2).
 /// Axial and shear deformation are neglected.
+///
+/// With a mass per unit length μ = ρA (kg/m, zero by default: a massless beam), the consistent
+/// mass matrix from the same Hermite shape functions is (Przemieniecki 1968, §11.3)
+///
+/// ```text
+///          ⎡ 156   22L    54   −13L ⎤
+/// μL/420 · ⎢ 22L   4L²   13L   −3L² ⎥
+///          ⎢  54   13L   156   −22L ⎥
+///          ⎣−13L  −3L²  −22L    4L² ⎦
+/// ```
+///
+/// and the lumped one is diag(μL/2, 0, μL/2, 0): half the mass at each node, no rotary inertia
+/// (the rotations are then massless and are condensed out by modal analysis).
 #[derive(Debug, Clone, PartialEq)]
 pub struct EulerBernoulliBeam {
     dofs: [Dof; 4],
+    /// Mass per unit length μ = ρA, in kg/m (0: massless).
+    pub mass_per_length: f64,
     /// Element length, in m.
     pub length: f64,
     /// Young's modulus E, in Pa.
@@ -59,7 +74,19 @@ impl EulerBernoulliBeam {
             length: positive(Self::NAME, "length (m)", length)?,
             youngs_modulus: positive(Self::NAME, "Young's modulus (Pa)", youngs_modulus)?,
             second_moment_of_area: positive(Self::NAME, "second moment of area (m^4)", second_moment_of_area)?,
+            mass_per_length: 0.0,
         })
+    }
+
+    /// The same beam with mass per unit length μ = ρA (kg/m, finite and ≥ 0).
+    pub fn try_with_mass_per_length(mut self, mass_per_length: f64) -> Result<Self, ElementError> {
+        self.mass_per_length = non_negative(Self::NAME, "mass per length (kg/m)", mass_per_length)?;
+        Ok(self)
+    }
+
+    /// The local mass matrix, in kg (translation pairs), kg·m (mixed) and kg·m² (rotation pairs).
+    pub fn local_mass(&self, lumping: MassLumping) -> Matrix4<f64> {
+        hermite_mass(self.mass_per_length, self.length, lumping)
     }
 
     /// Flexural rigidity EI, in N·m².
@@ -89,6 +116,23 @@ pub fn hermite_stiffness(ei: f64, l: f64) -> Matrix4<f64> {
     ]
 }
 
+/// The beam mass matrix for mass per length `mu` (kg/m) and length `l` (m): consistent
+/// (Przemieniecki 1968, §11.3) or lumped diag(μL/2, 0, μL/2, 0). Local order [Uy_a, Rz_a, Uy_b, Rz_b].
+pub fn hermite_mass(mu: f64, l: f64, lumping: MassLumping) -> Matrix4<f64> {
+    match lumping {
+        MassLumping::Consistent => {
+            (mu * l / 420.0)
+                * matrix![
+                    156.0,      22.0 * l,      54.0,       -13.0 * l;
+                    22.0 * l,   4.0 * l * l,   13.0 * l,   -3.0 * l * l;
+                    54.0,       13.0 * l,      156.0,      -22.0 * l;
+                    -13.0 * l,  -3.0 * l * l,  -22.0 * l,  4.0 * l * l
+                ]
+        }
+        MassLumping::Lumped => Matrix4::from_diagonal(&Vector4::new(mu * l / 2.0, 0.0, mu * l / 2.0, 0.0)),
+    }
+}
+
 /// Cubic Hermite shape functions at ξ = (x − x_a)/L ∈ [0, 1], in the local DOF order. The
 /// rotation functions carry the factor L so that `N · [u_a, θ_a, u_b, θ_b]` is a deflection in m.
 pub fn hermite_shape(xi: f64, length: f64) -> Vector4<f64> {
@@ -109,6 +153,10 @@ impl Element for EulerBernoulliBeam {
 
     fn stiffness_into(&self, k: &mut [f64]) {
         k.copy_from_slice(self.local_stiffness().as_slice());
+    }
+
+    fn mass_into(&self, m: &mut [f64], lumping: MassLumping) {
+        m.copy_from_slice(self.local_mass(lumping).as_slice());
     }
 }
 
@@ -160,6 +208,30 @@ mod tests {
             let u = hermite_deflection(xi, l, [1.0, theta, 1.0 + theta * l, theta]);
             assert!((u - (1.0 + theta * xi * l)).abs() < 1e-14);
         }
+    }
+
+    #[test]
+    fn consistent_mass_matches_przemieniecki_and_carries_the_total_mass() {
+        let (l, mu) = (0.25, 3.0);
+        let b = beam(l, 1.0).try_with_mass_per_length(mu).unwrap();
+        let m = b.local_mass(MassLumping::Consistent);
+        let close = |a: f64, r: f64| (a - r).abs() <= 1e-14 * r.abs();
+        assert!(close(m[(0, 0)], 156.0 * mu * l / 420.0));
+        assert!(close(m[(0, 3)], -13.0 * mu * l * l / 420.0));
+        assert!(close(m[(1, 1)], 4.0 * mu * l.powi(3) / 420.0));
+        assert_eq!(m, m.transpose());
+        // A rigid translation of unit speed carries kinetic energy ½ μL (total mass μL), for both
+        // lumpings; a rigid rotation about the centre carries ½ μL³/12.
+        let t = Vector4::new(1.0, 0.0, 1.0, 0.0);
+        let rot = Vector4::new(-l / 2.0, 1.0, l / 2.0, 1.0);
+        for lumping in [MassLumping::Consistent, MassLumping::Lumped] {
+            let m = b.local_mass(lumping);
+            assert!(close(t.dot(&(m * t)), mu * l), "{lumping:?}");
+        }
+        assert!(close(rot.dot(&(m * rot)), mu * l.powi(3) / 12.0));
+        let eig = m.symmetric_eigen().eigenvalues;
+        assert!(eig.iter().all(|&v| v > 0.0), "consistent mass is positive definite: {eig}");
+        assert!(beam(l, 1.0).try_with_mass_per_length(-1.0).is_err());
     }
 
     #[test]

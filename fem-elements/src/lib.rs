@@ -1,20 +1,27 @@
 //! # fem-elements
 //!
 //! Elements for [`fem_core`]: the planar [`EulerBernoulliBeam`] (Luo et al. 2021, Eq. 2), the
-//! [`RigidBeam`] used for the follicle wall, and the linear [`Spring`] (Eq. 3).
+//! [`RigidBeam`] used for the follicle wall, the linear [`Spring`] (Eq. 3), and for dynamics the
+//! viscous [`Dashpot`] and the [`PointMass`]. The beam carries a consistent or lumped mass matrix.
 //!
-//! Units are SI: m, rad, Pa, m⁴, N/m. Elements know nothing about models; they are built from
+//! Units are SI: m, rad, Pa, m⁴, N/m, kg, N·s/m. Elements know nothing about models; they are built from
 //! numbers and node identifiers.
 
 mod beam;
+mod dashpot;
 mod error;
+mod point_mass;
 mod rigid_beam;
 mod spring;
+mod tapered_beam;
 
-pub use beam::{EulerBernoulliBeam, hermite_deflection, hermite_shape, hermite_stiffness};
+pub use beam::{EulerBernoulliBeam, hermite_deflection, hermite_mass, hermite_shape, hermite_stiffness};
+pub use dashpot::Dashpot;
 pub use error::ElementError;
+pub use point_mass::PointMass;
 pub use rigid_beam::RigidBeam;
 pub use spring::Spring;
+pub use tapered_beam::TaperedBeam;
 
 /// Second moment of area of a solid circular section of `radius` (m): I = π R⁴ / 4, in m⁴.
 pub fn circular_second_moment(radius: f64) -> f64 {

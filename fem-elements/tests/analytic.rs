@@ -176,3 +176,74 @@ fn a_beam_with_a_hinge_mechanism_is_reported() {
     let err = solver.solve(&k, &[0.0, 0.0, 1.0, 0.0], &[0.0]).unwrap_err();
     assert!(matches!(err, CoreError::SingularSystem { ref dofs } if dofs.len() == 3), "{err}");
 }
+
+#[test]
+fn long_beam_on_elastic_foundation_matches_hetenyi() {
+    // Infinite beam on a Winkler foundation of modulus k_f (N/m²) under a point load P:
+    // u(0) = P β / (2 k_f), β = (k_f / 4EI)^¼ (Hetényi, Beams on Elastic Foundation, 1946).
+    // A beam of length 1 m with β = 100 /m is "infinite" (e^(−βL/2) = e^(−50)). The foundation is
+    // lumped into a spring k_f·h at each node: second-order accurate in βh = 0.05, so an error of
+    // order (βh)² ≈ 2.5e-3; 0.5 % bounds it. The scaled stiffness matrix here has eigenvalues down
+    // to ~(βh)⁴/12 ≈ 5e-7, a well-posed but ill-conditioned system that must not be flagged.
+    let (n, ei, beta, p) = (2000usize, 1.0, 100.0_f64, 1.0);
+    let k_f = 4.0 * ei * beta.powi(4);
+    let h = 1.0 / n as f64;
+    let ground = NodeId(n + 1);
+    let mut elements: Vec<Box<dyn Element>> = Vec::new();
+    for i in 0..n {
+        elements.push(Box::new(EulerBernoulliBeam::try_new(NodeId(i), NodeId(i + 1), h, ei, 1.0).unwrap()));
+    }
+    for i in 0..=n {
+        let share = if i == 0 || i == n { 0.5 } else { 1.0 };
+        elements.push(Box::new(Spring::try_new(uy(i), Dof::new(ground, DofKind::Uy), share * k_f * h).unwrap()));
+    }
+    let map = DofMap::from_elements(&elements);
+    let assembler = Assembler::try_new(&map, &elements).unwrap();
+    let k = assembler.assemble(&elements, MatrixKind::Stiffness).unwrap();
+    let mut f = vec![0.0; map.len()];
+    f[map.index(uy(n / 2)).unwrap()] = p;
+    for method in [ConstraintMethod::Elimination, ConstraintMethod::Penalty { beta: 1e20 }] {
+        let mut solver =
+            StaticSolver::try_new(&map, assembler.pattern().clone(), &[Dof::new(ground, DofKind::Uy)], method).unwrap();
+        let sol = solver.solve(&k, &f, &[0.0]).unwrap();
+        let u_mid = sol.displacements[map.index(uy(n / 2)).unwrap()];
+        assert!(rel(u_mid, p * beta / (2.0 * k_f)) < 5e-3, "{method:?}: {u_mid}");
+        // The ground reaction carries the whole load.
+        assert!(rel(sol.reactions[0], -p) < 1e-6, "{method:?}: {}", sol.reactions[0]);
+    }
+}
+
+#[test]
+fn conical_cantilever_tip_deflection_converges_to_the_closed_form() {
+    // Cantilever clamped at x = 0 (radius R0), tip at x = L (radius R1), tip load P. By the unit-load
+    // method δ = ∫ P (L − x)² / (E I(x)) dx with I = π r⁴ / 4 and r = R0 + s x, s = (R1 − R0)/L:
+    //   δ = 4P / (E π s³) · [ R1²/(3 R0³) − R1/R0² + 1/R0 − 1/(3 R1) ].
+    // Rat whisker-like numbers: L = 40 mm, R0 = 75 µm, R1 = 5 µm, E = 3.5 GPa.
+    use fem_elements::TaperedBeam;
+    let (l, r0, r1, e, p): (f64, f64, f64, f64, f64) = (0.04, 75e-6, 5e-6, 3.5e9, 1e-6);
+    let s = (r1 - r0) / l;
+    let exact = 4.0 * p / (e * std::f64::consts::PI * s.powi(3))
+        * (r1 * r1 / (3.0 * r0.powi(3)) - r1 / (r0 * r0) + 1.0 / r0 - 1.0 / (3.0 * r1));
+    let tip = |n: usize| -> f64 {
+        let h = l / n as f64;
+        let radius = |i: usize| r0 + (r1 - r0) * i as f64 / n as f64;
+        let beams: Vec<TaperedBeam> = (0..n)
+            .map(|i| TaperedBeam::try_new(NodeId(i), NodeId(i + 1), h, e, radius(i), radius(i + 1)).unwrap())
+            .collect();
+        let map = DofMap::from_elements(&beams);
+        let assembler = Assembler::try_new(&map, &beams).unwrap();
+        let k = assembler.assemble(&beams, MatrixKind::Stiffness).unwrap();
+        let mut f = vec![0.0; map.len()];
+        f[map.index(uy(n)).unwrap()] = p;
+        let mut solver =
+            StaticSolver::try_new(&map, assembler.pattern().clone(), &[uy(0), rz(0)], ConstraintMethod::Elimination)
+                .unwrap();
+        solver.solve(&k, &f, &[0.0, 0.0]).unwrap().displacements[map.index(uy(n)).unwrap()]
+    };
+    let (coarse, fine) = (rel(tip(10), exact), rel(tip(80), exact));
+    // The Hermite interpolation is not the exact deflection of a taper, so the error falls with
+    // refinement (observed second order); 80 elements for a 15:1 taper must be within 1e-3, and
+    // refining must help by more than an order of magnitude.
+    assert!(fine < 1e-3, "80 elements: relative error {fine}");
+    assert!(fine < coarse / 10.0, "no convergence: {coarse} -> {fine}");
+}

@@ -24,7 +24,10 @@ fn chain(lengths: &[f64], rigidities: &[f64], springs: &[(usize, usize, f64)]) -
     out
 }
 
-fn strategy() -> impl Strategy<Value = (Vec<f64>, Vec<f64>, Vec<(usize, usize, f64)>)> {
+/// Element lengths (m), flexural rigidities (N·m²) and springs (node, node, stiffness N/m).
+type Chain = (Vec<f64>, Vec<f64>, Vec<(usize, usize, f64)>);
+
+fn strategy() -> impl Strategy<Value = Chain> {
     (1usize..8).prop_flat_map(|n| {
         (
             prop::collection::vec(0.05f64..2.0, n),

@@ -1,0 +1,79 @@
+//! A point mass with rotary inertia at one node.
+
+use fem_core::{Dof, DofKind, Element, MassLumping, NodeId};
+
+use crate::error::{ElementError, non_negative};
+
+/// A concentrated mass m (kg) with rotary inertia J (kg·m²) about z at one node:
+///
+/// ```text
+/// M = ⎡ m  0 ⎤      local DOF order [Uy, Rz]
+///     ⎣ 0  J ⎦
+/// ```
+///
+/// The same matrix for both lumpings (it is already diagonal). With J = 0 the element connects
+/// only `[Uy]`, so it can sit on a node that has no rotation DOF (a spring-only node). It has no
+/// stiffness or damping (Clough & Penzien, *Dynamics of Structures*, 1993, §2-1).
+#[derive(Debug, Clone, PartialEq)]
+pub struct PointMass {
+    dofs: [Dof; 2],
+    n_dofs: usize,
+    /// Translational mass m, in kg.
+    pub mass: f64,
+    /// Rotary inertia J about the z axis, in kg·m².
+    pub rotary_inertia: f64,
+}
+
+impl PointMass {
+    /// A point mass `mass` (kg, ≥ 0) with `rotary_inertia` (kg·m², ≥ 0) at `node`.
+    pub fn try_new(node: NodeId, mass: f64, rotary_inertia: f64) -> Result<Self, ElementError> {
+        let mass = non_negative("point mass", "mass (kg)", mass)?;
+        let rotary_inertia = non_negative("point mass", "rotary inertia (kg m^2)", rotary_inertia)?;
+        Ok(Self {
+            dofs: [Dof::new(node, DofKind::Uy), Dof::new(node, DofKind::Rz)],
+            n_dofs: if rotary_inertia > 0.0 { 2 } else { 1 },
+            mass,
+            rotary_inertia,
+        })
+    }
+}
+
+impl Element for PointMass {
+    fn dofs(&self) -> &[Dof] {
+        &self.dofs[..self.n_dofs]
+    }
+
+    fn stiffness_into(&self, k: &mut [f64]) {
+        k.fill(0.0);
+    }
+
+    fn mass_into(&self, m: &mut [f64], _lumping: MassLumping) {
+        m.fill(0.0);
+        m[0] = self.mass;
+        if self.n_dofs == 2 {
+            m[3] = self.rotary_inertia;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use fem_core::MatrixKind;
+
+    #[test]
+    fn mass_matrix_is_diagonal_and_dofs_follow_rotary_inertia() {
+        let p = PointMass::try_new(NodeId(3), 2.0, 0.5).unwrap();
+        assert_eq!(p.dofs().len(), 2);
+        let mut m = [9.0; 4];
+        p.matrix_into(MatrixKind::Mass(MassLumping::Lumped), &mut m);
+        assert_eq!(m, [2.0, 0.0, 0.0, 0.5]);
+        let q = PointMass::try_new(NodeId(3), 2.0, 0.0).unwrap();
+        assert_eq!(q.dofs(), &[Dof::new(NodeId(3), DofKind::Uy)]);
+        let mut m1 = [9.0; 1];
+        q.matrix_into(MatrixKind::Mass(MassLumping::Consistent), &mut m1);
+        assert_eq!(m1, [2.0]);
+        assert!(PointMass::try_new(NodeId(0), -1.0, 0.0).is_err());
+        assert!(PointMass::try_new(NodeId(0), 1.0, f64::NAN).is_err());
+    }
+}
