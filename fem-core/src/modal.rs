@@ -156,7 +156,7 @@ pub fn try_modes(
         }
         let peak = shape.iter().copied().fold(0.0_f64, |a, v| if v.abs() > a.abs() { v } else { a });
         if peak < 0.0 {
-            shape.iter_mut().for_each(|v| *v = -*v);
+            shape.iter_mut().for_each(|v| *v = 0.0 - *v); // 0 − v keeps constrained zeros at +0
         }
         modes.eigenvalues.push(w2);
         modes.frequencies_hz.push(w2.sqrt() / (2.0 * std::f64::consts::PI));

@@ -101,12 +101,6 @@ impl TimeFunction {
         }
     }
 
-    /// The value held after the transient (1 for `Constant` and `RampHold`; the amplitude 1 for
-    /// `Sine`, whose "static" counterpart is its peak): what a static analysis uses.
-    pub fn static_factor(&self) -> f64 {
-        1.0
-    }
-
     /// Checks the parameters; returns a message saying what to fix.
     pub fn validate(&self) -> Result<(), String> {
         match *self {

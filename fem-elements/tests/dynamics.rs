@@ -216,23 +216,27 @@ fn undamped_newmark_conserves_energy_and_hht_dissipates_it() {
                 .unwrap();
         let mut max_drift = 0.0_f64;
         let mut last = e0;
-        let mut max_increase = f64::NEG_INFINITY;
+        let mut max_ratio = f64::NEG_INFINITY;
         let steps = solver
             .run(&exc, &u0, &vec![0.0; s.map.len()], 1e4 * dt, |_, u, v, _| {
                 let e = energy(&s, u, v);
-                max_increase = max_increase.max((e - last) / e0);
+                max_ratio = max_ratio.max(e / e0);
                 last = e;
                 max_drift = max_drift.max((last / e0 - 1.0).abs());
             })
             .unwrap();
         assert_eq!(steps, 10_000);
-        eprintln!("{integrator:?}: max |E/E0 − 1| = {max_drift:.3e}, final E/E0 = {:.6}", last / e0);
+        eprintln!(
+            "{integrator:?}: max |E/E0 − 1| = {max_drift:.3e}, max E/E0 = {max_ratio:.8}, final E/E0 = {:.6}",
+            last / e0
+        );
         if conserves {
             assert!(max_drift < 1e-9, "energy drift {max_drift:.3e}");
         } else {
-            // HHT-α dissipates: the energy never grows (beyond rounding, 1e-12 of E0) and has
-            // measurably dropped (mostly mode 1 at ωΔt = 2π/200 is damped slowly: ~1 % here).
-            assert!(max_increase < 1e-12, "HHT energy grew by {max_increase:.3e} E0 in one step");
+            // HHT-α dissipates a modified energy; the plain ½vᵀMv + ½uᵀKu may wiggle by O(αΔt)
+            // from step to step but never rises above E0 (stability), and it has measurably
+            // dropped (mostly mode 1 at ωΔt = 2π/200 is damped slowly: ~1 % here).
+            assert!(max_ratio <= 1.0 + 1e-12, "HHT energy rose to {max_ratio} E0");
             assert!(last < (1.0 - 1e-3) * e0, "HHT must dissipate: E/E0 = {}", last / e0);
         }
     }

@@ -22,14 +22,18 @@
 //! ```
 
 pub mod cli;
+pub mod compose;
+pub mod dynamics;
 pub mod error;
 pub mod expr;
+pub mod heatmap;
 pub mod model;
 pub mod output;
 pub mod params;
 pub mod plot;
 pub mod profile;
 pub mod spec;
+pub mod study;
 
 pub use error::ModelError;
-pub use model::{AnyElement, BcMethod, Instance, Model, ModelSolver, Solution};
+pub use model::{AnyElement, BcMethod, DynamicData, Instance, Model, ModelSolver, Solution};

@@ -10,14 +10,16 @@ use std::path::Path;
 
 use fem_core::{
     Assembler, ConstraintMethod, CoreError, Dof, DofKind, DofMap, Element, MassLumping, MatrixKind, NodeId,
-    StaticSolution, StaticSolver,
+    StaticSolution, StaticSolver, TimeFunction,
 };
-use fem_elements::{ElementError, EulerBernoulliBeam, RigidBeam, Spring, circular_second_moment};
+use fem_elements::{
+    Dashpot, ElementError, EulerBernoulliBeam, PointMass, RigidBeam, Spring, TaperedBeam, circular_second_moment,
+};
 
 use crate::error::ModelError;
 use crate::expr::Expr;
 use crate::params::{Parameters, compile_value};
-use crate::spec::{ConstraintSpec, ElementSpec, LoadSpec, ModelSpec, SCHEMA_VERSION, SectionSpec, ValueSpec};
+use crate::spec::{ConstraintSpec, ElementSpec, LoadSpec, ModelSpec, SCHEMA_VERSION, SectionSpec, TimeSpec, ValueSpec};
 
 /// How Dirichlet constraints are imposed.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum, serde::Serialize)]
@@ -37,8 +39,14 @@ pub enum AnyElement {
     Beam(EulerBernoulliBeam),
     /// Stiff beam for a rigid body.
     Rigid(RigidBeam),
+    /// Conical (tapered) beam.
+    Tapered(TaperedBeam),
     /// Linear spring.
     Spring(Spring),
+    /// Viscous dashpot (damping only).
+    Dashpot(Dashpot),
+    /// Point mass (mass only).
+    PointMass(PointMass),
 }
 
 impl Element for AnyElement {
@@ -46,28 +54,40 @@ impl Element for AnyElement {
         match self {
             AnyElement::Beam(e) => e.dofs(),
             AnyElement::Rigid(e) => e.dofs(),
+            AnyElement::Tapered(e) => e.dofs(),
             AnyElement::Spring(e) => e.dofs(),
+            AnyElement::Dashpot(e) => e.dofs(),
+            AnyElement::PointMass(e) => e.dofs(),
         }
     }
     fn stiffness_into(&self, k: &mut [f64]) {
         match self {
             AnyElement::Beam(e) => e.stiffness_into(k),
             AnyElement::Rigid(e) => e.stiffness_into(k),
+            AnyElement::Tapered(e) => e.stiffness_into(k),
             AnyElement::Spring(e) => e.stiffness_into(k),
+            AnyElement::Dashpot(e) => e.stiffness_into(k),
+            AnyElement::PointMass(e) => e.stiffness_into(k),
         }
     }
     fn mass_into(&self, m: &mut [f64], lumping: MassLumping) {
         match self {
             AnyElement::Beam(e) => e.mass_into(m, lumping),
             AnyElement::Rigid(e) => e.mass_into(m, lumping),
+            AnyElement::Tapered(e) => e.mass_into(m, lumping),
             AnyElement::Spring(e) => e.mass_into(m, lumping),
+            AnyElement::Dashpot(e) => e.mass_into(m, lumping),
+            AnyElement::PointMass(e) => e.mass_into(m, lumping),
         }
     }
     fn damping_into(&self, c: &mut [f64]) {
         match self {
             AnyElement::Beam(e) => e.damping_into(c),
             AnyElement::Rigid(e) => e.damping_into(c),
+            AnyElement::Tapered(e) => e.damping_into(c),
             AnyElement::Spring(e) => e.damping_into(c),
+            AnyElement::Dashpot(e) => e.damping_into(c),
+            AnyElement::PointMass(e) => e.damping_into(c),
         }
     }
 }
@@ -75,14 +95,26 @@ impl Element for AnyElement {
 #[derive(Debug, Clone, PartialEq)]
 enum SectionDef {
     Circular(Expr),
-    General(Expr),
+    General(Expr, Option<Expr>),
+}
+
+/// A time history as declared, its parameters still expressions.
+#[derive(Debug, Clone, PartialEq, Default)]
+enum TimeDef {
+    #[default]
+    Constant,
+    RampHold(Expr),
+    Sine(Expr, Option<Expr>),
 }
 
 #[derive(Debug, Clone, PartialEq)]
 enum ElementKindDef {
-    Beam { a: NodeId, b: NodeId, e: Expr, section: SectionDef },
+    Beam { a: NodeId, b: NodeId, e: Expr, section: SectionDef, density: Option<Expr> },
     Rigid { a: NodeId, b: NodeId, e: Expr, section: SectionDef, factor: Expr },
+    Tapered { a: NodeId, b: NodeId, e: Expr, ra: Expr, rb: Expr, density: Option<Expr> },
     Spring { a: Dof, b: Dof, k: Expr },
+    Dashpot { a: Dof, b: Dof, c: Expr },
+    PointMass { node: NodeId, m: Expr, j: Option<Expr> },
 }
 
 /// An element as declared: name, topology and value expressions.
@@ -106,17 +138,41 @@ pub struct ConstraintDef {
     /// The constrained DOF.
     pub dof: Dof,
     value: Expr,
+    time: TimeDef,
 }
 
 /// The follicle post-processing description, resolved.
 #[derive(Debug, Clone, PartialEq)]
 pub struct FollicleDef {
+    /// Name in reports ("" for the model's main `follicle`).
+    pub name: String,
     /// Whisker nodes from base to entrance.
     pub whisker: Vec<NodeId>,
     /// Wall nodes from base to apex.
     pub wall: Vec<NodeId>,
     rs: Expr,
     landmarks: Vec<(String, Expr)>,
+}
+
+/// Dynamic-analysis settings, resolved.
+#[derive(Debug, Clone, PartialEq, Default)]
+struct DynamicsDef {
+    lumping: MassLumping,
+    rayleigh_mass: Option<Expr>,
+    rayleigh_stiffness: Option<Expr>,
+}
+
+/// The time-dependent data of a model at one parameter point, for transient analyses (SI).
+#[derive(Debug, Clone, PartialEq)]
+pub struct DynamicData {
+    /// Mass lumping of the beams.
+    pub lumping: MassLumping,
+    /// Rayleigh coefficients (α in 1/s, β in s): C += α M + β K.
+    pub rayleigh: (f64, f64),
+    /// Time history of each constraint, in file order (amplitude: [`Instance::prescribed`]).
+    pub prescribed: Vec<TimeFunction>,
+    /// Nodal forces (equation index, amplitude in N or N·m, time history), in file order.
+    pub forces: Vec<(usize, f64, TimeFunction)>,
 }
 
 /// A validated model.
@@ -132,9 +188,10 @@ pub struct Model {
     node_x: Vec<Expr>,
     elements: Vec<ElementDef>,
     constraints: Vec<ConstraintDef>,
-    loads: Vec<(Dof, Expr)>,
+    loads: Vec<(Dof, Expr, TimeDef)>,
     penalty: Option<Expr>,
-    follicle: Option<FollicleDef>,
+    follicles: Vec<FollicleDef>,
+    dynamics: DynamicsDef,
     map: DofMap,
     assembler: Assembler,
 }
@@ -186,14 +243,18 @@ pub fn read_file(path: &Path) -> Result<String, ModelError> {
 
 impl Model {
     /// Loads and validates a model file.
+    /// Loads and validates a model file, resolving `extends` and `generators` (relative paths
+    /// are taken from the file's folder).
     pub fn from_file(path: impl AsRef<Path>) -> Result<Self, ModelError> {
         let path = path.as_ref();
-        Self::from_ron(&read_file(path)?, &path.display().to_string())
+        Self::from_spec(crate::compose::load_spec(path)?, &path.display().to_string())
     }
 
-    /// Loads and validates model text; `path` labels error messages.
+    /// Loads and validates model text; `path` labels error messages and is the base for the
+    /// relative paths of `extends` and `Include`.
     pub fn from_ron(text: &str, path: &str) -> Result<Self, ModelError> {
-        Self::from_spec(parse_ron(text, path)?, path)
+        let spec = crate::compose::resolve_spec(parse_ron(text, path)?, Path::new(path))?;
+        Self::from_spec(spec, path)
     }
 
     /// Validates a parsed specification.
@@ -215,6 +276,17 @@ impl Model {
         let known = || params.names();
         let value =
             |v: &ValueSpec, location: String| compile_value(v, &lookup, &known).map_err(|m| invalid(location, m));
+
+        let time = |t: &TimeSpec, location: String| -> Result<TimeDef, ModelError> {
+            Ok(match t {
+                TimeSpec::Constant => TimeDef::Constant,
+                TimeSpec::RampHold { ramp } => TimeDef::RampHold(value(ramp, format!("{location} ramp"))?),
+                TimeSpec::Sine { frequency, phase } => TimeDef::Sine(
+                    value(frequency, format!("{location} frequency"))?,
+                    phase.as_ref().map(|p| value(p, format!("{location} phase"))).transpose()?,
+                ),
+            })
+        };
 
         let mut node_index: HashMap<String, NodeId> = HashMap::new();
         let mut node_names = Vec::new();
@@ -254,18 +326,31 @@ impl Model {
                     SectionSpec::Circular { radius } => {
                         SectionDef::Circular(value(radius, format!("{loc} field radius"))?)
                     }
-                    SectionSpec::General { second_moment_of_area } => {
-                        SectionDef::General(value(second_moment_of_area, format!("{loc} field second_moment_of_area"))?)
-                    }
+                    SectionSpec::General { second_moment_of_area, area } => SectionDef::General(
+                        value(second_moment_of_area, format!("{loc} field second_moment_of_area"))?,
+                        area.as_ref().map(|a| value(a, format!("{loc} field area"))).transpose()?,
+                    ),
                 })
             };
             let kind = match e {
-                ElementSpec::Beam { from, to, youngs_modulus, section: s, .. } => ElementKindDef::Beam {
-                    a: node(from, &format!("{loc} field from"))?,
-                    b: node(to, &format!("{loc} field to"))?,
-                    e: value(youngs_modulus, format!("{loc} field youngs_modulus"))?,
-                    section: section(s)?,
-                },
+                ElementSpec::Beam { from, to, youngs_modulus, section: s, density, .. } => {
+                    let section = section(s)?;
+                    if density.is_some() && matches!(section, SectionDef::General(_, None)) {
+                        return Err(invalid(
+                            format!("{loc} field density"),
+                            "a beam with a density needs its cross-section area: use `Circular(radius: ...)` or \
+                             add `area: ...` (m^2) to the `General` section"
+                                .into(),
+                        ));
+                    }
+                    ElementKindDef::Beam {
+                        a: node(from, &format!("{loc} field from"))?,
+                        b: node(to, &format!("{loc} field to"))?,
+                        e: value(youngs_modulus, format!("{loc} field youngs_modulus"))?,
+                        section,
+                        density: density.as_ref().map(|d| value(d, format!("{loc} field density"))).transpose()?,
+                    }
+                }
                 ElementSpec::RigidBeam { from, to, youngs_modulus, section: s, rigid_factor, .. } => {
                     ElementKindDef::Rigid {
                         a: node(from, &format!("{loc} field from"))?,
@@ -275,10 +360,30 @@ impl Model {
                         factor: value(rigid_factor, format!("{loc} field rigid_factor"))?,
                     }
                 }
+                ElementSpec::TaperedBeam { from, to, youngs_modulus, radius_from, radius_to, density, .. } => {
+                    ElementKindDef::Tapered {
+                        a: node(from, &format!("{loc} field from"))?,
+                        b: node(to, &format!("{loc} field to"))?,
+                        e: value(youngs_modulus, format!("{loc} field youngs_modulus"))?,
+                        ra: value(radius_from, format!("{loc} field radius_from"))?,
+                        rb: value(radius_to, format!("{loc} field radius_to"))?,
+                        density: density.as_ref().map(|d| value(d, format!("{loc} field density"))).transpose()?,
+                    }
+                }
                 ElementSpec::Spring { from, to, stiffness, dof, .. } => ElementKindDef::Spring {
                     a: Dof::new(node(from, &format!("{loc} field from"))?, *dof),
                     b: Dof::new(node(to, &format!("{loc} field to"))?, *dof),
                     k: value(stiffness, format!("{loc} field stiffness"))?,
+                },
+                ElementSpec::Dashpot { from, to, damping, dof, .. } => ElementKindDef::Dashpot {
+                    a: Dof::new(node(from, &format!("{loc} field from"))?, *dof),
+                    b: Dof::new(node(to, &format!("{loc} field to"))?, *dof),
+                    c: value(damping, format!("{loc} field damping"))?,
+                },
+                ElementSpec::PointMass { node: n, mass, rotary_inertia, .. } => ElementKindDef::PointMass {
+                    node: node(n, &format!("{loc} field node"))?,
+                    m: value(mass, format!("{loc} field mass"))?,
+                    j: rotary_inertia.as_ref().map(|j| value(j, format!("{loc} field rotary_inertia"))).transpose()?,
                 },
             };
             elements.push(ElementDef { name, kind });
@@ -290,21 +395,26 @@ impl Model {
         let mut constraints = Vec::new();
         for (i, c) in spec.constraints.iter().enumerate() {
             let loc = format!("constraint #{}", i + 1);
-            let (n, kind, v) = match c {
-                ConstraintSpec::Fix { node: n, dof } => (n, *dof, Expr::Number(0.0)),
-                ConstraintSpec::Prescribe { node: n, dof, value: v } => {
-                    (n, *dof, value(v, format!("{loc} field value"))?)
+            let (n, kind, v, t) = match c {
+                ConstraintSpec::Fix { node: n, dof } => (n, *dof, Expr::Number(0.0), TimeDef::Constant),
+                ConstraintSpec::Prescribe { node: n, dof, value: v, time: t } => {
+                    (n, *dof, value(v, format!("{loc} field value"))?, time(t, format!("{loc} field time"))?)
                 }
             };
-            constraints.push(ConstraintDef { dof: Dof::new(node(n, &format!("{loc} field node"))?, kind), value: v });
+            constraints.push(ConstraintDef {
+                dof: Dof::new(node(n, &format!("{loc} field node"))?, kind),
+                value: v,
+                time: t,
+            });
         }
         let mut loads = Vec::new();
         for (i, l) in spec.loads.iter().enumerate() {
             let loc = format!("load #{}", i + 1);
-            let LoadSpec::Force { node: n, dof, value: v } = l;
+            let LoadSpec::Force { node: n, dof, value: v, time: t } = l;
             loads.push((
                 Dof::new(node(n, &format!("{loc} field node"))?, *dof),
                 value(v, format!("{loc} field value"))?,
+                time(t, format!("{loc} field time"))?,
             ));
         }
         let penalty = match &spec.penalty {
@@ -313,29 +423,52 @@ impl Model {
                 .index("E")
                 .map(|e| Expr::Binary(crate::expr::Op::Mul, Box::new(Expr::Number(1e7)), Box::new(Expr::Index(e)))),
         };
-        let follicle = match &spec.follicle {
-            None => None,
-            Some(f) => {
-                let chain = |names: &[String], what: &str| -> Result<Vec<NodeId>, ModelError> {
-                    if names.len() < 2 {
-                        return Err(invalid(
-                            format!("follicle field {what}"),
-                            "list at least two nodes, base first".into(),
-                        ));
-                    }
-                    names.iter().map(|n| node(n, &format!("follicle field {what}"))).collect()
-                };
-                Some(FollicleDef {
-                    whisker: chain(&f.whisker, "whisker")?,
-                    wall: chain(&f.wall, "wall")?,
-                    rs: value(&f.rs, "follicle field rs".into())?,
-                    landmarks: f
-                        .landmarks
-                        .iter()
-                        .map(|(name, v)| Ok((name.clone(), value(v, format!("follicle landmark \"{name}\""))?)))
-                        .collect::<Result<_, ModelError>>()?,
-                })
+        let resolve_follicle = |f: &crate::spec::FollicleSpec, at: &str| -> Result<FollicleDef, ModelError> {
+            let chain = |names: &[String], what: &str| -> Result<Vec<NodeId>, ModelError> {
+                if names.len() < 2 {
+                    return Err(invalid(format!("{at} field {what}"), "list at least two nodes, base first".into()));
+                }
+                names.iter().map(|n| node(n, &format!("{at} field {what}"))).collect()
+            };
+            Ok(FollicleDef {
+                name: f.name.clone().unwrap_or_default(),
+                whisker: chain(&f.whisker, "whisker")?,
+                wall: chain(&f.wall, "wall")?,
+                rs: value(&f.rs, format!("{at} field rs"))?,
+                landmarks: f
+                    .landmarks
+                    .iter()
+                    .map(|(name, v)| Ok((name.clone(), value(v, format!("{at} landmark \"{name}\""))?)))
+                    .collect::<Result<_, ModelError>>()?,
+            })
+        };
+        let mut follicles = Vec::new();
+        if let Some(f) = &spec.follicle {
+            follicles.push(resolve_follicle(f, "follicle")?);
+        }
+        for (i, f) in spec.follicles.iter().enumerate() {
+            let at = format!("follicles #{}", i + 1);
+            if f.name.as_deref().is_none_or(str::is_empty) {
+                return Err(invalid(at, "give each entry of `follicles` a `name`".into()));
             }
+            follicles.push(resolve_follicle(f, &at)?);
+        }
+
+        let dynamics = match &spec.dynamics {
+            None => DynamicsDef::default(),
+            Some(d) => DynamicsDef {
+                lumping: d.mass_lumping,
+                rayleigh_mass: d
+                    .rayleigh_mass
+                    .as_ref()
+                    .map(|v| value(v, "dynamics field rayleigh_mass".into()))
+                    .transpose()?,
+                rayleigh_stiffness: d
+                    .rayleigh_stiffness
+                    .as_ref()
+                    .map(|v| value(v, "dynamics field rayleigh_stiffness".into()))
+                    .transpose()?,
+            },
         };
 
         // Topology: build the elements once at the base values to learn their DOFs. The empty
@@ -352,7 +485,8 @@ impl Model {
             constraints,
             loads,
             penalty,
-            follicle,
+            follicles,
+            dynamics,
             assembler: Assembler::try_new::<AnyElement>(&empty, &[])
                 .map_err(|e| invalid("model".into(), e.to_string()))?,
             map: empty,
@@ -381,7 +515,7 @@ impl Model {
                 ));
             }
         }
-        for (i, (d, _)) in model.loads.iter().enumerate() {
+        for (i, (d, _, _)) in model.loads.iter().enumerate() {
             if map.index(*d).is_none() {
                 return Err(invalid(
                     format!("load #{}", i + 1),
@@ -396,6 +530,7 @@ impl Model {
         model.map = map;
         model.assembler = assembler;
         model.instance(&base)?;
+        model.dynamic_data(&base)?;
         Ok(model)
     }
 
@@ -426,7 +561,12 @@ impl Model {
 
     /// The follicle description, if the model has one.
     pub fn follicle(&self) -> Option<&FollicleDef> {
-        self.follicle.as_ref()
+        self.follicles.first()
+    }
+
+    /// Every follicle to post-process: the main `follicle` first, then `follicles`.
+    pub fn follicles(&self) -> &[FollicleDef] {
+        &self.follicles
     }
 
     /// The global DOF numbering.
@@ -509,8 +649,25 @@ impl Model {
                         }
                         Ok(circular_second_moment(r))
                     }
-                    SectionDef::General(i) => field(i, "second_moment_of_area"),
+                    SectionDef::General(i, _) => field(i, "second_moment_of_area"),
                 }
+            };
+            let area = |s: &SectionDef| -> Result<f64, ModelError> {
+                match s {
+                    SectionDef::Circular(r) => Ok(std::f64::consts::PI * field(r, "radius")?.powi(2)),
+                    SectionDef::General(_, Some(a)) => field(a, "area"),
+                    SectionDef::General(_, None) => Ok(0.0),
+                }
+            };
+            let non_negative = |expr: &Expr, f: &str, unit: &str| -> Result<f64, ModelError> {
+                let v = field(expr, f)?;
+                if v < 0.0 {
+                    return Err(self.invalid(
+                        format!("{} field {f}", loc()),
+                        format!("{f} = {v} {unit} is invalid; it must be >= 0"),
+                    ));
+                }
+                Ok(v)
             };
             let length = |a: NodeId, b: NodeId| -> Result<f64, ModelError> {
                 let l = xs[b.0] - xs[a.0];
@@ -532,16 +689,30 @@ impl Model {
                 }
             };
             out.push(match &def.kind {
-                ElementKindDef::Beam { a, b, e, section } => AnyElement::Beam(
-                    EulerBernoulliBeam::try_new(
+                ElementKindDef::Beam { a, b, e, section, density } => {
+                    let beam = EulerBernoulliBeam::try_new(
                         *a,
                         *b,
                         length(*a, *b)?,
                         field(e, "youngs_modulus")?,
                         second_moment(section)?,
                     )
-                    .map_err(element_err)?,
-                ),
+                    .map_err(element_err)?;
+                    let mu = match density {
+                        None => 0.0,
+                        Some(rho) => {
+                            let a = area(section)?;
+                            if a < 0.0 {
+                                return Err(self.invalid(
+                                    format!("{} field area", loc()),
+                                    format!("area = {a} m^2 is invalid; it must be >= 0"),
+                                ));
+                            }
+                            non_negative(rho, "density", "kg/m^3")? * a
+                        }
+                    };
+                    AnyElement::Beam(beam.try_with_mass_per_length(mu).map_err(element_err)?)
+                }
                 ElementKindDef::Rigid { a, b, e, section, factor } => {
                     let reference = field(e, "youngs_modulus")? * second_moment(section)?;
                     AnyElement::Rigid(
@@ -549,8 +720,36 @@ impl Model {
                             .map_err(element_err)?,
                     )
                 }
+                ElementKindDef::Tapered { a, b, e, ra, rb, density } => {
+                    let beam = TaperedBeam::try_new(
+                        *a,
+                        *b,
+                        length(*a, *b)?,
+                        field(e, "youngs_modulus")?,
+                        field(ra, "radius_from")?,
+                        field(rb, "radius_to")?,
+                    )
+                    .map_err(element_err)?;
+                    let rho = match density {
+                        Some(rho) => non_negative(rho, "density", "kg/m^3")?,
+                        None => 0.0,
+                    };
+                    AnyElement::Tapered(beam.try_with_density(rho).map_err(element_err)?)
+                }
                 ElementKindDef::Spring { a, b, k } => {
                     AnyElement::Spring(Spring::try_new(*a, *b, field(k, "stiffness")?).map_err(element_err)?)
+                }
+                ElementKindDef::Dashpot { a, b, c } => AnyElement::Dashpot(
+                    Dashpot::try_new(*a, *b, non_negative(c, "damping", "N s/m")?).map_err(element_err)?,
+                ),
+                ElementKindDef::PointMass { node, m, j } => {
+                    let j = match j {
+                        Some(j) => non_negative(j, "rotary_inertia", "kg m^2")?,
+                        None => 0.0,
+                    };
+                    AnyElement::PointMass(
+                        PointMass::try_new(*node, non_negative(m, "mass", "kg")?, j).map_err(element_err)?,
+                    )
                 }
             });
         }
@@ -576,7 +775,7 @@ impl Model {
             .map(|(i, c)| self.eval_field(&c.value, values, || format!("constraint #{} field value", i + 1)))
             .collect::<Result<Vec<_>, _>>()?;
         let mut loads = vec![0.0; self.map.len()];
-        for (i, (dof, expr)) in self.loads.iter().enumerate() {
+        for (i, (dof, expr, _)) in self.loads.iter().enumerate() {
             let v = self.eval_field(expr, values, || format!("load #{} field value", i + 1))?;
             if let Some(j) = self.map.index(*dof) {
                 loads[j] += v;
@@ -595,9 +794,75 @@ impl Model {
         Ok(Instance { parameters: values.to_vec(), node_x, elements, prescribed, loads, penalty })
     }
 
+    fn time_function(&self, t: &TimeDef, values: &[f64], location: &str) -> Result<TimeFunction, ModelError> {
+        let f = match t {
+            TimeDef::Constant => TimeFunction::Constant,
+            TimeDef::RampHold(r) => {
+                TimeFunction::RampHold { ramp: self.eval_field(r, values, || format!("{location} ramp"))? }
+            }
+            TimeDef::Sine(f, p) => TimeFunction::Sine {
+                frequency: self.eval_field(f, values, || format!("{location} frequency"))?,
+                phase: match p {
+                    Some(p) => self.eval_field(p, values, || format!("{location} phase"))?,
+                    None => 0.0,
+                },
+            },
+        };
+        f.validate().map_err(|m| self.invalid(location.to_string(), format!("{m}; change the value")))?;
+        Ok(f)
+    }
+
+    /// The mass lumping declared in the model's `dynamics` section (consistent by default).
+    pub fn mass_lumping(&self) -> MassLumping {
+        self.dynamics.lumping
+    }
+
+    /// The time histories, forces and Rayleigh coefficients at parameter `values`.
+    pub fn dynamic_data(&self, values: &[f64]) -> Result<DynamicData, ModelError> {
+        let prescribed = self
+            .constraints
+            .iter()
+            .enumerate()
+            .map(|(i, c)| self.time_function(&c.time, values, &format!("constraint #{} field time", i + 1)))
+            .collect::<Result<Vec<_>, _>>()?;
+        let mut forces = Vec::with_capacity(self.loads.len());
+        for (i, (dof, expr, t)) in self.loads.iter().enumerate() {
+            let amplitude = self.eval_field(expr, values, || format!("load #{} field value", i + 1))?;
+            let time = self.time_function(t, values, &format!("load #{} field time", i + 1))?;
+            if let Some(j) = self.map.index(*dof) {
+                forces.push((j, amplitude, time));
+            }
+        }
+        let coefficient = |e: &Option<Expr>, what: &str, unit: &str| -> Result<f64, ModelError> {
+            let Some(e) = e else { return Ok(0.0) };
+            let v = self.eval_field(e, values, || format!("dynamics field {what}"))?;
+            if v < 0.0 {
+                return Err(self.invalid(
+                    format!("dynamics field {what}"),
+                    format!("{what} = {v} {unit} is invalid; Rayleigh coefficients must be >= 0"),
+                ));
+            }
+            Ok(v)
+        };
+        Ok(DynamicData {
+            lumping: self.dynamics.lumping,
+            rayleigh: (
+                coefficient(&self.dynamics.rayleigh_mass, "rayleigh_mass", "1/s")?,
+                coefficient(&self.dynamics.rayleigh_stiffness, "rayleigh_stiffness", "s")?,
+            ),
+            prescribed,
+            forces,
+        })
+    }
+
     /// Evaluates the follicle's RS depth and landmarks at `values`, in m.
     pub fn follicle_depths(&self, values: &[f64]) -> Option<(f64, Vec<(String, f64)>)> {
-        let f = self.follicle.as_ref()?;
+        self.follicle_depths_of(0, values)
+    }
+
+    /// As [`Model::follicle_depths`] for follicle `index` of [`Model::follicles`].
+    pub fn follicle_depths_of(&self, index: usize, values: &[f64]) -> Option<(f64, Vec<(String, f64)>)> {
+        let f = self.follicles.get(index)?;
         Some((f.rs.eval(values), f.landmarks.iter().map(|(n, e)| (n.clone(), e.eval(values))).collect()))
     }
 

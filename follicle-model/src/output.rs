@@ -96,6 +96,9 @@ pub struct SolveReport {
     /// Follicle post-processing (flattened: x_rs, shape, sign_changes, landmarks, profile).
     #[serde(flatten, skip_serializing_if = "Option::is_none")]
     pub follicle: Option<FollicleResult>,
+    /// The model's further follicles (`follicles` in the file), each with its name.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub follicles: Vec<FollicleResult>,
 }
 
 impl SolveReport {
@@ -130,6 +133,7 @@ impl SolveReport {
             reactions: reactions(model, solution),
             r_rs: follicle.as_ref().map(|f| f.r_rs),
             follicle,
+            follicles: Vec::new(),
         }
     }
 }

@@ -122,11 +122,18 @@ impl LineFigure {
             }
             // Alternate label heights so that close markers do not overlap.
             let y_text = y1 - (y1 - y0) * (0.02 + 0.06 * (i % 2) as f64);
-            chart.draw_series(std::iter::once(Text::new(
-                label.clone(),
-                (*x + (x1 - x0) * 0.006, y_text),
-                (FONT, 15).into_font().color(&RGBColor(80, 80, 80)),
-            )))?;
+            // Labels near the right edge go to the left of their line, so they are not clipped.
+            let right_edge = *x > x0 + 0.85 * (x1 - x0);
+            let (dx, anchor) = if right_edge {
+                (-0.006, plotters::style::text_anchor::HPos::Right)
+            } else {
+                (0.006, plotters::style::text_anchor::HPos::Left)
+            };
+            let style = (FONT, 15)
+                .into_font()
+                .color(&RGBColor(80, 80, 80))
+                .pos(plotters::style::text_anchor::Pos::new(anchor, plotters::style::text_anchor::VPos::Top));
+            chart.draw_series(std::iter::once(Text::new(label.clone(), (*x + (x1 - x0) * dx, y_text), style)))?;
         }
         for s in &self.series {
             let color = s.color;

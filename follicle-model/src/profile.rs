@@ -147,6 +147,8 @@ pub struct Reaction {
 /// Everything reported about a solved follicle model.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct FollicleResult {
+    /// The follicle's name ("" for the model's main follicle).
+    pub name: String,
     /// Depth of the ring sinus, in m.
     pub x_rs: f64,
     /// r at the ring sinus, in m (positive: opposite to the deflection direction).
@@ -233,7 +235,12 @@ pub fn reactions(model: &Model, solution: &Solution) -> Vec<Reaction> {
 impl FollicleResult {
     /// Post-processes a solution of a model that has a `follicle` section.
     pub fn try_new(model: &Model, solution: &Solution) -> Result<Self, ModelError> {
-        let def = model.follicle().ok_or_else(|| ModelError::Invalid {
+        Self::try_new_for(model, solution, 0)
+    }
+
+    /// Post-processes follicle `index` of [`Model::follicles`].
+    pub fn try_new_for(model: &Model, solution: &Solution, index: usize) -> Result<Self, ModelError> {
+        let def = model.follicles().get(index).ok_or_else(|| ModelError::Invalid {
             path: model.path().into(),
             location: "follicle".into(),
             message:
@@ -250,7 +257,8 @@ impl FollicleResult {
                 message: format!("the wall must span the whisker chain [{x0} m, {x1} m]"),
             });
         }
-        let (x_rs, landmarks) = model.follicle_depths(&solution.instance.parameters).expect("follicle present");
+        let (x_rs, landmarks) =
+            model.follicle_depths_of(index, &solution.instance.parameters).expect("follicle present");
         let mut profile = Profile { x: Vec::new(), u: Vec::new(), f: Vec::new(), r: Vec::new() };
         for k in 0..PROFILE_POINTS {
             let x = x0 + (x1 - x0) * k as f64 / (PROFILE_POINTS - 1) as f64;
@@ -274,7 +282,15 @@ impl FollicleResult {
             profile.x.iter().zip(&profile.r).filter(|(x, _)| **x < window_end).map(|(_, r)| *r),
             1e-9 * peak,
         );
-        Ok(Self { x_rs, r_rs, shape: Shape::from_sign_changes(n), sign_changes: n, landmarks, profile })
+        Ok(Self {
+            name: def.name.clone(),
+            x_rs,
+            r_rs,
+            shape: Shape::from_sign_changes(n),
+            sign_changes: n,
+            landmarks,
+            profile,
+        })
     }
 }
 

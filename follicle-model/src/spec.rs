@@ -5,7 +5,7 @@
 //! (the only non-SI parameter in the shipped models is an angle in degrees, converted where it is
 //! used with `* pi / 180`).
 
-use fem_core::DofKind;
+use fem_core::{DofKind, MassLumping};
 use serde::{Deserialize, Serialize};
 
 /// The current model-file schema version.
@@ -42,16 +42,30 @@ pub struct ModelSpec {
     /// Free text: what the model is and where it comes from.
     #[serde(default)]
     pub description: String,
+    /// Another model file (relative to this one) that this one starts from; see
+    /// [`crate::compose`]. Entries below with an inherited name replace the inherited ones.
+    #[serde(default)]
+    pub extends: Option<String>,
+    /// Names of inherited parameters, nodes or elements to delete (needs `extends`).
+    #[serde(default)]
+    pub remove: Vec<String>,
     /// Named parameters, referred to by name from everything below.
+    #[serde(default)]
     pub parameters: Vec<ParameterSpec>,
     /// Nodes, each with a position along the x axis.
+    #[serde(default)]
     pub nodes: Vec<NodeSpec>,
     /// Optional explicit global DOF order; by default DOFs are numbered node by node in the order
     /// of `nodes`, and within a node in the order Ux, Uy, Rz.
     #[serde(default)]
     pub dof_order: Option<Vec<(String, DofKind)>>,
     /// The elements.
+    #[serde(default)]
     pub elements: Vec<ElementSpec>,
+    /// Generators of nodes and elements (beam chains, springs along a chain, included models),
+    /// expanded in order after `extends`; see [`crate::compose`].
+    #[serde(default)]
+    pub generators: Vec<crate::compose::GeneratorSpec>,
     /// Dirichlet constraints (fixed or prescribed DOFs).
     #[serde(default)]
     pub constraints: Vec<ConstraintSpec>,
@@ -66,6 +80,52 @@ pub struct ModelSpec {
     /// anatomical landmarks are.
     #[serde(default)]
     pub follicle: Option<FollicleSpec>,
+    /// More follicles to post-process (e.g. the neighbours in a whisker row), each with a `name`.
+    #[serde(default)]
+    pub follicles: Vec<FollicleSpec>,
+    /// Settings of dynamic analyses (mass lumping, Rayleigh damping). Optional: without it the
+    /// mass matrix is consistent and there is no Rayleigh damping.
+    #[serde(default)]
+    pub dynamics: Option<DynamicsSpec>,
+}
+
+/// Model-level settings of modal and transient analyses.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, rename = "Dynamics")]
+pub struct DynamicsSpec {
+    /// Consistent (default) or lumped beam mass matrices.
+    #[serde(default)]
+    pub mass_lumping: MassLumping,
+    /// Rayleigh damping C += α M: the mass coefficient α, in 1/s (default 0).
+    #[serde(default)]
+    pub rayleigh_mass: Option<ValueSpec>,
+    /// Rayleigh damping C += β K: the stiffness coefficient β, in s (default 0).
+    #[serde(default)]
+    pub rayleigh_stiffness: Option<ValueSpec>,
+}
+
+/// The time history h(t) that multiplies a prescribed value or a load in a transient analysis.
+/// A static analysis (`follicle solve`) uses the value itself: the held value of a ramp, the
+/// amplitude of a sine.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+pub enum TimeSpec {
+    /// h = 1 from t = 0 on (default).
+    #[default]
+    Constant,
+    /// Half-cosine ramp from 0 to 1 over `ramp` seconds, then hold.
+    RampHold {
+        /// Ramp duration, in s.
+        ramp: ValueSpec,
+    },
+    /// h = sin(2π f t + phase).
+    Sine {
+        /// Frequency f, in Hz.
+        frequency: ValueSpec,
+        /// Phase, in rad (default 0).
+        #[serde(default)]
+        phase: Option<ValueSpec>,
+    },
 }
 
 /// A named parameter.
@@ -106,6 +166,9 @@ pub enum SectionSpec {
     General {
         /// Second moment of area I, in m⁴.
         second_moment_of_area: ValueSpec,
+        /// Cross-section area A, in m² (needed only with a beam `density`).
+        #[serde(default)]
+        area: Option<ValueSpec>,
     },
 }
 
@@ -125,6 +188,9 @@ pub enum ElementSpec {
         youngs_modulus: ValueSpec,
         /// Cross-section.
         section: SectionSpec,
+        /// Mass density ρ, in kg/m³ (default: massless). The beam's mass per length is ρA.
+        #[serde(default)]
+        density: Option<ValueSpec>,
     },
     /// Stiff beam standing for a rigid body: EI = rigid_factor × E·I of the given section.
     RigidBeam {
@@ -155,6 +221,50 @@ pub enum ElementSpec {
         #[serde(default = "default_spring_dof")]
         dof: DofKind,
     },
+    /// Euler–Bernoulli beam of solid circular section tapering linearly between the end radii.
+    TaperedBeam {
+        /// Unique element name.
+        name: String,
+        /// Start node (smaller x).
+        from: String,
+        /// End node (larger x).
+        to: String,
+        /// Young's modulus, in Pa.
+        youngs_modulus: ValueSpec,
+        /// Radius at `from`, in m.
+        radius_from: ValueSpec,
+        /// Radius at `to`, in m.
+        radius_to: ValueSpec,
+        /// Mass density ρ, in kg/m³ (default: massless).
+        #[serde(default)]
+        density: Option<ValueSpec>,
+    },
+    /// Linear viscous dashpot between the same DOF of two nodes (dynamics only).
+    Dashpot {
+        /// Unique element name.
+        name: String,
+        /// First node.
+        from: String,
+        /// Second node.
+        to: String,
+        /// Damping coefficient, in N·s/m (N·m·s/rad for `dof: Rz`).
+        damping: ValueSpec,
+        /// Which DOF the dashpot connects (default Uy).
+        #[serde(default = "default_spring_dof")]
+        dof: DofKind,
+    },
+    /// Point mass with optional rotary inertia at a node (dynamics only).
+    PointMass {
+        /// Unique element name.
+        name: String,
+        /// The node.
+        node: String,
+        /// Mass, in kg.
+        mass: ValueSpec,
+        /// Rotary inertia about z, in kg·m² (default 0: the element then uses only Uy).
+        #[serde(default)]
+        rotary_inertia: Option<ValueSpec>,
+    },
 }
 
 fn default_spring_dof() -> DofKind {
@@ -165,9 +275,12 @@ impl ElementSpec {
     /// The element's name.
     pub fn name(&self) -> &str {
         match self {
-            ElementSpec::Beam { name, .. } | ElementSpec::RigidBeam { name, .. } | ElementSpec::Spring { name, .. } => {
-                name
-            }
+            ElementSpec::Beam { name, .. }
+            | ElementSpec::RigidBeam { name, .. }
+            | ElementSpec::TaperedBeam { name, .. }
+            | ElementSpec::Spring { name, .. }
+            | ElementSpec::Dashpot { name, .. }
+            | ElementSpec::PointMass { name, .. } => name,
         }
     }
 }
@@ -189,8 +302,11 @@ pub enum ConstraintSpec {
         node: String,
         /// DOF kind.
         dof: DofKind,
-        /// Prescribed value, in m or rad.
+        /// Prescribed value, in m or rad (the held value or amplitude of `time`).
         value: ValueSpec,
+        /// Time history for transient analyses (default `Constant`).
+        #[serde(default)]
+        time: TimeSpec,
     },
 }
 
@@ -204,8 +320,11 @@ pub enum LoadSpec {
         node: String,
         /// DOF kind.
         dof: DofKind,
-        /// Magnitude, in N or N·m.
+        /// Magnitude, in N or N·m (the held value or amplitude of `time`).
         value: ValueSpec,
+        /// Time history for transient analyses (default `Constant`).
+        #[serde(default)]
+        time: TimeSpec,
     },
 }
 
@@ -213,6 +332,9 @@ pub enum LoadSpec {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, rename = "Follicle")]
 pub struct FollicleSpec {
+    /// A name for the report (needed for the entries of `follicles`).
+    #[serde(default)]
+    pub name: Option<String>,
     /// Whisker nodes inside the follicle, from the base (smallest x) to the entrance.
     pub whisker: Vec<String>,
     /// Follicle-wall nodes, from the base to the apex, covering the whisker's span.

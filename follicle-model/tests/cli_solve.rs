@@ -125,7 +125,8 @@ fn human_summary_shows_units_r_and_shape() {
 #[test]
 fn ron_syntax_errors_report_line_and_column() {
     // Drop the comma after the first parameter entry: an error on that line.
-    let text = replaced("source: \"paper, Methods: Young's modulus of the vibrissa 3.5 GPa [43,44]\"),", "source: \"x\")");
+    let text =
+        replaced("source: \"paper, Methods: Young's modulus of the vibrissa 3.5 GPa [43,44]\"),", "source: \"x\")");
     let line = text.lines().position(|l| l.contains("source: \"x\")")).unwrap() + 2;
     let (ok, stderr) = solve_text("syntax", &text, &[]);
     assert!(!ok);
@@ -134,7 +135,12 @@ fn ron_syntax_errors_report_line_and_column() {
 
 #[test]
 fn unknown_fields_are_rejected_with_the_expected_ones() {
-    assert_rejected("unknown-field", &replaced("stiffness: \"k1\")", "stifness: \"k1\")"), &[], &["stifness", "stiffness"]);
+    assert_rejected(
+        "unknown-field",
+        &replaced("stiffness: \"k1\")", "stifness: \"k1\")"),
+        &[],
+        &["stifness", "stiffness"],
+    );
 }
 
 #[test]
@@ -155,7 +161,12 @@ fn references_to_missing_nodes_and_parameters_are_named() {
 
 #[test]
 fn impossible_values_are_rejected_with_the_element_and_field() {
-    assert_rejected("negative-k", &replaced("stiffness: \"k3\"", "stiffness: \"-k3\""), &[], &["\"k3\"", "stiffness", ">= 0"]);
+    assert_rejected(
+        "negative-k",
+        &replaced("stiffness: \"k3\"", "stiffness: \"-k3\""),
+        &[],
+        &["\"k3\"", "stiffness", ">= 0"],
+    );
     assert_rejected("zero-modulus", &replaced("value: 3.5e9", "value: 0.0"), &[], &["Young's modulus", "> 0"]);
     assert_rejected("nan-radius", &replaced("value: 75e-6", "value: NaN"), &[], &["radius"]);
     assert_rejected("inf-k", &replaced("value: 1e6, unit: \"N/m\"", "value: inf, unit: \"N/m\""), &[], &["k4"]);

@@ -30,9 +30,8 @@ fn topology_is_the_papers_13_elements_and_20_dofs_in_eq1_order() {
     let map = model.dof_map();
     assert_eq!(map.len(), 20);
     let labels: Vec<String> = (0..20).map(|i| model.dof_label(i)).collect();
-    let eq1: Vec<String> = (1..=20)
-        .map(|i| if i <= 18 && i % 2 == 0 { format!("θ{i}") } else { format!("u{i}") })
-        .collect();
+    let eq1: Vec<String> =
+        (1..=20).map(|i| if i <= 18 && i % 2 == 0 { format!("θ{i}") } else { format!("u{i}") }).collect();
     assert_eq!(labels, eq1, "Eq. 1: u1, θ2, ..., u17, θ18, u19, u20");
     // Element 10 (k3) connects DOFs [5, 15] (the paper's example after Eq. 3); element 1 [1, 2, 3, 4].
     let instance = model.instance(&model.evaluate(&[]).unwrap()).unwrap();

@@ -6,7 +6,11 @@ use clap::{Parser, Subcommand};
 
 use crate::error::ModelError;
 
+pub mod modal;
+pub mod reproduce;
 pub mod solve;
+pub mod study;
+pub mod transient;
 
 /// follicle: the whisker-follicle model of Luo et al. (2021) and other beam-and-spring models.
 #[derive(Debug, Parser)]
@@ -22,12 +26,24 @@ pub struct Cli {
 pub enum Command {
     /// Solve a model statically and report displacements, r(x) and its shape.
     Solve(solve::SolveArgs),
+    /// Run a parameter study (RON): the grid in parallel, results.csv and its figures.
+    Study(study::StudyArgs),
+    /// Run the paper's studies (Figs 5-8), print paper vs ours and write every figure.
+    Reproduce(reproduce::ReproduceArgs),
+    /// Natural frequencies and mode shapes (K φ = ω² M φ, constraints eliminated).
+    Modal(modal::ModalArgs),
+    /// Time integration (Newmark or HHT-α) under the model's time-varying loads and motions.
+    Transient(transient::TransientArgs),
 }
 
 /// Runs a parsed command line.
 pub fn run(cli: Cli) -> Result<(), ModelError> {
     match cli.command {
         Command::Solve(args) => solve::run(&args),
+        Command::Study(args) => study::run(&args),
+        Command::Reproduce(args) => reproduce::run(&args),
+        Command::Modal(args) => modal::run(&args),
+        Command::Transient(args) => transient::run(&args),
     }
 }
 

@@ -45,7 +45,10 @@ pub fn solve_model(
 /// Runs `follicle solve`.
 pub fn run(args: &SolveArgs) -> Result<(), ModelError> {
     let (model, solution, follicle) = solve_model(&args.model, &args.set, args.bc)?;
-    let report = SolveReport::new(&model, &solution, args.bc, follicle.clone());
+    let mut report = SolveReport::new(&model, &solution, args.bc, follicle.clone());
+    report.follicles = (1..model.follicles().len())
+        .map(|i| FollicleResult::try_new_for(&model, &solution, i))
+        .collect::<Result<_, _>>()?;
     if let Some(dir) = &args.output.out {
         ensure_dir(dir)?;
         let json = serde_json::to_vec_pretty(&report).expect("serializable report");
@@ -53,6 +56,10 @@ pub fn run(args: &SolveArgs) -> Result<(), ModelError> {
         if let Some(f) = &follicle {
             write_atomic(&dir.join("profile.csv"), &profile_csv(f))?;
             profile_figure(&model, f).write(&dir.join("r_profile"), (960, 600))?;
+        }
+        for f in &report.follicles {
+            write_atomic(&dir.join(format!("profile_{}.csv", f.name)), &profile_csv(f))?;
+            profile_figure(&model, f).write(&dir.join(format!("r_profile_{}", f.name)), (960, 600))?;
         }
     }
     if args.output.json {
@@ -67,7 +74,12 @@ pub fn run(args: &SolveArgs) -> Result<(), ModelError> {
 pub fn profile_figure(model: &Model, f: &FollicleResult) -> LineFigure {
     let mm = |x: f64| x * 1e3;
     LineFigure {
-        title: format!("{}: relative displacement r(x) = u(x) − f(x), shape {}", model.name, f.shape),
+        title: format!(
+            "{}{}: relative displacement r(x) = u(x) − f(x), shape {}",
+            model.name,
+            if f.name.is_empty() { String::new() } else { format!(" ({})", f.name) },
+            f.shape
+        ),
         x_label: "depth from follicle base x (mm)".into(),
         y_label: "r (µm)".into(),
         series: vec![Series {
@@ -129,6 +141,16 @@ fn summary(model: &Model, solution: &Solution, report: &SolveReport, args: &Solv
             f.shape,
             f.sign_changes,
             if f.sign_changes == 1 { "" } else { "s" }
+        );
+    }
+    for f in &report.follicles {
+        let _ = writeln!(
+            s,
+            "follicle {}: r(RS) = {:+.4} µm, shape {} ({} sign changes)",
+            f.name,
+            f.r_rs * 1e6,
+            f.shape,
+            f.sign_changes
         );
     }
     if let Some(dir) = &args.output.out {

@@ -1,0 +1,51 @@
+//! Assembly and solve of a beam on an elastic foundation (a spring to ground at every node),
+//! N = 1e3, 1e4, 1e5 elements. The N = 1e6 case, with peak memory, is the example binary
+//! `cargo run --release -p fem-elements --example beam_foundation -- 1000000`.
+
+use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
+use fem_core::{Assembler, ConstraintMethod, Dof, DofKind, DofMap, Element, MatrixKind, NodeId, StaticSolver};
+use fem_elements::{EulerBernoulliBeam, Spring};
+
+fn model(n: usize) -> Vec<Box<dyn Element>> {
+    let h = 1.0 / n as f64;
+    let ground = NodeId(n + 1);
+    let mut elements: Vec<Box<dyn Element>> = Vec::with_capacity(2 * n + 1);
+    for i in 0..n {
+        elements.push(Box::new(EulerBernoulliBeam::try_new(NodeId(i), NodeId(i + 1), h, 1.0, 1.0).unwrap()));
+    }
+    // Foundation stiffness 1e-6 × 12EI/h³ per node: a well-conditioned problem at every N.
+    let k = 1e-6 * 12.0 / (h * h * h);
+    for i in 0..=n {
+        elements.push(Box::new(
+            Spring::try_new(Dof::new(NodeId(i), DofKind::Uy), Dof::new(ground, DofKind::Uy), k).unwrap(),
+        ));
+    }
+    elements
+}
+
+fn assemble_and_solve(elements: &[Box<dyn Element>], n: usize) -> f64 {
+    let ground = Dof::new(NodeId(n + 1), DofKind::Uy);
+    let map = DofMap::from_elements(elements);
+    let asm = Assembler::try_new(&map, elements).unwrap();
+    let k = asm.assemble(elements, MatrixKind::Stiffness).unwrap();
+    let mut solver =
+        StaticSolver::try_new(&map, asm.pattern().clone(), &[ground], ConstraintMethod::Elimination).unwrap();
+    let mut f = vec![0.0; map.len()];
+    f[map.index(Dof::new(NodeId(n / 2), DofKind::Uy)).unwrap()] = 1.0;
+    solver.solve(&k, &f, &[0.0]).unwrap().displacements[0]
+}
+
+fn bench(c: &mut Criterion) {
+    let mut group = c.benchmark_group("beam_on_foundation");
+    group.sample_size(10);
+    for n in [1_000usize, 10_000, 100_000] {
+        let elements = model(n);
+        group.bench_with_input(BenchmarkId::new("assemble_and_solve", n), &n, |b, &n| {
+            b.iter(|| assemble_and_solve(&elements, n))
+        });
+    }
+    group.finish();
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);

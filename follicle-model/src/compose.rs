@@ -1,0 +1,437 @@
+//! Building models from other models and from generators, before validation.
+//!
+//! A model file may
+//! - start from another file with `extends: "luo2021.ron"` (path relative to the file) and change
+//!   only what differs: an entry with the name of an inherited parameter, node or element replaces
+//!   it, a new name is added, `remove: ["k1", "W5", "W4 Rz"]` deletes inherited entries (a
+//!   "NODE KIND" pair deletes a constraint), and constraints replace inherited ones on the same
+//!   (node, DOF);
+//! - generate nodes and elements (`generators`): a chain of equal beams between two nodes, a
+//!   spring at every node of a chain, or a whole other model with its names prefixed.
+//!
+//! All of this is a transformation of [`ModelSpec`] values, so the validated [`crate::Model`]
+//! never knows where an entry came from; errors name the file and the generator.
+
+use std::collections::HashSet;
+use std::path::{Path, PathBuf};
+
+use fem_core::DofKind;
+use serde::{Deserialize, Serialize};
+
+use crate::error::ModelError;
+use crate::model::{parse_ron, read_file};
+use crate::spec::{ConstraintSpec, ElementSpec, LoadSpec, ModelSpec, SectionSpec, ValueSpec};
+
+/// How deep `extends` and `Include` may nest (a guard against cycles the path check misses).
+const MAX_DEPTH: usize = 16;
+
+/// Cross-section of a generated beam chain.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub enum ChainSection {
+    /// The same solid circle for every element, radius in m.
+    Circular {
+        /// Radius, in m.
+        radius: ValueSpec,
+    },
+    /// Any section, by its second moment of area (m⁴).
+    General {
+        /// Second moment of area, in m⁴.
+        second_moment_of_area: ValueSpec,
+    },
+    /// A conical shaft: the radius varies linearly from `radius_from` at `from` to `radius_to` at
+    /// `to` (m); each element is a [`crate::spec::ElementSpec::TaperedBeam`].
+    Tapered {
+        /// Radius at the chain's first node, in m.
+        radius_from: ValueSpec,
+        /// Radius at the chain's last node, in m.
+        radius_to: ValueSpec,
+    },
+}
+
+/// A generator of nodes and elements.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub enum GeneratorSpec {
+    /// `count` equal beams from node `from` to node `to`. Creates the interior nodes
+    /// `{name}1` … `{name}{count−1}` (evenly spaced in x) and the elements `{name}_e1` … .
+    BeamChain {
+        /// Prefix of the generated names.
+        name: String,
+        /// First node (existing).
+        from: String,
+        /// Last node (existing, larger x).
+        to: String,
+        /// Number of elements (≥ 1).
+        count: usize,
+        /// Young's modulus, in Pa.
+        youngs_modulus: ValueSpec,
+        /// Cross-section.
+        section: ChainSection,
+        /// Density, in kg/m³ (optional: massless without it).
+        #[serde(default)]
+        density: Option<ValueSpec>,
+    },
+    /// A spring from every node of a generated chain to node `to`, named `{name}{i}`.
+    SpringsAlong {
+        /// Prefix of the generated spring names.
+        name: String,
+        /// The `name` of a `BeamChain` generator above.
+        chain: String,
+        /// The node every spring connects to (e.g. a ground node).
+        to: String,
+        /// Stiffness of each spring, in N/m.
+        stiffness: ValueSpec,
+        /// Also put springs at the chain's two end nodes (default: interior nodes only).
+        #[serde(default)]
+        ends: bool,
+        /// DOF the springs connect (default Uy).
+        #[serde(default = "default_uy")]
+        dof: DofKind,
+    },
+    /// Every node, element, constraint and load of another model file, with `prefix` put in
+    /// front of node and element names. Its parameters are shared: a parameter this file (or an
+    /// earlier include) already defines keeps its value, others are added. Its `follicle`
+    /// section is dropped.
+    Include {
+        /// The model file, relative to this one.
+        file: String,
+        /// Prefix for node and element names, e.g. "C2_".
+        prefix: String,
+        /// Keep the included model's constraints (default true).
+        #[serde(default = "default_true")]
+        constraints: bool,
+        /// Keep the included model's loads (default true).
+        #[serde(default = "default_true")]
+        loads: bool,
+    },
+}
+
+fn default_uy() -> DofKind {
+    DofKind::Uy
+}
+
+fn default_true() -> bool {
+    true
+}
+
+fn invalid(path: &Path, location: String, message: String) -> ModelError {
+    ModelError::Invalid { path: path.display().to_string(), location, message }
+}
+
+/// Reads a model file and resolves `extends` and `generators`, returning a plain specification.
+pub fn load_spec(path: &Path) -> Result<ModelSpec, ModelError> {
+    load_at_depth(path, &mut Vec::new())
+}
+
+/// Resolves `extends` and `generators` of a parsed specification read from `path`.
+pub fn resolve_spec(spec: ModelSpec, path: &Path) -> Result<ModelSpec, ModelError> {
+    resolve(spec, path, &mut vec![canonical(path)])
+}
+
+fn canonical(path: &Path) -> PathBuf {
+    std::fs::canonicalize(path).unwrap_or_else(|_| path.to_path_buf())
+}
+
+fn load_at_depth(path: &Path, stack: &mut Vec<PathBuf>) -> Result<ModelSpec, ModelError> {
+    let key = canonical(path);
+    if stack.contains(&key) {
+        let chain: Vec<String> = stack.iter().chain(std::iter::once(&key)).map(|p| p.display().to_string()).collect();
+        return Err(invalid(path, "extends".into(), format!("circular inclusion: {}", chain.join(" -> "))));
+    }
+    if stack.len() >= MAX_DEPTH {
+        return Err(invalid(path, "extends".into(), format!("models nest more than {MAX_DEPTH} deep")));
+    }
+    let spec: ModelSpec = parse_ron(&read_file(path)?, &path.display().to_string())?;
+    stack.push(key);
+    let out = resolve(spec, path, stack);
+    stack.pop();
+    out
+}
+
+fn relative(path: &Path, file: &str) -> PathBuf {
+    path.parent().unwrap_or(Path::new(".")).join(file)
+}
+
+fn resolve(mut spec: ModelSpec, path: &Path, stack: &mut Vec<PathBuf>) -> Result<ModelSpec, ModelError> {
+    if let Some(base_file) = spec.extends.take() {
+        let base = load_at_depth(&relative(path, &base_file), stack)?;
+        spec = merge(base, spec, path)?;
+    } else if !spec.remove.is_empty() {
+        return Err(invalid(
+            path,
+            "remove".into(),
+            "`remove` needs `extends`: there is nothing inherited to remove".into(),
+        ));
+    }
+    let generators = std::mem::take(&mut spec.generators);
+    for (i, g) in generators.iter().enumerate() {
+        expand(&mut spec, g, path, stack).map_err(|e| match e {
+            ModelError::Invalid { path, location, message } => {
+                ModelError::Invalid { path, location: format!("generator #{} ({location})", i + 1), message }
+            }
+            other => other,
+        })?;
+    }
+    Ok(spec)
+}
+
+/// Replaces entries of `base` by name with those of `variant`, appends new ones, applies removals.
+fn merge(mut base: ModelSpec, variant: ModelSpec, path: &Path) -> Result<ModelSpec, ModelError> {
+    if variant.schema_version != base.schema_version {
+        return Err(invalid(
+            path,
+            "schema_version".into(),
+            format!("{} differs from the extended model's {}", variant.schema_version, base.schema_version),
+        ));
+    }
+    let base_nodes: HashSet<String> = base.nodes.iter().map(|n| n.name.clone()).collect();
+    let mut adds_nodes = false;
+    for p in variant.parameters {
+        match base.parameters.iter_mut().find(|q| q.name == p.name) {
+            Some(q) => *q = p,
+            None => base.parameters.push(p),
+        }
+    }
+    for n in variant.nodes {
+        match base.nodes.iter_mut().find(|m| m.name == n.name) {
+            Some(m) => *m = n,
+            None => {
+                adds_nodes = true;
+                base.nodes.push(n)
+            }
+        }
+    }
+    for e in variant.elements {
+        match base.elements.iter_mut().find(|f| f.name() == e.name()) {
+            Some(f) => *f = e,
+            None => base.elements.push(e),
+        }
+    }
+    for c in variant.constraints {
+        let key = constraint_key(&c);
+        match base.constraints.iter_mut().find(|d| constraint_key(d) == key) {
+            Some(d) => *d = c,
+            None => base.constraints.push(c),
+        }
+    }
+    base.loads.extend(variant.loads);
+    for name in &variant.remove {
+        let before = (base.parameters.len(), base.nodes.len(), base.elements.len(), base.constraints.len());
+        base.parameters.retain(|p| &p.name != name);
+        base.nodes.retain(|n| &n.name != name);
+        base.elements.retain(|e| e.name() != name);
+        // "NODE KIND", e.g. "W4 Rz", removes an inherited constraint.
+        if let Some((node, kind)) = name.split_once(' ') {
+            base.constraints.retain(|c| {
+                let (n, k) = constraint_key(c);
+                !(n == node && k.to_string() == kind)
+            });
+        }
+        if before == (base.parameters.len(), base.nodes.len(), base.elements.len(), base.constraints.len()) {
+            return Err(invalid(
+                path,
+                "remove".into(),
+                format!(
+                    "\"{name}\" is not a parameter, node or element of the extended model, nor a constrained \
+                     \"NODE KIND\" such as \"W4 Rz\""
+                ),
+            ));
+        }
+    }
+    let removes_nodes = base.nodes.len() < base_nodes.len();
+    base.dof_order = match variant.dof_order {
+        Some(order) => Some(order),
+        // An inherited explicit order only fits an unchanged node set.
+        None if adds_nodes || removes_nodes => None,
+        None => base.dof_order,
+    };
+    base.name = variant.name;
+    if !variant.description.is_empty() {
+        base.description = variant.description;
+    }
+    base.penalty = variant.penalty.or(base.penalty);
+    base.follicle = variant.follicle.or(base.follicle);
+    base.dynamics = variant.dynamics.or(base.dynamics);
+    base.generators = variant.generators;
+    Ok(base)
+}
+
+fn constraint_key(c: &ConstraintSpec) -> (String, DofKind) {
+    match c {
+        ConstraintSpec::Fix { node, dof } | ConstraintSpec::Prescribe { node, dof, .. } => (node.clone(), *dof),
+    }
+}
+
+fn node_x(spec: &ModelSpec, name: &str, path: &Path, field: &str) -> Result<String, ModelError> {
+    spec.nodes.iter().find(|n| n.name == name).map(|n| format!("({})", n.x.text())).ok_or_else(|| {
+        invalid(path, format!("field {field}"), format!("unknown node \"{name}\"; define it before the generator"))
+    })
+}
+
+fn text(v: &ValueSpec) -> String {
+    format!("({})", v.text())
+}
+
+fn expand(spec: &mut ModelSpec, g: &GeneratorSpec, path: &Path, stack: &mut Vec<PathBuf>) -> Result<(), ModelError> {
+    match g {
+        GeneratorSpec::BeamChain { name, from, to, count, youngs_modulus, section, density } => {
+            if *count == 0 {
+                return Err(invalid(path, format!("BeamChain \"{name}\" field count"), "must be at least 1".into()));
+            }
+            let (xa, xb) = (node_x(spec, from, path, "from")?, node_x(spec, to, path, "to")?);
+            let n = *count;
+            let node_name = |i: usize| -> String {
+                match i {
+                    0 => from.clone(),
+                    i if i == n => to.clone(),
+                    i => format!("{name}{i}"),
+                }
+            };
+            for i in 1..n {
+                spec.nodes.push(crate::spec::NodeSpec {
+                    name: node_name(i),
+                    x: ValueSpec::Text(format!("{xa} + ({xb} - {xa}) * {i} / {n}")),
+                });
+            }
+            for i in 0..n {
+                let (a, b) = (node_name(i), node_name(i + 1));
+                let element_name = format!("{name}_e{}", i + 1);
+                spec.elements.push(match section {
+                    ChainSection::Circular { radius } => ElementSpec::Beam {
+                        name: element_name,
+                        from: a,
+                        to: b,
+                        youngs_modulus: youngs_modulus.clone(),
+                        section: SectionSpec::Circular { radius: radius.clone() },
+                        density: density.clone(),
+                    },
+                    ChainSection::General { second_moment_of_area } => ElementSpec::Beam {
+                        name: element_name,
+                        from: a,
+                        to: b,
+                        youngs_modulus: youngs_modulus.clone(),
+                        section: SectionSpec::General {
+                            second_moment_of_area: second_moment_of_area.clone(),
+                            area: None,
+                        },
+                        density: density.clone(),
+                    },
+                    ChainSection::Tapered { radius_from, radius_to } => {
+                        let (ra, rb) = (text(radius_from), text(radius_to));
+                        let r = |k: usize| ValueSpec::Text(format!("{ra} + ({rb} - {ra}) * {k} / {n}"));
+                        ElementSpec::TaperedBeam {
+                            name: element_name,
+                            from: a,
+                            to: b,
+                            youngs_modulus: youngs_modulus.clone(),
+                            radius_from: r(i),
+                            radius_to: r(i + 1),
+                            density: density.clone(),
+                        }
+                    }
+                });
+            }
+            Ok(())
+        }
+        GeneratorSpec::SpringsAlong { name, chain, to, stiffness, ends, dof } => {
+            let chain_nodes = chain_nodes(spec, chain).ok_or_else(|| {
+                invalid(
+                    path,
+                    format!("SpringsAlong \"{name}\" field chain"),
+                    format!("no BeamChain named \"{chain}\" was generated before this generator"),
+                )
+            })?;
+            let range = if *ends { 0..chain_nodes.len() } else { 1..chain_nodes.len().saturating_sub(1) };
+            for i in range {
+                spec.elements.push(ElementSpec::Spring {
+                    name: format!("{name}{i}"),
+                    from: chain_nodes[i].clone(),
+                    to: to.clone(),
+                    stiffness: stiffness.clone(),
+                    dof: *dof,
+                });
+            }
+            Ok(())
+        }
+        GeneratorSpec::Include { file, prefix, constraints, loads } => {
+            let mut other = load_at_depth(&relative(path, file), stack)?;
+            prefix_names(&mut other, prefix);
+            for p in other.parameters {
+                if !spec.parameters.iter().any(|q| q.name == p.name) {
+                    spec.parameters.push(p);
+                }
+            }
+            spec.nodes.extend(other.nodes);
+            spec.elements.extend(other.elements);
+            if *constraints {
+                spec.constraints.extend(other.constraints);
+            }
+            if *loads {
+                spec.loads.extend(other.loads);
+            }
+            if spec.penalty.is_none() {
+                spec.penalty = other.penalty;
+            }
+            // The including model's numbering replaces any explicit order.
+            spec.dof_order = None;
+            Ok(())
+        }
+    }
+}
+
+/// The nodes of a generated chain `name`, first to last, recovered from the generated elements.
+fn chain_nodes(spec: &ModelSpec, name: &str) -> Option<Vec<String>> {
+    let prefix = format!("{name}_e");
+    let mut nodes = Vec::new();
+    for e in &spec.elements {
+        let (n, from, to) = match e {
+            ElementSpec::Beam { name: n, from, to, .. } | ElementSpec::TaperedBeam { name: n, from, to, .. } => {
+                (n, from, to)
+            }
+            _ => continue,
+        };
+        if n.strip_prefix(&prefix).is_some_and(|k| k.parse::<usize>().is_ok()) {
+            if nodes.is_empty() {
+                nodes.push(from.clone());
+            }
+            nodes.push(to.clone());
+        }
+    }
+    (!nodes.is_empty()).then_some(nodes)
+}
+
+/// Puts `prefix` in front of every node and element name (and every reference to them).
+fn prefix_names(spec: &mut ModelSpec, prefix: &str) {
+    let p = |s: &mut String| *s = format!("{prefix}{s}");
+    for n in &mut spec.nodes {
+        p(&mut n.name);
+    }
+    for e in &mut spec.elements {
+        match e {
+            ElementSpec::Beam { name, from, to, .. }
+            | ElementSpec::RigidBeam { name, from, to, .. }
+            | ElementSpec::TaperedBeam { name, from, to, .. }
+            | ElementSpec::Spring { name, from, to, .. }
+            | ElementSpec::Dashpot { name, from, to, .. } => {
+                p(name);
+                p(from);
+                p(to);
+            }
+            ElementSpec::PointMass { name, node, .. } => {
+                p(name);
+                p(node);
+            }
+        }
+    }
+    for c in &mut spec.constraints {
+        match c {
+            ConstraintSpec::Fix { node, .. } | ConstraintSpec::Prescribe { node, .. } => p(node),
+        }
+    }
+    for l in &mut spec.loads {
+        let LoadSpec::Force { node, .. } = l;
+        p(node);
+    }
+    spec.follicle = None;
+}

@@ -1,0 +1,274 @@
+//! Dynamic analyses of a model (modal and transient) on the same elements and numbering as
+//! statics.
+//!
+//! K, M and C are assembled on the model's one sparsity pattern; Rayleigh damping from the
+//! model's `dynamics` section adds α M + β K to the dashpots' C. Constraints are eliminated
+//! exactly. Prescribed DOFs follow u_p(t) = ū·h(t), with ū the constraint's `value` (what
+//! `follicle solve` uses: the held value of a ramp) and h its `time` history; their velocity and
+//! acceleration are the analytic derivatives of h (see [`fem_core::TimeFunction`]). Transient
+//! runs start from rest, u = v = 0, which is the equilibrium when all histories start at 0.
+//!
+//! ```
+//! use follicle_model::{Model, dynamics};
+//! let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../models/examples/cantilever.ron");
+//! let model = Model::from_file(path).unwrap();
+//! let values = model.evaluate(&[]).unwrap();
+//! let (_, modes) = dynamics::modal(&model, &values, 3).unwrap();
+//! assert!(modes.frequencies_hz[0] > 0.0 && modes.frequencies_hz[1] > modes.frequencies_hz[0]);
+//! ```
+
+use fem_core::{Dof, DofKind, Excitation, Integrator, MatrixKind, Modes, TransientSolver, try_modes};
+
+use crate::error::ModelError;
+use crate::model::{DynamicData, Instance, Model};
+use crate::profile::Chain;
+
+/// The assembled matrices of one parameter point, as value arrays on the model's pattern.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DynamicMatrices {
+    /// Stiffness K (N/m, N, N·m per DOF pair).
+    pub stiffness: Vec<f64>,
+    /// Mass M (kg, kg·m, kg·m²).
+    pub mass: Vec<f64>,
+    /// Damping C = C_dashpots + α M + β K (N·s/m and the rotational counterparts).
+    pub damping: Vec<f64>,
+}
+
+/// Builds the instance at `values` and assembles K, M and C.
+pub fn matrices(model: &Model, values: &[f64]) -> Result<(Instance, DynamicData, DynamicMatrices), ModelError> {
+    let instance = model.instance(values)?;
+    let data = model.dynamic_data(values)?;
+    let asm = model.assembler();
+    let assemble = |kind| asm.assemble(&instance.elements, kind).map_err(|e| model.core_error(e));
+    let stiffness = assemble(MatrixKind::Stiffness)?;
+    let mass = assemble(MatrixKind::Mass(data.lumping))?;
+    let mut damping = assemble(MatrixKind::Damping)?;
+    let (alpha, beta) = data.rayleigh;
+    if alpha != 0.0 || beta != 0.0 {
+        for ((c, m), k) in damping.iter_mut().zip(&mass).zip(&stiffness) {
+            *c += alpha * m + beta * k;
+        }
+    }
+    Ok((instance, data, DynamicMatrices { stiffness, mass, damping }))
+}
+
+fn constrained_dofs(model: &Model) -> Vec<Dof> {
+    model.constraints().iter().map(|c| c.dof).collect()
+}
+
+/// The lowest `n_modes` natural frequencies and mode shapes at parameter `values`, with every
+/// constrained DOF held at zero (eliminated) and massless DOFs condensed out. Shapes are on the
+/// full numbering and M-orthonormal.
+pub fn modal(model: &Model, values: &[f64], n_modes: usize) -> Result<(Instance, Modes), ModelError> {
+    if n_modes == 0 {
+        return Err(invalid_option(model, "--modes", "the number of modes must be at least 1".into()));
+    }
+    let (instance, _, mats) = matrices(model, values)?;
+    let modes = try_modes(
+        model.dof_map(),
+        model.assembler().pattern(),
+        &constrained_dofs(model),
+        &mats.stiffness,
+        &mats.mass,
+        n_modes,
+    )
+    .map_err(|e| model.core_error(e))?;
+    Ok((instance, modes))
+}
+
+fn invalid_option(model: &Model, option: &str, message: String) -> ModelError {
+    ModelError::Invalid { path: model.path().to_string(), location: format!("option {option}"), message }
+}
+
+/// Time-stepping settings, SI.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TransientSettings {
+    /// Time step Δt, in s.
+    pub dt: f64,
+    /// End time, in s (the run takes ⌈t_end/Δt⌉ steps).
+    pub t_end: f64,
+    /// Newmark average acceleration or HHT-α.
+    pub integrator: Integrator,
+}
+
+impl TransientSettings {
+    /// Checks Δt and t_end, naming the command-line option to fix.
+    pub fn validate(&self, model: &Model) -> Result<(), ModelError> {
+        if !(self.dt.is_finite() && self.dt > 0.0) {
+            return Err(invalid_option(
+                model,
+                "--dt",
+                format!("the time step must be finite and > 0 s, got {}", self.dt),
+            ));
+        }
+        if !(self.t_end.is_finite() && self.t_end >= self.dt) {
+            return Err(invalid_option(
+                model,
+                "--t-end",
+                format!(
+                    "the end time must be finite and at least one time step (dt = {} s), got {} s",
+                    self.dt, self.t_end
+                ),
+            ));
+        }
+        if let Integrator::Hht { alpha } = self.integrator
+            && !(0.0..=1.0 / 3.0).contains(&alpha)
+        {
+            return Err(invalid_option(model, "--hht", format!("α = {alpha} is out of range; use 0 ≤ α ≤ 1/3")));
+        }
+        Ok(())
+    }
+}
+
+/// The result of a transient run: every step's full displacement vector.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TransientResult {
+    /// The instance (parameter point) integrated.
+    pub instance: Instance,
+    /// Times t_k = k Δt, in s (t_0 = 0).
+    pub t: Vec<f64>,
+    /// Displacements at each time, full equation order, in m and rad.
+    pub u: Vec<Vec<f64>>,
+}
+
+/// A prepared transient analysis: matrices assembled and the effective stiffness factored.
+#[derive(Debug, Clone)]
+pub struct Transient<'m> {
+    model: &'m Model,
+    instance: Instance,
+    solver: TransientSolver,
+    excitation: Excitation,
+    settings: TransientSettings,
+}
+
+impl<'m> Transient<'m> {
+    /// Assembles K, M, C at `values` and factors the effective stiffness for `settings.dt`.
+    pub fn try_new(model: &'m Model, values: &[f64], settings: TransientSettings) -> Result<Self, ModelError> {
+        settings.validate(model)?;
+        let (instance, data, mats) = matrices(model, values)?;
+        let solver = TransientSolver::try_new(
+            model.dof_map(),
+            model.assembler().pattern(),
+            &constrained_dofs(model),
+            &mats.stiffness,
+            &mats.mass,
+            &mats.damping,
+            settings.integrator,
+            settings.dt,
+        )
+        .map_err(|e| model.core_error(e))?;
+        let excitation = Excitation {
+            forces: data.forces.clone(),
+            prescribed: instance.prescribed.iter().copied().zip(data.prescribed.iter().copied()).collect(),
+        };
+        Ok(Self { model, instance, solver, excitation, settings })
+    }
+
+    /// Integrates from rest, calling `observe(t, u, v, a)` (SI, full numbering) at t = 0 and
+    /// after every step; returns the number of steps.
+    pub fn run_with<F: FnMut(f64, &[f64], &[f64], &[f64])>(&mut self, observe: F) -> Result<usize, ModelError> {
+        let n = self.model.dof_map().len();
+        let zeros = vec![0.0; n];
+        self.solver
+            .run(&self.excitation, &zeros, &zeros, self.settings.t_end, observe)
+            .map_err(|e| self.model.core_error(e))
+    }
+
+    /// Integrates from rest and keeps every step.
+    pub fn run(mut self) -> Result<TransientResult, ModelError> {
+        let mut t = Vec::new();
+        let mut u = Vec::new();
+        self.run_with(|time, disp, _, _| {
+            t.push(time);
+            u.push(disp.to_vec());
+        })?;
+        Ok(TransientResult { instance: self.instance, t, u })
+    }
+}
+
+/// Runs a transient analysis at parameter `values` (see [`Transient`]).
+pub fn transient(model: &Model, values: &[f64], settings: TransientSettings) -> Result<TransientResult, ModelError> {
+    Transient::try_new(model, values, settings)?.run()
+}
+
+/// Evaluates r(x) = u(x) − f(x) of a follicle model for any displacement vector, by the same
+/// cubic Hermite interpolation as [`crate::profile::FollicleResult`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct FollicleProbe {
+    whisker: ChainDofs,
+    wall: ChainDofs,
+    /// Depth of the ring sinus, in m.
+    pub x_rs: f64,
+    /// Landmarks (name, depth in m).
+    pub landmarks: Vec<(String, f64)>,
+}
+
+/// A beam chain's node positions (m) and the equation indices of its Uy and Rz DOFs.
+#[derive(Debug, Clone, PartialEq)]
+struct ChainDofs {
+    x: Vec<f64>,
+    uy: Vec<usize>,
+    rz: Vec<usize>,
+}
+
+impl ChainDofs {
+    fn deflection(&self, u: &[f64], x: f64) -> Option<f64> {
+        Chain {
+            x: self.x.clone(),
+            u: self.uy.iter().map(|&i| u[i]).collect(),
+            theta: self.rz.iter().map(|&i| u[i]).collect(),
+        }
+        .deflection(x)
+    }
+}
+
+impl FollicleProbe {
+    /// The probe of `model` at `instance` (needs a `follicle` section).
+    pub fn try_new(model: &Model, instance: &Instance) -> Result<Self, ModelError> {
+        let def = model.follicle().ok_or_else(|| ModelError::Invalid {
+            path: model.path().into(),
+            location: "follicle".into(),
+            message: "the model has no `follicle` section, so r(x, t) is not defined; add one naming the whisker \
+                      and wall nodes"
+                .into(),
+        })?;
+        let map = model.dof_map();
+        let chain = |nodes: &[fem_core::NodeId], what: &str| -> Result<ChainDofs, ModelError> {
+            let index = |n: fem_core::NodeId, kind| {
+                map.index(Dof::new(n, kind)).ok_or_else(|| ModelError::Invalid {
+                    path: model.path().into(),
+                    location: format!("follicle field {what}"),
+                    message: format!(
+                        "node \"{}\" has no {kind} DOF (no beam connects it); list only nodes of a beam chain",
+                        model.node_names()[n.0]
+                    ),
+                })
+            };
+            let x: Vec<f64> = nodes.iter().map(|n| instance.node_x[n.0]).collect();
+            if x.windows(2).any(|w| w[1] <= w[0]) {
+                return Err(ModelError::Invalid {
+                    path: model.path().into(),
+                    location: format!("follicle field {what}"),
+                    message: "the nodes must be listed base first, with strictly increasing x".into(),
+                });
+            }
+            Ok(ChainDofs {
+                x,
+                uy: nodes.iter().map(|&n| index(n, DofKind::Uy)).collect::<Result<_, _>>()?,
+                rz: nodes.iter().map(|&n| index(n, DofKind::Rz)).collect::<Result<_, _>>()?,
+            })
+        };
+        let (x_rs, landmarks) = model.follicle_depths(&instance.parameters).expect("follicle present");
+        Ok(Self { whisker: chain(&def.whisker, "whisker")?, wall: chain(&def.wall, "wall")?, x_rs, landmarks })
+    }
+
+    /// Depth range [base, entrance] of the whisker chain, in m.
+    pub fn span(&self) -> (f64, f64) {
+        (self.whisker.x[0], *self.whisker.x.last().expect("two nodes"))
+    }
+
+    /// r(x) in m for displacements `u` (full numbering); `None` outside both chains.
+    pub fn r(&self, u: &[f64], x: f64) -> Option<f64> {
+        Some(self.whisker.deflection(u, x)? - self.wall.deflection(u, x)?)
+    }
+}

@@ -1,0 +1,142 @@
+//! Heat maps z(x, y) on a regular grid, rendered to SVG and PNG with the embedded font, with a
+//! diverging blue–white–red colour scale symmetric about zero and a labelled colour bar.
+
+use std::path::Path;
+
+use plotters::prelude::*;
+use plotters::style::RGBColor;
+
+use crate::error::ModelError;
+use crate::output::write_atomic;
+use crate::plot::{FONT, encode_png, init_fonts};
+
+/// A heat map of `z[i][j]` at (`x[i]`, `y[j]`), all in display units.
+#[derive(Debug, Clone)]
+pub struct HeatMap {
+    /// Title above the plot.
+    pub title: String,
+    /// x-axis label with unit.
+    pub x_label: String,
+    /// y-axis label with unit.
+    pub y_label: String,
+    /// Colour-bar label with unit.
+    pub z_label: String,
+    /// Cell centres along x (increasing).
+    pub x: Vec<f64>,
+    /// Cell centres along y (increasing).
+    pub y: Vec<f64>,
+    /// Values, `z[i][j]` at (x[i], y[j]).
+    pub z: Vec<Vec<f64>>,
+}
+
+/// The diverging colour of `v` ∈ [−1, 1]: blue (−1), white (0), red (+1).
+fn diverging(v: f64) -> RGBColor {
+    let v = v.clamp(-1.0, 1.0);
+    let (blue, red) = ((33.0, 102.0, 172.0), (178.0, 24.0, 43.0));
+    let (target, s) = if v < 0.0 { (blue, -v) } else { (red, v) };
+    let mix = |c: f64| (255.0 + (c - 255.0) * s).round() as u8;
+    RGBColor(mix(target.0), mix(target.1), mix(target.2))
+}
+
+fn edges(c: &[f64]) -> Vec<f64> {
+    let n = c.len();
+    if n == 1 {
+        return vec![c[0] - 0.5, c[0] + 0.5];
+    }
+    let mut e = Vec::with_capacity(n + 1);
+    e.push(c[0] - 0.5 * (c[1] - c[0]));
+    for w in c.windows(2) {
+        e.push(0.5 * (w[0] + w[1]));
+    }
+    e.push(c[n - 1] + 0.5 * (c[n - 1] - c[n - 2]));
+    e
+}
+
+fn draw_err<E: std::fmt::Debug>(path: &Path) -> impl FnOnce(E) -> ModelError + '_ {
+    move |e| ModelError::Io {
+        path: path.to_path_buf(),
+        source: std::io::Error::other(format!("drawing failed: {e:?}")),
+    }
+}
+
+impl HeatMap {
+    fn draw<DB: DrawingBackend>(
+        &self,
+        root: DrawingArea<DB, plotters::coord::Shift>,
+    ) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
+        root.fill(&WHITE)?;
+        let (w, _) = root.dim_in_pixel();
+        let (main, bar) = root.split_horizontally(w.saturating_sub(130));
+        let xe = edges(&self.x);
+        let ye = edges(&self.y);
+        let peak = self.z.iter().flatten().filter(|v| v.is_finite()).fold(0.0_f64, |m, v| m.max(v.abs()));
+        let scale = if peak > 0.0 { peak } else { 1.0 };
+        let mut chart = ChartBuilder::on(&main)
+            .caption(&self.title, (FONT, 22))
+            .margin(16)
+            .x_label_area_size(48)
+            .y_label_area_size(72)
+            .build_cartesian_2d(xe[0]..xe[xe.len() - 1], ye[0]..ye[ye.len() - 1])?;
+        chart
+            .configure_mesh()
+            .disable_mesh()
+            .x_desc(&self.x_label)
+            .y_desc(&self.y_label)
+            .axis_desc_style((FONT, 18))
+            .label_style((FONT, 15))
+            .draw()?;
+        chart.draw_series(self.z.iter().enumerate().flat_map(|(i, col)| {
+            let (xe, ye) = (&xe, &ye);
+            col.iter().enumerate().map(move |(j, &v)| {
+                Rectangle::new([(xe[i], ye[j]), (xe[i + 1], ye[j + 1])], diverging(v / scale).filled())
+            })
+        }))?;
+        let mut cb = ChartBuilder::on(&bar)
+            .margin_top(60)
+            .margin_bottom(64)
+            .margin_right(8)
+            .y_label_area_size(70)
+            .build_cartesian_2d(0.0..1.0, -scale..scale)?;
+        cb.configure_mesh()
+            .disable_mesh()
+            .disable_x_axis()
+            .y_desc(&self.z_label)
+            .axis_desc_style((FONT, 16))
+            .label_style((FONT, 14))
+            .draw()?;
+        let steps = 100;
+        cb.draw_series((0..steps).map(|k| {
+            let a = -scale + 2.0 * scale * k as f64 / steps as f64;
+            let b = -scale + 2.0 * scale * (k + 1) as f64 / steps as f64;
+            Rectangle::new([(0.0, a), (1.0, b)], diverging(0.5 * (a + b) / scale).filled())
+        }))?;
+        root.present()?;
+        Ok(())
+    }
+
+    /// Writes `<stem>.svg` and `<stem>.png` (size in pixels).
+    pub fn write(&self, stem: &Path, size: (u32, u32)) -> Result<(), ModelError> {
+        init_fonts();
+        let svg_path = stem.with_extension("svg");
+        let mut svg = String::new();
+        self.draw(SVGBackend::with_string(&mut svg, size).into_drawing_area()).map_err(draw_err(&svg_path))?;
+        write_atomic(&svg_path, svg.as_bytes())?;
+        let png_path = stem.with_extension("png");
+        let mut rgb = vec![0u8; (size.0 * size.1 * 3) as usize];
+        self.draw(BitMapBackend::with_buffer(&mut rgb, size).into_drawing_area()).map_err(draw_err(&png_path))?;
+        write_atomic(&png_path, &encode_png(&rgb, size).map_err(draw_err(&png_path))?)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn colours_and_edges() {
+        assert_eq!(diverging(0.0), RGBColor(255, 255, 255));
+        assert_eq!(diverging(1.0), RGBColor(178, 24, 43));
+        assert_eq!(diverging(-2.0), RGBColor(33, 102, 172));
+        assert_eq!(edges(&[0.0, 1.0, 3.0]), vec![-0.5, 0.5, 2.0, 4.0]);
+    }
+}
