@@ -18,7 +18,7 @@ use crate::error::CoreError;
 use crate::skyline::Skyline;
 
 /// Smallest accepted eigenvalue of the Jacobi-scaled matrix D^-1/2 A D^-1/2 (unit diagonal),
-/// estimated after each factorization by inverse iteration. An exactly singular matrix gives about
+/// estimated after each factorization by a step of inverse iteration. An exactly singular matrix gives about
 /// machine epsilon here (its factorization only has rounding noise where a zero pivot should be,
 /// which can be as large as 1e-10 relative when stiffnesses differ by 1e6, so pivots alone cannot
 /// tell); a well-posed but ill-conditioned model such as a finely meshed beam on a soft foundation
@@ -194,10 +194,12 @@ impl CholeskySolver {
         Ok(())
     }
 
-    /// Two steps of inverse iteration from a fixed pseudo-random start, then the Rayleigh quotient
-    /// yᵀAy / yᵀDy with the *given* matrix (not the factor), which estimates the smallest
-    /// eigenvalue of the Jacobi-scaled matrix. Returns it with the row of the largest entry of the
-    /// iterate (the DOF that moves most in the softest mode).
+    /// One step of inverse iteration from a fixed pseudo-random start, then the Rayleigh quotient
+    /// ρ = yᵀAy / yᵀDy with the *given* matrix (not the factor). ρ is never below the smallest
+    /// eigenvalue of the Jacobi-scaled matrix, so a well-posed system is never flagged; for a
+    /// singular one the factor's near-zero pivot amplifies the null direction by 1/noise (≥ 1e9)
+    /// over every real mode, so y is that direction and ρ falls to rounding level. Returns ρ with
+    /// the row of the largest entry of y (the DOF that moves most in the softest mode).
     fn smallest_scaled_eigenvalue(&mut self, a: &[f64]) -> (f64, usize) {
         let n = self.pattern.n();
         if n == 0 {
@@ -209,21 +211,13 @@ impl CholeskySolver {
             let w = ((i as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15) >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0;
             *yi = w * a[self.diagonal[i]].sqrt();
         }
-        for step in 0..2 {
-            if step > 0 {
-                // Next start z = D y (the scaled iterate mapped back).
-                for (i, yi) in y.iter_mut().enumerate() {
-                    *yi *= a[self.diagonal[i]];
-                }
-            }
-            self.solve_in_place(&mut y);
-            let norm = y.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
-            if !(norm.is_finite() && norm > 0.0) {
-                self.probe = y;
-                return (f64::NAN, 0);
-            }
-            y.iter_mut().for_each(|v| *v /= norm);
+        self.solve_in_place(&mut y);
+        let norm = y.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
+        if !(norm.is_finite() && norm > 0.0) {
+            self.probe = y;
+            return (f64::NAN, 0);
         }
+        y.iter_mut().for_each(|v| *v /= norm);
         let mut image = std::mem::take(&mut self.image);
         self.pattern.mul_vec_into(a, &y, &mut image);
         let energy: f64 = y.iter().zip(&image).map(|(p, q)| p * q).sum();

@@ -216,6 +216,12 @@ fn merge(mut base: ModelSpec, variant: ModelSpec, path: &Path) -> Result<ModelSp
         }
     }
     base.loads.extend(variant.loads);
+    for case in variant.load_cases {
+        match base.load_cases.iter_mut().find(|c| c.name == case.name) {
+            Some(c) => *c = case,
+            None => base.load_cases.push(case),
+        }
+    }
     for name in &variant.remove {
         let before = (base.parameters.len(), base.nodes.len(), base.elements.len(), base.constraints.len());
         base.parameters.retain(|p| &p.name != name);
@@ -433,5 +439,35 @@ fn prefix_names(spec: &mut ModelSpec, prefix: &str) {
         let LoadSpec::Force { node, .. } = l;
         p(node);
     }
+    // An included model's cases and follicles belong to it, not to the including model.
+    spec.load_cases.clear();
     spec.follicle = None;
+    spec.follicles.clear();
+}
+
+/// Applies the load case `name` of a resolved specification: its loads are added and its
+/// constraints replace the model's on the same (node, DOF). The cases are then dropped.
+pub fn apply_load_case(mut spec: ModelSpec, name: &str, path: &Path) -> Result<ModelSpec, ModelError> {
+    let Some(case) = spec.load_cases.iter().find(|c| c.name == name).cloned() else {
+        let known: Vec<&str> = spec.load_cases.iter().map(|c| c.name.as_str()).collect();
+        return Err(invalid(
+            path,
+            "load_cases".into(),
+            if known.is_empty() {
+                format!("there is no load case \"{name}\": the model defines none")
+            } else {
+                format!("there is no load case \"{name}\"; known cases: {}", known.join(", "))
+            },
+        ));
+    };
+    spec.loads.extend(case.loads);
+    for c in case.constraints {
+        let key = constraint_key(&c);
+        match spec.constraints.iter_mut().find(|d| constraint_key(d) == key) {
+            Some(d) => *d = c,
+            None => spec.constraints.push(c),
+        }
+    }
+    spec.load_cases.clear();
+    Ok(spec)
 }

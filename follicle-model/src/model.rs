@@ -250,6 +250,13 @@ impl Model {
         Self::from_spec(crate::compose::load_spec(path)?, &path.display().to_string())
     }
 
+    /// Loads a model file with its load case `case` applied (see [`crate::spec::LoadCaseSpec`]).
+    pub fn from_file_with_case(path: impl AsRef<Path>, case: &str) -> Result<Self, ModelError> {
+        let path = path.as_ref();
+        let spec = crate::compose::apply_load_case(crate::compose::load_spec(path)?, case, path)?;
+        Self::from_spec(spec, &path.display().to_string())
+    }
+
     /// Loads and validates model text; `path` labels error messages and is the base for the
     /// relative paths of `extends` and `Include`.
     pub fn from_ron(text: &str, path: &str) -> Result<Self, ModelError> {

@@ -92,6 +92,27 @@ pub struct Chain {
 }
 
 impl Chain {
+    /// Deflections (m) at increasing positions `xs` (m), all inside the chain: one pass over the
+    /// segments instead of a search per point (this is the inner loop of every study point).
+    pub fn sample(&self, xs: &[f64]) -> Vec<f64> {
+        let n = self.x.len();
+        let mut i = 0;
+        xs.iter()
+            .map(|&x| {
+                while i + 2 < n && x > self.x[i + 1] {
+                    i += 1;
+                }
+                let l = self.x[i + 1] - self.x[i];
+                let t = (x - self.x[i]) / l;
+                let (t2, t3) = (t * t, t * t * t);
+                (1.0 - 3.0 * t2 + 2.0 * t3) * self.u[i]
+                    + l * (t - 2.0 * t2 + t3) * self.theta[i]
+                    + (3.0 * t2 - 2.0 * t3) * self.u[i + 1]
+                    + l * (t3 - t2) * self.theta[i + 1]
+            })
+            .collect()
+    }
+
     /// Deflection at `x` (m) by cubic Hermite interpolation; `None` outside the chain.
     pub fn deflection(&self, x: f64) -> Option<f64> {
         let n = self.x.len();
@@ -259,16 +280,12 @@ impl FollicleResult {
         }
         let (x_rs, landmarks) =
             model.follicle_depths_of(index, &solution.instance.parameters).expect("follicle present");
-        let mut profile = Profile { x: Vec::new(), u: Vec::new(), f: Vec::new(), r: Vec::new() };
-        for k in 0..PROFILE_POINTS {
-            let x = x0 + (x1 - x0) * k as f64 / (PROFILE_POINTS - 1) as f64;
-            let u = whisker.deflection(x).expect("inside");
-            let f = wall.deflection(x).expect("inside");
-            profile.x.push(x);
-            profile.u.push(u);
-            profile.f.push(f);
-            profile.r.push(u - f);
-        }
+        let x: Vec<f64> =
+            (0..PROFILE_POINTS).map(|k| x0 + (x1 - x0) * k as f64 / (PROFILE_POINTS - 1) as f64).collect();
+        let u = whisker.sample(&x);
+        let f = wall.sample(&x);
+        let r = u.iter().zip(&f).map(|(u, f)| u - f).collect();
+        let profile = Profile { x, u, f, r };
         let r_at = |x: f64| -> Option<f64> { Some(whisker.deflection(x)? - wall.deflection(x)?) };
         let r_rs = r_at(x_rs).ok_or_else(|| ModelError::Invalid {
             path: model.path().into(),
@@ -315,8 +332,10 @@ mod tests {
             theta: xs.iter().map(|x: &f64| 3.0 * x * x - 1.0).collect(),
             x: xs,
         };
-        for x in [0.0, 0.1, 0.3, 0.65, 1.0] {
-            assert!((c.deflection(x).unwrap() - (x * x * x - x)).abs() < 1e-15);
+        let xs = [0.0, 0.1, 0.3, 0.65, 1.0];
+        for (x, sampled) in xs.iter().zip(c.sample(&xs)) {
+            assert!((c.deflection(*x).unwrap() - (x * x * x - x)).abs() < 1e-15);
+            assert!((sampled - (x * x * x - x)).abs() < 1e-15);
         }
         assert!(c.deflection(1.1).is_none());
     }

@@ -62,6 +62,10 @@ pub struct ModelSpec {
     /// The elements.
     #[serde(default)]
     pub elements: Vec<ElementSpec>,
+    /// Named load cases: extra loads and constraints applied only when the case is selected
+    /// (`follicle solve --case NAME`). A case's constraint replaces the model's on the same DOF.
+    #[serde(default)]
+    pub load_cases: Vec<LoadCaseSpec>,
     /// Generators of nodes and elements (beam chains, springs along a chain, included models),
     /// expanded in order after `extends`; see [`crate::compose`].
     #[serde(default)]
@@ -344,4 +348,18 @@ pub struct FollicleSpec {
     /// Named depths drawn on figures, e.g. ("HB", "x_hb"), in m.
     #[serde(default)]
     pub landmarks: Vec<(String, ValueSpec)>,
+}
+
+/// A named load case: loads and prescribed motions added to the model when selected.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, rename = "LoadCase")]
+pub struct LoadCaseSpec {
+    /// Name used with `--case`.
+    pub name: String,
+    /// Loads added by the case.
+    #[serde(default)]
+    pub loads: Vec<LoadSpec>,
+    /// Constraints added by the case (replacing the model's on the same node and DOF).
+    #[serde(default)]
+    pub constraints: Vec<ConstraintSpec>,
 }

@@ -193,3 +193,19 @@ fn composition_errors_name_the_file_and_the_problem() {
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn load_cases_add_prescribed_motions_and_unknown_cases_are_named() {
+    let path = model_path("whole-whisker.ron");
+    let moved = Model::from_file_with_case(&path, "contact_displacement").unwrap();
+    let s = moved.solve(&[], BcMethod::Elimination).unwrap();
+    let target = s.instance.parameters[moved.parameters().index("contact_displacement").unwrap()];
+    // Elimination imposes the value exactly.
+    assert_eq!(dof(&moved, &s, "contact", fem_core::DofKind::Uy), target);
+    // The paper's stimulus on the whole whisker: θ8 = −10° at the entrance.
+    let rotated = Model::from_file_with_case(&path, "entrance_rotation").unwrap();
+    let s = rotated.solve(&[], BcMethod::Elimination).unwrap();
+    assert!((dof(&rotated, &s, "W4", fem_core::DofKind::Rz) - (-10f64).to_radians()).abs() < 1e-15);
+    let err = Model::from_file_with_case(&path, "nope").unwrap_err().to_string();
+    assert!(err.contains("no load case \"nope\"") && err.contains("contact_displacement"), "{err}");
+}

@@ -6,6 +6,7 @@ use clap::{Parser, Subcommand};
 
 use crate::error::ModelError;
 
+pub mod merge;
 pub mod modal;
 pub mod reproduce;
 pub mod solve;
@@ -30,6 +31,8 @@ pub enum Command {
     Study(study::StudyArgs),
     /// Run the paper's studies (Figs 5-8), print paper vs ours and write every figure.
     Reproduce(reproduce::ReproduceArgs),
+    /// Join the outputs of `follicle study --shard I/N` runs into one results.csv.
+    Merge(merge::MergeArgs),
     /// Natural frequencies and mode shapes (K φ = ω² M φ, constraints eliminated).
     Modal(modal::ModalArgs),
     /// Time integration (Newmark or HHT-α) under the model's time-varying loads and motions.
@@ -42,6 +45,7 @@ pub fn run(cli: Cli) -> Result<(), ModelError> {
         Command::Solve(args) => solve::run(&args),
         Command::Study(args) => study::run(&args),
         Command::Reproduce(args) => reproduce::run(&args),
+        Command::Merge(args) => merge::run(&args),
         Command::Modal(args) => modal::run(&args),
         Command::Transient(args) => transient::run(&args),
     }

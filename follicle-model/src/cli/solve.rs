@@ -23,6 +23,9 @@ pub struct SolveArgs {
     /// How the constraints are imposed.
     #[arg(long, value_enum, default_value_t = BcMethod::Penalty)]
     pub bc: BcMethod,
+    /// Apply the model's named load case (its `load_cases` entry) on top of the model.
+    #[arg(long, value_name = "NAME")]
+    pub case: Option<String>,
     /// Output options.
     #[command(flatten)]
     pub output: OutputArgs,
@@ -33,8 +36,12 @@ pub fn solve_model(
     path: &std::path::Path,
     set: &[String],
     bc: BcMethod,
+    case: Option<&str>,
 ) -> Result<(Model, Solution, Option<FollicleResult>), ModelError> {
-    let model = Model::from_file(path)?;
+    let model = match case {
+        None => Model::from_file(path)?,
+        Some(case) => Model::from_file_with_case(path, case)?,
+    };
     let pairs = set.iter().map(|s| parse_override(s)).collect::<Result<Vec<_>, _>>()?;
     let overrides = model.overrides(&pairs)?;
     let solution = model.solve(&overrides, bc)?;
@@ -44,7 +51,7 @@ pub fn solve_model(
 
 /// Runs `follicle solve`.
 pub fn run(args: &SolveArgs) -> Result<(), ModelError> {
-    let (model, solution, follicle) = solve_model(&args.model, &args.set, args.bc)?;
+    let (model, solution, follicle) = solve_model(&args.model, &args.set, args.bc, args.case.as_deref())?;
     let mut report = SolveReport::new(&model, &solution, args.bc, follicle.clone());
     report.follicles = (1..model.follicles().len())
         .map(|i| FollicleResult::try_new_for(&model, &solution, i))
@@ -102,6 +109,9 @@ fn summary(model: &Model, solution: &Solution, report: &SolveReport, args: &Solv
         _ => "exact elimination".into(),
     };
     let _ = writeln!(s, "constraints {bc}");
+    if let Some(case) = &args.case {
+        let _ = writeln!(s, "load case  {case}");
+    }
     if !args.set.is_empty() {
         let _ = writeln!(s, "overrides  {}", args.set.join(", "));
     }

@@ -17,6 +17,38 @@ pub struct StudyArgs {
     /// Worker threads (default: one per core). The results do not depend on it.
     #[arg(long, value_name = "N", value_parser = clap::value_parser!(u16).range(1..))]
     pub threads: Option<u16>,
+    /// Run only shard I of N (1-based): a contiguous, deterministic block of the grid. Writes
+    /// `results.csv` and `shard.json` (no figures); join shards with `follicle merge`.
+    #[arg(long, value_name = "I/N", value_parser = parse_shard)]
+    pub shard: Option<(usize, usize)>,
+}
+
+/// Parses `I/N` with 1 ≤ I ≤ N.
+fn parse_shard(text: &str) -> Result<(usize, usize), String> {
+    let bad = || format!("`{text}`: write the shard as I/N with 1 <= I <= N, e.g. --shard 3/8");
+    let (i, n) = text.split_once('/').ok_or_else(bad)?;
+    let (i, n): (usize, usize) = (i.trim().parse().map_err(|_| bad())?, n.trim().parse().map_err(|_| bad())?);
+    if i == 0 || n == 0 || i > n {
+        return Err(bad());
+    }
+    Ok((i, n))
+}
+
+/// What a shard run records next to its `results.csv`, for `follicle merge`.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct ShardInfo {
+    /// Study name.
+    pub study: String,
+    /// Shard index, 1-based.
+    pub shard: usize,
+    /// Number of shards.
+    pub of: usize,
+    /// First grid point of the shard (0-based).
+    pub start: usize,
+    /// One past the last grid point.
+    pub end: usize,
+    /// Points in the whole grid.
+    pub total: usize,
 }
 
 /// Writes a study's tables and figures into `dir`.
@@ -32,6 +64,27 @@ pub fn write_outputs(results: &StudyResults<'_>, dir: &std::path::Path) -> Resul
 /// Runs `follicle study`.
 pub fn run(args: &StudyArgs) -> Result<(), ModelError> {
     let study = Study::from_file(&args.study)?;
+    if let Some((index, count)) = args.shard {
+        let range = study.shard_range(index, count);
+        let results = study.run_range(range.clone(), args.threads.map(usize::from), true)?;
+        let dir =
+            args.out.clone().unwrap_or_else(|| PathBuf::from(format!("study-{}-shard{index}of{count}", study.name)));
+        ensure_dir(&dir)?;
+        let info = ShardInfo {
+            study: study.name.clone(),
+            shard: index,
+            of: count,
+            start: range.start,
+            end: range.end,
+            total: study.points.len(),
+        };
+        write_atomic(&dir.join("results.csv"), &results.csv())?;
+        write_atomic(&dir.join("shard.json"), &serde_json::to_vec_pretty(&info).expect("serializable"))?;
+        println!("study      {} ({}), shard {index}/{count}", study.name, study.path);
+        println!("points     {} of {} (grid points {}..{})", range.len(), info.total, range.start, range.end);
+        println!("wrote      {}/results.csv, shard.json", dir.display());
+        return Ok(());
+    }
     let results = study.run(args.threads.map(usize::from), true)?;
     let dir = args.out.clone().unwrap_or_else(|| PathBuf::from(format!("study-{}", study.name)));
     write_outputs(&results, &dir)?;

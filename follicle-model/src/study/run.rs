@@ -5,7 +5,7 @@ use std::io::IsTerminal;
 use fem_core::{Dof, DofKind};
 use rayon::prelude::*;
 
-use super::spec::SideSpec;
+use super::spec::{FigureSpec, SideSpec};
 use super::{Depth, GridPoint, Output, Rule, Study};
 use crate::error::ModelError;
 use crate::model::{BcMethod, Model, Solution};
@@ -130,6 +130,9 @@ impl Study {
                 }
             };
         }
+        // A profile per point is kept only for what draws or writes profiles: a 1e6-point map
+        // would otherwise hold 8 GB of them.
+        let (x, r) = if self.keeps_profiles() { (x, f.profile.r) } else { (Vec::new(), Vec::new()) };
         Ok(PointResult {
             vars: p.vars.clone(),
             params: self.varied_params.iter().map(|&i| values[i]).collect(),
@@ -139,16 +142,40 @@ impl Study {
             sign_changes: f.sign_changes,
             feasible,
             x,
-            r: f.profile.r,
+            r,
         })
+    }
+
+    /// Whether the study needs each point's r(x): for `Profiles` and `Bands` figures or
+    /// `profiles.csv`.
+    pub fn keeps_profiles(&self) -> bool {
+        self.profile_samples.is_some()
+            || self.figures.iter().any(|f| matches!(f, FigureSpec::Profiles { .. } | FigureSpec::Bands { .. }))
     }
 
     /// Runs every grid point, on `threads` threads (None: rayon's default), with a progress bar on
     /// stderr when `progress` is set and stderr is a terminal. The results are in grid order and
     /// identical for any thread count: each point is solved independently.
     pub fn run(&self, threads: Option<usize>, progress: bool) -> Result<StudyResults<'_>, ModelError> {
+        self.run_range(0..self.points.len(), threads, progress)
+    }
+
+    /// The points of shard `index` (1-based) of `count`: a contiguous block, so that shards
+    /// concatenated in order are the whole grid in grid order.
+    pub fn shard_range(&self, index: usize, count: usize) -> std::ops::Range<usize> {
+        let n = self.points.len();
+        (index - 1) * n / count..index * n / count
+    }
+
+    /// As [`Study::run`] for the grid points in `range` only.
+    pub fn run_range(
+        &self,
+        range: std::ops::Range<usize>,
+        threads: Option<usize>,
+        progress: bool,
+    ) -> Result<StudyResults<'_>, ModelError> {
         let bar = if progress && std::io::stderr().is_terminal() {
-            let bar = indicatif::ProgressBar::new(self.points.len() as u64);
+            let bar = indicatif::ProgressBar::new(range.len() as u64);
             if let Ok(style) = indicatif::ProgressStyle::with_template("{prefix} [{bar:40}] {pos}/{len} points {eta}") {
                 bar.set_style(style.progress_chars("=> "));
             }
@@ -159,7 +186,7 @@ impl Study {
         };
         let template = self.model.solver(BcMethod::Penalty)?;
         let work = || -> Result<Vec<PointResult>, ModelError> {
-            self.points
+            self.points[range.clone()]
                 .par_iter()
                 // One solver (pattern, symbolic factorization, buffers) per rayon work split.
                 .map_init(

@@ -1,0 +1,72 @@
+//! Sweeps past one machine: `follicle study --shard I/N` runs deterministic slices of a grid and
+//! `follicle merge` joins them into the `results.csv` a single run writes, byte for byte (the
+//! paper's Fig 6 grid, Luo et al. 2021). No tolerance: the files must be identical.
+
+use std::path::PathBuf;
+
+use clap::Parser;
+use follicle_model::cli::{Cli, run};
+use integration_tests::model_path;
+
+fn follicle(args: &[&str]) -> Result<(), String> {
+    let mut argv = vec!["follicle"];
+    argv.extend_from_slice(args);
+    run(Cli::try_parse_from(argv).map_err(|e| e.to_string())?).map_err(|e| e.to_string())
+}
+
+#[test]
+fn merged_shards_equal_the_single_run_byte_for_byte() {
+    let dir = std::env::temp_dir().join(format!("follicle-shards-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let study = model_path("studies/fig6.ron");
+    let study = study.to_str().unwrap();
+    let out = |name: &str| -> PathBuf { dir.join(name) };
+    follicle(&["study", study, "--out", out("full").to_str().unwrap(), "--threads", "2"]).unwrap();
+    // Four uneven shards (961 points), run with different thread counts.
+    for (i, threads) in [(1, "1"), (2, "2"), (3, "1"), (4, "2")] {
+        let shard = format!("{i}/4");
+        follicle(&[
+            "study",
+            study,
+            "--shard",
+            &shard,
+            "--out",
+            out(&format!("s{i}")).to_str().unwrap(),
+            "--threads",
+            threads,
+        ])
+        .unwrap();
+    }
+    // Given in any order.
+    let shards: Vec<String> =
+        [3, 1, 4, 2].iter().map(|i| out(&format!("s{i}")).to_str().unwrap().to_string()).collect();
+    let mut args = vec!["merge"];
+    args.extend(shards.iter().map(String::as_str));
+    let merged = out("merged");
+    args.extend(["--out", merged.to_str().unwrap()]);
+    follicle(&args).unwrap();
+    let single = std::fs::read(out("full").join("results.csv")).unwrap();
+    assert_eq!(std::fs::read(merged.join("results.csv")).unwrap(), single);
+    assert_eq!(String::from_utf8(single).unwrap().lines().count(), 1 + 31 * 31);
+
+    // A missing shard, a shard of another study and a bad --shard are errors.
+    let err = follicle(&["merge", &shards[0], &shards[1], "--out", out("bad").to_str().unwrap()]).unwrap_err();
+    assert!(err.contains("shard 2 is missing"), "{err}");
+    let other = out("other");
+    follicle(&[
+        "study",
+        model_path("studies/fig8.ron").to_str().unwrap(),
+        "--shard",
+        "2/4",
+        "--out",
+        other.to_str().unwrap(),
+    ])
+    .unwrap();
+    let err =
+        follicle(&["merge", &shards[0], other.to_str().unwrap(), "--out", out("bad").to_str().unwrap()]).unwrap_err();
+    assert!(err.contains("does not belong"), "{err}");
+    let err = follicle(&["study", study, "--shard", "5/4"]).unwrap_err();
+    assert!(err.contains("I/N"), "{err}");
+    assert!(!out("bad").join("results.csv").exists());
+    let _ = std::fs::remove_dir_all(&dir);
+}
