@@ -27,8 +27,8 @@ pub struct Skyline {
     work: Vec<f64>,
 }
 
-/// Sum over columns of (j − first row), the number of off-diagonal entries a profile stores.
-fn profile(pattern: &SparsePattern, position: &[usize]) -> usize {
+/// For each column j of the permuted matrix (`position[old] = new`), its first stored row.
+fn first_rows(pattern: &SparsePattern, position: &[usize]) -> Vec<usize> {
     let n = pattern.n();
     let mut first: Vec<usize> = (0..n).collect();
     for c in 0..n {
@@ -40,7 +40,12 @@ fn profile(pattern: &SparsePattern, position: &[usize]) -> usize {
             }
         }
     }
-    (0..n).map(|j| j - first[j]).sum()
+    first
+}
+
+/// Sum over columns of (j − first row), the number of off-diagonal entries a profile stores.
+fn profile(pattern: &SparsePattern, position: &[usize]) -> usize {
+    first_rows(pattern, position).iter().enumerate().map(|(j, &f)| j - f).sum()
 }
 
 impl Skyline {
@@ -73,16 +78,7 @@ impl Skyline {
         for (k, &old) in order.iter().enumerate() {
             position[old] = k;
         }
-        let mut first: Vec<usize> = (0..n).collect();
-        for c in 0..n {
-            let j = position[c];
-            for (r, _) in pattern.column(c) {
-                let i = position[r];
-                if i < j {
-                    first[j] = first[j].min(i);
-                }
-            }
-        }
+        let first = first_rows(pattern, &position);
         let mut start = Vec::with_capacity(n + 1);
         start.push(0);
         for j in 0..n {

@@ -56,21 +56,8 @@ impl EulerBernoulliBeam {
         youngs_modulus: f64,
         second_moment_of_area: f64,
     ) -> Result<Self, ElementError> {
-        if a == b {
-            return Err(ElementError {
-                element: Self::NAME,
-                field: "end nodes",
-                value: a.0 as f64,
-                requirement: "two different nodes",
-            });
-        }
         Ok(Self {
-            dofs: [
-                Dof::new(a, DofKind::Uy),
-                Dof::new(a, DofKind::Rz),
-                Dof::new(b, DofKind::Uy),
-                Dof::new(b, DofKind::Rz),
-            ],
+            dofs: beam_dofs(Self::NAME, a, b)?,
             length: positive(Self::NAME, "length (m)", length)?,
             youngs_modulus: positive(Self::NAME, "Young's modulus (Pa)", youngs_modulus)?,
             second_moment_of_area: positive(Self::NAME, "second moment of area (m^4)", second_moment_of_area)?,
@@ -103,6 +90,19 @@ impl EulerBernoulliBeam {
     pub fn nodes(&self) -> (NodeId, NodeId) {
         (self.dofs[0].node, self.dofs[2].node)
     }
+}
+
+/// The local DOFs `[Uy_a, Rz_a, Uy_b, Rz_b]` of a planar beam element between two different nodes.
+pub(crate) fn beam_dofs(element: &'static str, a: NodeId, b: NodeId) -> Result<[Dof; 4], ElementError> {
+    if a == b {
+        return Err(ElementError {
+            element,
+            field: "end nodes",
+            value: a.0 as f64,
+            requirement: "two different nodes",
+        });
+    }
+    Ok([Dof::new(a, DofKind::Uy), Dof::new(a, DofKind::Rz), Dof::new(b, DofKind::Uy), Dof::new(b, DofKind::Rz)])
 }
 
 /// The Eq. 2 matrix for flexural rigidity `ei` (N·m²) and length `l` (m).

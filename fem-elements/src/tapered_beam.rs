@@ -1,10 +1,10 @@
 //! A planar Euler–Bernoulli beam of circular section whose radius varies linearly (a conical
 //! shaft, such as a whisker).
 
-use fem_core::{Dof, DofKind, Element, MassLumping, NodeId};
+use fem_core::{Dof, Element, MassLumping, NodeId};
 use nalgebra::{Matrix4, Vector4};
 
-use crate::beam::hermite_shape;
+use crate::beam::{beam_dofs, hermite_shape};
 use crate::error::{ElementError, non_negative, positive};
 
 /// Gauss–Legendre points and weights on [0, 1], 4 points: exact for polynomials of degree ≤ 7.
@@ -66,21 +66,8 @@ impl TaperedBeam {
         radius_a: f64,
         radius_b: f64,
     ) -> Result<Self, ElementError> {
-        if a == b {
-            return Err(ElementError {
-                element: Self::NAME,
-                field: "end nodes",
-                value: a.0 as f64,
-                requirement: "two different nodes",
-            });
-        }
         Ok(Self {
-            dofs: [
-                Dof::new(a, DofKind::Uy),
-                Dof::new(a, DofKind::Rz),
-                Dof::new(b, DofKind::Uy),
-                Dof::new(b, DofKind::Rz),
-            ],
+            dofs: beam_dofs(Self::NAME, a, b)?,
             length: positive(Self::NAME, "length (m)", length)?,
             youngs_modulus: positive(Self::NAME, "Young's modulus (Pa)", youngs_modulus)?,
             radius_a: positive(Self::NAME, "radius at the start node (m)", radius_a)?,
