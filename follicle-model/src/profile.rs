@@ -292,7 +292,9 @@ impl FollicleResult {
             location: "follicle field rs".into(),
             message: format!("the RS depth {x_rs} m lies outside the whisker chain [{x0} m, {x1} m]"),
         })?;
-        let peak = profile.r.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
+        // Rounding noise of r = u − f is relative to u and f, not to r: a whisker that only
+        // follows its wall (a neighbour in a row) has r at noise level and no shape.
+        let peak = profile.r.iter().chain(&profile.u).chain(&profile.f).fold(0.0_f64, |m, v| m.max(v.abs()));
         let window_end = x0 + SHAPE_WINDOW * (x1 - x0);
         // Magnitudes below 1e-9 of the peak are rounding noise of a zero, not a side.
         let n = sign_changes(

@@ -101,8 +101,14 @@ fn coupled_whisker_row_moves_the_neighbours_and_balances_forces() {
     let forces: Vec<f64> = r.iter().filter(|r| r.unit == "N").map(|r| r.value).collect();
     let scale = forces.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
     assert!(forces.iter().sum::<f64>().abs() < 1e-9 * scale);
-    // Every follicle is reported.
+    // Every follicle is reported. The neighbours' whiskers only follow their walls: r is at
+    // rounding level and has no shape (C, no sign change), while the deflected one is S-shaped.
     assert_eq!(row.follicles().iter().map(|f| f.name.as_str()).collect::<Vec<_>>(), ["C2", "C1", "C3"]);
+    let c1 = FollicleResult::try_new_for(&row, &s, 1).unwrap();
+    let wall = c1.profile.f.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
+    assert!(c1.r_rs.abs() < 1e-9 * wall, "r {} vs wall {}", c1.r_rs, wall);
+    assert_eq!(c1.sign_changes, 0);
+    assert_ne!(FollicleResult::try_new(&row, &s).unwrap().sign_changes, 0);
 }
 
 #[test]

@@ -153,14 +153,19 @@ fn summary(model: &Model, solution: &Solution, report: &SolveReport, args: &Solv
             if f.sign_changes == 1 { "" } else { "s" }
         );
     }
+    if !report.follicles.is_empty() {
+        let _ = writeln!(s, "\nfurther follicles (µm; wall f at the base and the apex)");
+    }
     for f in &report.follicles {
+        let (f0, f1) = (f.profile.f[0], f.profile.f[f.profile.f.len() - 1]);
         let _ = writeln!(
             s,
-            "follicle {}: r(RS) = {:+.4} µm, shape {} ({} sign changes)",
+            "  {:<6} r(RS) = {:+.6} µm   f(base) = {:+.4} µm   f(apex) = {:+.4} µm   shape {}",
             f.name,
             f.r_rs * 1e6,
-            f.shape,
-            f.sign_changes
+            f0 * 1e6,
+            f1 * 1e6,
+            f.shape
         );
     }
     if let Some(dir) = &args.output.out {
