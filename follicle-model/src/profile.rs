@@ -96,19 +96,24 @@ impl Chain {
     /// segments instead of a search per point (this is the inner loop of every study point).
     pub fn sample(&self, xs: &[f64]) -> Vec<f64> {
         let n = self.x.len();
+        // The segment's Hermite cubic in power form, u = c0 + t (c1 + t (c2 + t c3)), t = (x − x_i)/L.
+        let segment = |i: usize| {
+            let l = self.x[i + 1] - self.x[i];
+            let (u0, u1, s0, s1) = (self.u[i], self.u[i + 1], l * self.theta[i], l * self.theta[i + 1]);
+            (self.x[i], 1.0 / l, [u0, s0, 3.0 * (u1 - u0) - 2.0 * s0 - s1, 2.0 * (u0 - u1) + s0 + s1])
+        };
         let mut i = 0;
+        let (mut xi, mut inv_l, mut c) = segment(0);
         xs.iter()
             .map(|&x| {
-                while i + 2 < n && x > self.x[i + 1] {
-                    i += 1;
+                if i + 2 < n && x > self.x[i + 1] {
+                    while i + 2 < n && x > self.x[i + 1] {
+                        i += 1;
+                    }
+                    (xi, inv_l, c) = segment(i);
                 }
-                let l = self.x[i + 1] - self.x[i];
-                let t = (x - self.x[i]) / l;
-                let (t2, t3) = (t * t, t * t * t);
-                (1.0 - 3.0 * t2 + 2.0 * t3) * self.u[i]
-                    + l * (t - 2.0 * t2 + t3) * self.theta[i]
-                    + (3.0 * t2 - 2.0 * t3) * self.u[i + 1]
-                    + l * (t3 - t2) * self.theta[i + 1]
+                let t = (x - xi) * inv_l;
+                c[0] + t * (c[1] + t * (c[2] + t * c[3]))
             })
             .collect()
     }
@@ -294,7 +299,8 @@ impl FollicleResult {
         })?;
         // Rounding noise of r = u − f is relative to u and f, not to r: a whisker that only
         // follows its wall (a neighbour in a row) has r at noise level and no shape.
-        let peak = profile.r.iter().chain(&profile.u).chain(&profile.f).fold(0.0_f64, |m, v| m.max(v.abs()));
+        let nodal = whisker.u.iter().chain(&wall.u);
+        let peak = profile.r.iter().chain(nodal).fold(0.0_f64, |m, v| m.max(v.abs()));
         let window_end = x0 + SHAPE_WINDOW * (x1 - x0);
         // Magnitudes below 1e-9 of the peak are rounding noise of a zero, not a side.
         let n = sign_changes(

@@ -276,19 +276,33 @@ impl StudyResults<'_> {
         }
         let mut w = csv::Writer::from_writer(Vec::new());
         w.write_record(&header).expect("in-memory write");
-        for p in &self.points {
-            let mut row: Vec<String> = p.vars.iter().map(|v| format!("{v:e}")).collect();
-            row.extend(extra.iter().map(|&k| format!("{:e}", p.params[k])));
-            row.extend(p.outputs.iter().map(|v| format!("{v:e}")));
-            if s.record_shape {
-                row.extend([p.shape.to_string(), p.sign_changes.to_string()]);
-            }
-            if !s.rules.is_empty() {
-                row.push(p.feasible.to_string());
-            }
-            w.write_record(&row).expect("in-memory write");
+        let mut out = w.into_inner().expect("in-memory flush");
+        // Rows are formatted in parallel chunks (formatting 1e6 rows is seconds of serial work)
+        // and joined in grid order: the bytes are those of a serial writer.
+        let chunks: Vec<Vec<u8>> = self
+            .points
+            .par_chunks(4096)
+            .map(|chunk| {
+                let mut w = csv::Writer::from_writer(Vec::new());
+                for p in chunk {
+                    let mut row: Vec<String> = p.vars.iter().map(|v| format!("{v:e}")).collect();
+                    row.extend(extra.iter().map(|&k| format!("{:e}", p.params[k])));
+                    row.extend(p.outputs.iter().map(|v| format!("{v:e}")));
+                    if s.record_shape {
+                        row.extend([p.shape.to_string(), p.sign_changes.to_string()]);
+                    }
+                    if !s.rules.is_empty() {
+                        row.push(p.feasible.to_string());
+                    }
+                    w.write_record(&row).expect("in-memory write");
+                }
+                w.into_inner().expect("in-memory flush")
+            })
+            .collect();
+        for c in chunks {
+            out.extend_from_slice(&c);
         }
-        w.into_inner().expect("in-memory flush")
+        out
     }
 
     /// The `profiles.csv` table (long form: point, x_m, r_m), if the study asks for profiles.
