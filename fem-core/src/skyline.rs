@@ -13,8 +13,9 @@ use crate::assembly::SparsePattern;
 /// A profile LLᵀ factorization A = UᵀU on a fixed pattern and DOF order.
 #[derive(Debug, Clone)]
 pub struct Skyline {
-    /// New position → original row (the ordering).
-    order: Vec<usize>,
+    /// New position → original row (the ordering); `None` for the pattern's own order, which
+    /// then needs no permuted copy of the right-hand side.
+    order: Option<Vec<usize>>,
     /// For column j (new numbering), the first stored row.
     first: Vec<usize>,
     /// Start of column j in `u`; column j holds rows first[j]..=j, diagonal last.
@@ -55,7 +56,7 @@ impl Skyline {
     pub fn try_new(pattern: &SparsePattern, max_entries: usize) -> Option<Self> {
         let n = pattern.n();
         let natural: Vec<usize> = (0..n).collect();
-        let mut order = natural.clone();
+        let mut order = None;
         let mut best = profile(pattern, &natural) + n;
         if best > max_entries || n <= 4096 {
             // Reverse Cuthill–McKee (through sprs) narrows the band of models not numbered along
@@ -68,16 +69,22 @@ impl Skyline {
             let p = profile(pattern, &position) + n;
             if p < best {
                 best = p;
-                order = rcm;
+                order = Some(rcm);
             }
         }
         if best > max_entries {
             return None;
         }
-        let mut position = vec![0; n];
-        for (k, &old) in order.iter().enumerate() {
-            position[old] = k;
-        }
+        let position = match &order {
+            None => natural,
+            Some(order) => {
+                let mut position = vec![0; n];
+                for (k, &old) in order.iter().enumerate() {
+                    position[old] = k;
+                }
+                position
+            }
+        };
         let first = first_rows(pattern, &position);
         let mut start = Vec::with_capacity(n + 1);
         start.push(0);
@@ -94,7 +101,8 @@ impl Skyline {
                 }
             }
         }
-        Some(Self { order, first, start, source, u: vec![0.0; best], work: vec![0.0; n] })
+        let work = if order.is_some() { vec![0.0; n] } else { Vec::new() };
+        Some(Self { order, first, start, source, u: vec![0.0; best], work })
     }
 
     /// Number of stored entries of the factor.
@@ -132,7 +140,7 @@ impl Skyline {
                 d -= self.u[k] * self.u[k];
             }
             if !(d > 0.0 && d.is_finite()) {
-                return Err(self.order[j]);
+                return Err(self.order.as_ref().map_or(j, |o| o[j]));
             }
             self.u[diag] = d.sqrt();
         }
@@ -141,30 +149,39 @@ impl Skyline {
 
     /// Solves A x = b in place after a successful [`Skyline::factor`].
     pub fn solve_in_place(&mut self, b: &mut [f64]) {
-        let n = self.first.len();
-        for (w, &old) in self.work.iter_mut().zip(&self.order) {
+        let Some(order) = &self.order else {
+            Self::substitute(&self.first, &self.start, &self.u, b);
+            return;
+        };
+        for (w, &old) in self.work.iter_mut().zip(order) {
             *w = b[old];
         }
+        Self::substitute(&self.first, &self.start, &self.u, &mut self.work);
+        for (w, &old) in self.work.iter().zip(order) {
+            b[old] = *w;
+        }
+    }
+
+    /// Forward and back substitution with U in place of `x` (in the factor's order).
+    fn substitute(first: &[usize], start: &[usize], u: &[f64], x: &mut [f64]) {
+        let n = first.len();
         // Uᵀ y = b.
         for j in 0..n {
-            let (fj, sj, diag) = (self.first[j], self.start[j], self.start[j + 1] - 1);
-            let mut sum = self.work[j];
-            for (k, &ukj) in (fj..j).zip(&self.u[sj..diag]) {
-                sum -= ukj * self.work[k];
+            let (fj, sj, diag) = (first[j], start[j], start[j + 1] - 1);
+            let mut sum = x[j];
+            for (&ukj, &xk) in u[sj..diag].iter().zip(&x[fj..j]) {
+                sum -= ukj * xk;
             }
-            self.work[j] = sum / self.u[diag];
+            x[j] = sum / u[diag];
         }
         // U x = y.
         for j in (0..n).rev() {
-            let (fj, sj, diag) = (self.first[j], self.start[j], self.start[j + 1] - 1);
-            let xj = self.work[j] / self.u[diag];
-            self.work[j] = xj;
-            for (k, &ukj) in (fj..j).zip(&self.u[sj..diag]) {
-                self.work[k] -= ukj * xj;
+            let (fj, sj, diag) = (first[j], start[j], start[j + 1] - 1);
+            let xj = x[j] / u[diag];
+            x[j] = xj;
+            for (xk, &ukj) in x[fj..j].iter_mut().zip(&u[sj..diag]) {
+                *xk -= ukj * xj;
             }
-        }
-        for (w, &old) in self.work.iter().zip(&self.order) {
-            b[old] = *w;
         }
     }
 }

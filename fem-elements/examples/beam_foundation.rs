@@ -61,6 +61,8 @@ fn main() {
     let asm = Assembler::try_new(&map, &elements).unwrap();
     let t_pattern = t0.elapsed();
     let k = asm.assemble(&elements, MatrixKind::Stiffness).unwrap();
+    // A single solve needs the elements no longer: the assembled values carry everything.
+    drop(elements);
     let t_assemble = t0.elapsed();
     if std::env::var("DETAIL").is_ok() {
         let t = Instant::now();
