@@ -64,18 +64,6 @@ fn main() {
     // A single solve needs the elements no longer: the assembled values carry everything.
     drop(elements);
     let t_assemble = t0.elapsed();
-    if std::env::var("DETAIL").is_ok() {
-        let t = Instant::now();
-        let e = fem_core::Elimination::try_new(&map, asm.pattern(), &[Dof::new(ground, DofKind::Uy)]).unwrap();
-        let t1 = t.elapsed();
-        let c = fem_core::CholeskySolver::try_new(fem_core::ConstraintStrategy::pattern(&e)).unwrap();
-        println!(
-            "elimination {:.3}s cholesky symbolic {:.3}s (n = {})",
-            t1.as_secs_f64(),
-            (t.elapsed() - t1).as_secs_f64(),
-            c.n()
-        );
-    }
     let mut solver = StaticSolver::try_new(
         &map,
         asm.pattern().clone(),
