@@ -88,6 +88,23 @@ impl SparsePattern {
         Self { n, col_ptr, row_idx }
     }
 
+    /// Checks that each named value array fits this pattern and holds finite numbers.
+    pub fn check_values(&self, arrays: &[(&str, &[f64])]) -> Result<(), CoreError> {
+        for &(what, values) in arrays {
+            if values.len() != self.nnz() {
+                return Err(CoreError::LengthMismatch {
+                    what: "matrix values",
+                    got: values.len(),
+                    expected: self.nnz(),
+                });
+            }
+            if values.iter().any(|v| !v.is_finite()) {
+                return Err(CoreError::NonFinite { what: format!("the {what} matrix") });
+            }
+        }
+        Ok(())
+    }
+
     /// Positions of the diagonal entries in the value array, column by column.
     pub fn diagonal_positions(&self) -> Vec<usize> {
         (0..self.n).map(|j| self.position(j, j).expect("the pattern stores the diagonal")).collect()

@@ -64,18 +64,7 @@ pub fn try_modes(
     if n_modes == 0 {
         return Err(CoreError::InvalidAnalysis { message: "the number of modes must be at least 1".into() });
     }
-    for (what, values) in [("stiffness", k), ("mass", m)] {
-        if values.len() != pattern.nnz() {
-            return Err(CoreError::LengthMismatch {
-                what: "matrix values",
-                got: values.len(),
-                expected: pattern.nnz(),
-            });
-        }
-        if values.iter().any(|v| !v.is_finite()) {
-            return Err(CoreError::NonFinite { what: format!("the {what} matrix") });
-        }
-    }
+    pattern.check_values(&[("stiffness", k), ("mass", m)])?;
     let elimination = Elimination::try_new(map, pattern, constrained)?;
     let reduced = elimination.pattern();
     let free = elimination.system_dofs().to_vec();

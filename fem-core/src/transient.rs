@@ -203,18 +203,7 @@ impl TransientSolver {
     ) -> Result<Self, CoreError> {
         let (alpha, beta, gamma) = integrator.parameters()?;
         check_step(dt)?;
-        for (what, values) in [("stiffness", k), ("mass", m), ("damping", c)] {
-            if values.len() != pattern.nnz() {
-                return Err(CoreError::LengthMismatch {
-                    what: "matrix values",
-                    got: values.len(),
-                    expected: pattern.nnz(),
-                });
-            }
-            if values.iter().any(|v| !v.is_finite()) {
-                return Err(CoreError::NonFinite { what: format!("the {what} matrix") });
-            }
-        }
+        pattern.check_values(&[("stiffness", k), ("mass", m), ("damping", c)])?;
         for (what, values) in [("mass", m), ("damping", c)] {
             let bad: Vec<Dof> = (0..pattern.n())
                 .filter(|&i| values[pattern.position(i, i).expect("diagonal stored")] < 0.0)

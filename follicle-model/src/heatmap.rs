@@ -1,14 +1,10 @@
 //! Heat maps z(x, y) on a regular grid, rendered to SVG and PNG with the embedded font, with a
 //! diverging blue–white–red colour scale symmetric about zero and a labelled colour bar.
 
-use std::path::Path;
-
 use plotters::prelude::*;
 use plotters::style::RGBColor;
 
-use crate::error::ModelError;
-use crate::output::write_atomic;
-use crate::plot::{FONT, encode_png, init_fonts};
+use crate::plot::{FONT, Figure};
 
 /// A heat map of `z[i][j]` at (`x[i]`, `y[j]`), all in display units.
 #[derive(Debug, Clone)]
@@ -52,14 +48,7 @@ fn edges(c: &[f64]) -> Vec<f64> {
     e
 }
 
-fn draw_err<E: std::fmt::Debug>(path: &Path) -> impl FnOnce(E) -> ModelError + '_ {
-    move |e| ModelError::Io {
-        path: path.to_path_buf(),
-        source: std::io::Error::other(format!("drawing failed: {e:?}")),
-    }
-}
-
-impl HeatMap {
+impl Figure for HeatMap {
     fn draw<DB: DrawingBackend>(
         &self,
         root: DrawingArea<DB, plotters::coord::Shift>,
@@ -112,19 +101,6 @@ impl HeatMap {
         }))?;
         root.present()?;
         Ok(())
-    }
-
-    /// Writes `<stem>.svg` and `<stem>.png` (size in pixels).
-    pub fn write(&self, stem: &Path, size: (u32, u32)) -> Result<(), ModelError> {
-        init_fonts();
-        let svg_path = stem.with_extension("svg");
-        let mut svg = String::new();
-        self.draw(SVGBackend::with_string(&mut svg, size).into_drawing_area()).map_err(draw_err(&svg_path))?;
-        write_atomic(&svg_path, svg.as_bytes())?;
-        let png_path = stem.with_extension("png");
-        let mut rgb = vec![0u8; (size.0 * size.1 * 3) as usize];
-        self.draw(BitMapBackend::with_buffer(&mut rgb, size).into_drawing_area()).map_err(draw_err(&png_path))?;
-        write_atomic(&png_path, &encode_png(&rgb, size).map_err(draw_err(&png_path))?)
     }
 }
 

@@ -78,14 +78,39 @@ fn range_of(values: impl Iterator<Item = f64>, pad: f64) -> (f64, f64) {
     (lo - pad * span, hi + pad * span)
 }
 
-fn draw_err<E: std::fmt::Debug>(path: &Path) -> impl FnOnce(E) -> ModelError + '_ {
+/// A figure that can draw itself on any plotters backend; [`Figure::write`] renders it to SVG
+/// and PNG in memory and writes both atomically.
+pub trait Figure {
+    /// Draws the figure on `root`.
+    fn draw<DB: DrawingBackend>(
+        &self,
+        root: DrawingArea<DB, plotters::coord::Shift>,
+    ) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>>;
+
+    /// Writes `<stem>.svg` and `<stem>.png` (size in pixels); nothing is written if either fails.
+    fn write(&self, stem: &Path, size: (u32, u32)) -> Result<(), ModelError> {
+        init_fonts();
+        let svg_path = stem.with_extension("svg");
+        let mut svg = String::new();
+        self.draw(SVGBackend::with_string(&mut svg, size).into_drawing_area()).map_err(draw_err(&svg_path))?;
+        let png_path = stem.with_extension("png");
+        let mut rgb = vec![0u8; (size.0 * size.1 * 3) as usize];
+        self.draw(BitMapBackend::with_buffer(&mut rgb, size).into_drawing_area()).map_err(draw_err(&png_path))?;
+        let png = encode_png(&rgb, size).map_err(draw_err(&png_path))?;
+        write_atomic(&svg_path, svg.as_bytes())?;
+        write_atomic(&png_path, &png)
+    }
+}
+
+/// Maps a plotters error to a located I/O error.
+pub fn draw_err<E: std::fmt::Debug>(path: &Path) -> impl FnOnce(E) -> ModelError + '_ {
     move |e| ModelError::Io {
         path: path.to_path_buf(),
         source: std::io::Error::other(format!("drawing failed: {e:?}")),
     }
 }
 
-impl LineFigure {
+impl Figure for LineFigure {
     fn draw<DB: DrawingBackend>(
         &self,
         root: DrawingArea<DB, plotters::coord::Shift>,
@@ -158,19 +183,6 @@ impl LineFigure {
         }
         root.present()?;
         Ok(())
-    }
-
-    /// Writes `<stem>.svg` and `<stem>.png` (size in pixels).
-    pub fn write(&self, stem: &Path, size: (u32, u32)) -> Result<(), ModelError> {
-        init_fonts();
-        let svg_path = stem.with_extension("svg");
-        let mut svg = String::new();
-        self.draw(SVGBackend::with_string(&mut svg, size).into_drawing_area()).map_err(draw_err(&svg_path))?;
-        write_atomic(&svg_path, svg.as_bytes())?;
-        let png_path = stem.with_extension("png");
-        let mut rgb = vec![0u8; (size.0 * size.1 * 3) as usize];
-        self.draw(BitMapBackend::with_buffer(&mut rgb, size).into_drawing_area()).map_err(draw_err(&png_path))?;
-        write_atomic(&png_path, &encode_png(&rgb, size).map_err(draw_err(&png_path))?)
     }
 }
 

@@ -11,7 +11,7 @@ use crate::dynamics::modal;
 use crate::error::ModelError;
 use crate::model::{Instance, Model};
 use crate::output::{ensure_dir, write_atomic};
-use crate::plot::{LineFigure, PALETTE, Series};
+use crate::plot::{Figure, LineFigure, PALETTE, Series};
 use crate::profile::Chain;
 
 /// Arguments of `follicle modal`.

@@ -9,7 +9,7 @@ use super::{OutputArgs, parse_override};
 use crate::error::ModelError;
 use crate::model::{BcMethod, Model, Solution};
 use crate::output::{SolveReport, ensure_dir, profile_csv, write_atomic};
-use crate::plot::{LineFigure, PALETTE, Series};
+use crate::plot::{Figure, LineFigure, PALETTE, Series};
 use crate::profile::FollicleResult;
 
 /// Arguments of `follicle solve`.

@@ -13,7 +13,7 @@ use crate::error::ModelError;
 use crate::heatmap::HeatMap;
 use crate::model::{BcMethod, Model};
 use crate::output::{csv_bytes, ensure_dir, write_atomic};
-use crate::plot::{LineFigure, PALETTE, Series};
+use crate::plot::{Figure, LineFigure, PALETTE, Series};
 
 /// Arguments of `follicle transient`.
 #[derive(Debug, Clone, clap::Args)]

@@ -17,8 +17,7 @@ use plotters::style::text_anchor::{HPos, Pos, VPos};
 use super::spec::{ColoringSpec, FigureSpec};
 use super::{Output, Study, StudyResults};
 use crate::error::ModelError;
-use crate::output::write_atomic;
-use crate::plot::{FONT, PALETTE, encode_png, init_fonts};
+use crate::plot::{FONT, Figure, PALETTE};
 use crate::profile::Shape;
 
 const GRAY: RGBColor = RGBColor(175, 175, 175);
@@ -446,7 +445,9 @@ impl Drawing<'_, '_> {
             FigureSpec::Response { .. } => (1000, 640),
         }
     }
+}
 
+impl Figure for Drawing<'_, '_> {
     fn draw<DB: DrawingBackend>(&self, root: DrawingArea<DB, Shift>) -> DrawResult<DB> {
         root.fill(&WHITE)?;
         let r = self.results;
@@ -732,28 +733,10 @@ impl Drawing<'_, '_> {
     }
 }
 
-fn draw_err<E: std::fmt::Debug>(path: &Path) -> impl FnOnce(E) -> ModelError + '_ {
-    move |e| ModelError::Io {
-        path: path.to_path_buf(),
-        source: std::io::Error::other(format!("drawing failed: {e:?}")),
-    }
-}
-
 /// Renders one figure of a study and writes `<dir>/<file>.svg` and `.png` atomically.
 pub fn write(results: &StudyResults<'_>, fig: &FigureSpec, dir: &Path) -> Result<(), ModelError> {
-    init_fonts();
     let d = Drawing { results, fig };
-    let size = d.size();
-    let stem = dir.join(file_stem(fig));
-    let svg_path = stem.with_extension("svg");
-    let mut svg = String::new();
-    d.draw(SVGBackend::with_string(&mut svg, size).into_drawing_area()).map_err(draw_err(&svg_path))?;
-    let png_path = stem.with_extension("png");
-    let mut rgb = vec![0u8; (size.0 * size.1 * 3) as usize];
-    d.draw(BitMapBackend::with_buffer(&mut rgb, size).into_drawing_area()).map_err(draw_err(&png_path))?;
-    let png = encode_png(&rgb, size).map_err(draw_err(&png_path))?;
-    write_atomic(&svg_path, svg.as_bytes())?;
-    write_atomic(&png_path, &png)
+    d.write(&dir.join(file_stem(fig)), d.size())
 }
 
 /// Renders every figure of a study into `dir`.
