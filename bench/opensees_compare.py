@@ -35,7 +35,8 @@ import numpy as np
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 MODEL_FILE = os.path.join(REPO, "models", "luo2021.ron")
-DEFAULT_BINARY = "/work/target-c/release/follicle"
+# The release binary where `cargo build --release -p follicle-model` puts it.
+DEFAULT_BINARY = os.path.join(os.environ.get("CARGO_TARGET_DIR", os.path.join(REPO, "target")), "release", "follicle")
 
 # ---------------------------------------------------------------------------------------------
 # Model constants: must match models/luo2021.ron (baseline values; SI units).

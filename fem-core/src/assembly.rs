@@ -1,25 +1,51 @@
 //! Sparse assembly, K = Σ Lᵀ Kₑ L (the paper's Eq. 4), with the pattern built once.
 //!
-//! The sparsity pattern depends only on connectivity. [`Assembler::try_new`] builds it (through
-//! `sprs`, which sums duplicate triplets into compressed sparse columns) and records, for every
-//! entry of every element matrix, the position in the value array it adds to. Re-assembly for new
-//! parameter values is then a scatter-add with no allocation and no search.
+//! The sparsity pattern depends only on connectivity. [`Assembler::try_new`] builds it from the
+//! DOF adjacency of the elements and records, for every entry of every element matrix, the
+//! position in the value array it adds to. Re-assembly for new parameter values is then a
+//! scatter-add with no allocation and no search.
 
-use std::sync::Arc;
+use std::sync::{Arc, OnceLock};
 
 use faer::sparse::SymbolicSparseColMatRef;
 
-use crate::dof::DofMap;
+use crate::dof::{Dof, DofMap};
 use crate::element::{Element, MatrixKind};
 use crate::error::CoreError;
 
 /// A square compressed-sparse-column pattern with sorted row indices and a stored diagonal.
-#[derive(Debug, Clone, PartialEq, Eq)]
+///
+/// Indices are kept as u32 (fewer than 2^32 − 1 rows and entries, checked at construction): half
+/// the memory of usize, which for a large model is time too, since every fresh page costs a page
+/// fault. The usize arrays that faer and sprs take are built on the first call of
+/// [`SparsePattern::col_ptr`], [`SparsePattern::row_idx`] or [`SparsePattern::as_faer`] and then
+/// kept.
+#[derive(Clone)]
 pub struct SparsePattern {
     n: usize,
-    col_ptr: Vec<usize>,
-    row_idx: Vec<usize>,
+    col_ptr: Vec<u32>,
+    rows: Vec<u32>,
+    /// `col_ptr` and `rows` widened to usize, on demand.
+    wide: OnceLock<(Vec<usize>, Vec<usize>)>,
 }
+
+impl std::fmt::Debug for SparsePattern {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("SparsePattern")
+            .field("n", &self.n)
+            .field("col_ptr", &self.col_ptr)
+            .field("row_idx", &self.rows)
+            .finish()
+    }
+}
+
+impl PartialEq for SparsePattern {
+    fn eq(&self, other: &Self) -> bool {
+        (self.n, &self.col_ptr, &self.rows) == (other.n, &other.col_ptr, &other.rows)
+    }
+}
+
+impl Eq for SparsePattern {}
 
 impl SparsePattern {
     /// Builds a pattern from (row, column) pairs, adding the full diagonal. Duplicates are merged.
@@ -49,7 +75,6 @@ impl SparsePattern {
         }
         assert!(n < u32::MAX as usize, "more than 2^32 - 1 rows");
         let mut fill = start[..n].to_vec();
-        // u32 while duplicates are still in: this buffer is the construction's peak memory.
         let mut rows = vec![0u32; start[n]];
         for (c, slot) in fill.iter_mut().enumerate() {
             rows[*slot] = c as u32;
@@ -75,17 +100,20 @@ impl SparsePattern {
                     last = r;
                 }
             }
-            col_ptr.push(write);
+            assert!(write < u32::MAX as usize, "more than 2^32 - 1 stored entries");
+            col_ptr.push(write as u32);
         }
-        let row_idx = rows[..write].iter().map(|&r| r as usize).collect();
-        Self { n, col_ptr, row_idx }
+        rows.truncate(write);
+        rows.shrink_to_fit();
+        Self::from_sorted_columns(n, col_ptr, rows)
     }
 
     /// A pattern from compressed columns that are already sorted and duplicate-free, each holding
     /// its diagonal. Used to derive patterns (e.g. a reduced system) without re-sorting.
-    pub(crate) fn from_sorted_columns(n: usize, col_ptr: Vec<usize>, row_idx: Vec<usize>) -> Self {
+    pub(crate) fn from_sorted_columns(n: usize, col_ptr: Vec<u32>, rows: Vec<u32>) -> Self {
         debug_assert_eq!(col_ptr.len(), n + 1);
-        Self { n, col_ptr, row_idx }
+        debug_assert_eq!(col_ptr.last().map_or(0, |&p| p as usize), rows.len());
+        Self { n, col_ptr, rows, wide: OnceLock::new() }
     }
 
     /// Checks that each named value array fits this pattern and holds finite numbers.
@@ -117,45 +145,76 @@ impl SparsePattern {
 
     /// Number of stored entries.
     pub fn nnz(&self) -> usize {
-        self.row_idx.len()
+        self.rows.len()
     }
 
-    /// Column pointers (length `n + 1`).
+    fn wide(&self) -> &(Vec<usize>, Vec<usize>) {
+        self.wide.get_or_init(|| {
+            (self.col_ptr.iter().map(|&p| p as usize).collect(), self.rows.iter().map(|&r| r as usize).collect())
+        })
+    }
+
+    /// Column pointers (length `n + 1`), as usize (built on first use, then kept).
     pub fn col_ptr(&self) -> &[usize] {
-        &self.col_ptr
+        &self.wide().0
     }
 
-    /// Row indices, sorted within each column.
+    /// Row indices, sorted within each column, as usize (built on first use, then kept).
     pub fn row_idx(&self) -> &[usize] {
-        &self.row_idx
+        &self.wide().1
     }
 
     /// Position of entry (`row`, `col`) in the value array, if stored.
     pub fn position(&self, row: usize, col: usize) -> Option<usize> {
-        let start = *self.col_ptr.get(col)?;
-        let end = self.col_ptr[col + 1];
-        self.row_idx[start..end].binary_search(&row).ok().map(|k| start + k)
+        let (start, rows) = self.column_rows_checked(col)?;
+        rows.binary_search(&u32::try_from(row).ok()?).ok().map(|k| start + k)
     }
 
     /// The rows of column `col` with their value positions.
     pub fn column(&self, col: usize) -> impl Iterator<Item = (usize, usize)> + '_ {
-        let range = self.col_ptr[col]..self.col_ptr[col + 1];
-        range.map(move |p| (self.row_idx[p], p))
+        let (start, rows) = self.column_rows(col);
+        rows.iter().enumerate().map(move |(k, &r)| (r as usize, start + k))
     }
 
-    /// A zero-copy view for faer.
+    /// The value position of the first entry of column `col` and the column's rows, as a slice
+    /// (for loops that index values by position without a bounds check per entry).
+    pub(crate) fn column_rows(&self, col: usize) -> (usize, &[u32]) {
+        let (start, end) = (self.col_ptr[col] as usize, self.col_ptr[col + 1] as usize);
+        (start, &self.rows[start..end])
+    }
+
+    fn column_rows_checked(&self, col: usize) -> Option<(usize, &[u32])> {
+        let (start, end) = (*self.col_ptr.get(col)? as usize, *self.col_ptr.get(col + 1)? as usize);
+        Some((start, &self.rows[start..end]))
+    }
+
+    /// A zero-copy view for faer (of the usize arrays, built on first use).
     pub fn as_faer(&self) -> SymbolicSparseColMatRef<'_, usize> {
-        SymbolicSparseColMatRef::new_checked(self.n, self.n, &self.col_ptr, None, &self.row_idx)
+        let (col_ptr, row_idx) = self.wide();
+        SymbolicSparseColMatRef::new_checked(self.n, self.n, col_ptr, None, row_idx)
     }
 
     /// y = A x for values `a` on this pattern.
     pub fn mul_vec_into(&self, a: &[f64], x: &[f64], y: &mut [f64]) {
         y.fill(0.0);
-        for (j, &xj) in x.iter().enumerate().take(self.n) {
-            for (i, p) in self.column(j) {
-                y[i] += a[p] * xj;
+        for (range, &xj) in self.col_ptr.windows(2).zip(x).take(self.n) {
+            let range = range[0] as usize..range[1] as usize;
+            for (&i, &aij) in self.rows[range.clone()].iter().zip(&a[range]) {
+                y[i as usize] += aij * xj;
             }
         }
+    }
+
+    /// The quadratic form xᵀ A x for values `a` (a column-wise dot, no product vector).
+    pub fn quadratic_form(&self, a: &[f64], x: &[f64]) -> f64 {
+        let mut sum = 0.0;
+        for (range, &xj) in self.col_ptr.windows(2).zip(x).take(self.n) {
+            let range = range[0] as usize..range[1] as usize;
+            let column: f64 =
+                self.rows[range.clone()].iter().zip(&a[range]).map(|(&i, &aij)| aij * x[i as usize]).sum();
+            sum += column * xj;
+        }
+        sum
     }
 
     /// The dense matrix (row-major rows of length `n`) for values `a`. For small systems only.
@@ -177,7 +236,9 @@ impl SparsePattern {
 
     /// The matrix as a `sprs` CSC matrix (for Matrix Market output and symmetry checks).
     pub fn to_sprs(&self, a: &[f64]) -> sprs::CsMat<f64> {
-        sprs::CsMat::new_csc((self.n, self.n), self.col_ptr.clone(), self.row_idx.clone(), a.to_vec())
+        let indptr = self.col_ptr.iter().map(|&p| p as usize).collect();
+        let indices = self.rows.iter().map(|&r| r as usize).collect();
+        sprs::CsMat::new_csc((self.n, self.n), indptr, indices, a.to_vec())
     }
 }
 
@@ -195,45 +256,20 @@ pub struct Assembler {
 
 impl Assembler {
     /// Builds the pattern and scatter map for `elements` numbered by `map`.
+    ///
+    /// The pattern is built from DOF adjacency, column by column, as in a finite-element
+    /// "node-to-element" construction: the rows of column c are the DOFs of the elements that
+    /// touch c, merged through a dense row → position table. This never materialises the element
+    /// entry pairs (Σ nₑ² of them: 20e6 for a 2e6-DOF beam on springs) and needs no search for
+    /// the scatter map, which is written column by column while the table holds the positions of
+    /// the current column.
     pub fn try_new<E: Element>(map: &DofMap, elements: &[E]) -> Result<Self, CoreError> {
-        // All elements' global indices in one flat array (no allocation per element).
-        let mut starts = Vec::with_capacity(elements.len() + 1);
-        let mut flat = Vec::with_capacity(elements.len() * 4);
-        starts.push(0);
+        // Only this loop depends on the element type; the rest is compiled once, in this crate.
+        let mut topology = Topology::with_capacity(elements.len());
         for element in elements {
-            for &d in element.dofs() {
-                flat.push(map.try_index(d)?);
-            }
-            starts.push(flat.len());
+            topology.push(map, element.dofs())?;
         }
-        let globals = |e: usize| &flat[starts[e]..starts[e + 1]];
-        let pattern = SparsePattern::from_entry_fn(map.len(), |emit| {
-            for e in 0..elements.len() {
-                let g = globals(e);
-                for &c in g {
-                    for &r in g {
-                        emit(r, c);
-                    }
-                }
-            }
-        });
-        let mut offsets = Vec::with_capacity(elements.len() + 1);
-        let total: usize = (0..elements.len()).map(|e| globals(e).len().pow(2)).sum();
-        assert!(pattern.nnz() < u32::MAX as usize, "more than 2^32 - 1 stored entries");
-        let mut scatter = Vec::with_capacity(total);
-        offsets.push(0);
-        let mut max_local = 0;
-        for e in 0..elements.len() {
-            let g = globals(e);
-            max_local = max_local.max(g.len());
-            for &c in g {
-                for &r in g {
-                    scatter.push(pattern.position(r, c).expect("entry inserted above") as u32);
-                }
-            }
-            offsets.push(scatter.len());
-        }
-        Ok(Self { pattern: Arc::new(pattern), offsets, scatter, max_local })
+        Ok(topology.into_assembler(map.len()))
     }
 
     /// The global pattern.
@@ -271,25 +307,347 @@ impl Assembler {
             return Err(CoreError::LengthMismatch { what: "values", got: values.len(), expected: self.pattern.nnz() });
         }
         values.fill(0.0);
+        self.add_into(elements, kind, values)
+    }
+
+    /// Adds the element matrices to `values` (checked by the caller to fit the pattern).
+    fn add_into<E: Element>(&self, elements: &[E], kind: MatrixKind, values: &mut [f64]) -> Result<(), CoreError> {
         let mut local = vec![0.0; self.max_local * self.max_local];
         for (e, element) in elements.iter().enumerate() {
-            let slots = &self.scatter[self.offsets[e]..self.offsets[e + 1]];
-            let buf = &mut local[..slots.len()];
-            element.matrix_into(kind, buf);
-            if buf.iter().any(|v| !v.is_finite()) {
-                return Err(CoreError::NonFinite { what: format!("the matrix of element #{e}") });
-            }
-            for (&p, &v) in slots.iter().zip(buf.iter()) {
-                values[p as usize] += v;
-            }
+            self.scatter_element(e, element, kind, &mut local, values)?;
         }
         Ok(())
     }
 
+    /// Writes the `kind` matrix of element `e` into `buf` (at least its n_e² entries long) and
+    /// adds it to `values`.
+    fn scatter_element<E: Element>(
+        &self,
+        e: usize,
+        element: &E,
+        kind: MatrixKind,
+        buf: &mut [f64],
+        values: &mut [f64],
+    ) -> Result<(), CoreError> {
+        let slots = &self.scatter[self.offsets[e]..self.offsets[e + 1]];
+        let buf = &mut buf[..slots.len()];
+        element.matrix_into(kind, buf);
+        if buf.iter().any(|v| !v.is_finite()) {
+            return Err(CoreError::NonFinite { what: format!("the matrix of element #{e}") });
+        }
+        for (&p, &v) in slots.iter().zip(buf.iter()) {
+            values[p as usize] += v;
+        }
+        Ok(())
+    }
+
+    /// Adds the `kind` matrix of element number `index` (in the order the assembler was built
+    /// for) to `values`, without zeroing: a sweep re-adds only the elements that changed to a
+    /// copy of the others' sum.
+    pub fn add_element_into<E: Element>(
+        &self,
+        index: usize,
+        element: &E,
+        kind: MatrixKind,
+        values: &mut [f64],
+    ) -> Result<(), CoreError> {
+        if index >= self.n_elements() {
+            return Err(CoreError::LengthMismatch { what: "element index", got: index, expected: self.n_elements() });
+        }
+        if values.len() != self.pattern.nnz() {
+            return Err(CoreError::LengthMismatch { what: "values", got: values.len(), expected: self.pattern.nnz() });
+        }
+        let entries = self.offsets[index + 1] - self.offsets[index];
+        if element.dofs().len().pow(2) != entries {
+            return Err(CoreError::LengthMismatch {
+                what: "element DOFs squared",
+                got: element.dofs().len().pow(2),
+                expected: entries,
+            });
+        }
+        // Beam and spring matrices fit on the stack; larger elements get a heap buffer.
+        let mut stack = [0.0; 144];
+        let mut heap = Vec::new();
+        let buf = if entries <= stack.len() {
+            &mut stack[..]
+        } else {
+            heap.resize(entries, 0.0);
+            &mut heap[..]
+        };
+        self.scatter_element(index, element, kind, buf, values)
+    }
+
     /// Assembles into a fresh value array.
     pub fn assemble<E: Element>(&self, elements: &[E], kind: MatrixKind) -> Result<Vec<f64>, CoreError> {
+        // `assemble_into` zeroes the fresh array once more. Not redundant in time: writing it in
+        // order first makes its pages resident at a lower cost than the scattered adds would
+        // (measured 0.09 s instead of 0.115 s for the 2e6-DOF beam's 112 MB).
         let mut values = self.zero_values();
         self.assemble_into(elements, kind, &mut values)?;
         Ok(values)
+    }
+}
+
+/// The global DOF indices of every element, in one flat array (no allocation per element).
+struct Topology {
+    /// `flat[starts[e]..starts[e + 1]]` are the global indices of element `e`; u32 because a
+    /// [`DofMap`] numbers fewer than 2^32 - 1 DOFs.
+    flat: Vec<u32>,
+    starts: Vec<u32>,
+    /// `offsets[e]..offsets[e + 1]` is element `e`'s range of the scatter map.
+    offsets: Vec<usize>,
+    max_local: usize,
+}
+
+impl Topology {
+    fn with_capacity(elements: usize) -> Self {
+        let (mut starts, mut offsets) = (Vec::with_capacity(elements + 1), Vec::with_capacity(elements + 1));
+        starts.push(0);
+        offsets.push(0);
+        // Four DOFs per element is a guess; more only costs a reallocation.
+        Self { flat: Vec::with_capacity(4 * elements), starts, offsets, max_local: 0 }
+    }
+
+    fn push(&mut self, map: &DofMap, dofs: &[Dof]) -> Result<(), CoreError> {
+        for &d in dofs {
+            self.flat.push(map.try_index(d)? as u32);
+        }
+        assert!(self.flat.len() < u32::MAX as usize, "more than 2^32 - 1 element DOFs");
+        self.starts.push(self.flat.len() as u32);
+        let total = self.offsets.last().copied().unwrap_or(0) + dofs.len() * dofs.len();
+        self.offsets.push(total);
+        self.max_local = self.max_local.max(dofs.len());
+        Ok(())
+    }
+
+    fn globals(&self, e: usize) -> &[u32] {
+        &self.flat[self.starts[e] as usize..self.starts[e + 1] as usize]
+    }
+
+    /// The pattern of `n` equations and the scatter map.
+    fn into_assembler(self, n: usize) -> Assembler {
+        let total = self.offsets.last().copied().unwrap_or(0);
+        let (touching, adjacent) = self.adjacency(n);
+        // Row indices, sized for an upper bound on the stored entries (the diagonal plus every
+        // element entry): fresh zeroed memory becomes resident only where written, and the
+        // truncation below returns the rest.
+        let mut rows = vec![0u32; n + total];
+        let mut col_ptr = Vec::with_capacity(n + 1);
+        col_ptr.push(0);
+        let mut scatter = vec![0u32; total];
+        // One more than the value position of row r in the latest column that holds it (0: none
+        // yet), so that "r is in the current column" is the single test `position[r] > start`.
+        let mut position = vec![0u32; n];
+        let mut len = 0;
+        for (c, range) in touching.windows(2).enumerate() {
+            let elements = &adjacent[range[0] as usize..range[1] as usize];
+            len = self.fill_column(c, elements, len, &mut rows, &mut position, &mut scatter);
+            assert!(len < u32::MAX as usize, "more than 2^32 - 1 stored entries");
+            col_ptr.push(len as u32);
+        }
+        rows.truncate(len);
+        rows.shrink_to_fit();
+        let pattern = SparsePattern::from_sorted_columns(n, col_ptr, rows);
+        Assembler { pattern: Arc::new(pattern), offsets: self.offsets, scatter, max_local: self.max_local }
+    }
+
+    /// The elements touching each DOF, in ascending element order (a counting sort):
+    /// `adjacent[touching[d]..touching[d + 1]]` lists the elements of DOF d.
+    fn adjacency(&self, n: usize) -> (Vec<u32>, Vec<u32>) {
+        let mut touching = vec![0u32; n + 2];
+        for &d in &self.flat {
+            touching[d as usize + 2] += 1;
+        }
+        for d in 2..n + 2 {
+            touching[d] += touching[d - 1];
+        }
+        let mut adjacent = vec![0u32; self.flat.len()];
+        for (e, range) in self.starts.windows(2).enumerate() {
+            for &d in &self.flat[range[0] as usize..range[1] as usize] {
+                let slot = &mut touching[d as usize + 1];
+                adjacent[*slot as usize] = e as u32;
+                *slot += 1;
+            }
+        }
+        touching.pop();
+        (touching, adjacent)
+    }
+
+    /// Appends the rows of column `c` (touched by `elements`) to `rows` from `start` on, writes
+    /// the column's scatter entries, and returns the new end of `rows`.
+    ///
+    /// Rows are appended in the order the elements list them and the scatter entries written at
+    /// once. Elements numbered along a mesh list their DOFs in ascending order, so the column
+    /// usually comes out sorted and is done in this one pass; otherwise it is sorted and its
+    /// scatter entries rewritten.
+    fn fill_column(
+        &self,
+        c: usize,
+        elements: &[u32],
+        start: usize,
+        rows: &mut [u32],
+        position: &mut [u32],
+        scatter: &mut [u32],
+    ) -> usize {
+        let mut len = start;
+        let mut previous = u32::MAX;
+        for &e in elements {
+            // An element listing a DOF twice appears twice in a row; once is enough.
+            if std::mem::replace(&mut previous, e) == e {
+                continue;
+            }
+            let g = self.globals(e as usize);
+            for &r in g {
+                let r = r as usize;
+                if position[r] as usize <= start {
+                    rows[len] = r as u32;
+                    len += 1;
+                    position[r] = len as u32;
+                }
+            }
+            write_scatter(g, self.offsets[e as usize], c, position, scatter);
+        }
+        if position[c] as usize <= start {
+            // A DOF no element touches still gets its diagonal.
+            rows[len] = c as u32;
+            len += 1;
+            position[c] = len as u32;
+        }
+        let column = &mut rows[start..len];
+        if column.is_sorted() {
+            return len;
+        }
+        let (lo, hi) = column.iter().fold((c, c), |(lo, hi), &r| (lo.min(r as usize), hi.max(r as usize)));
+        if column.len() > 64 && hi - lo < 32 * column.len() {
+            // A long column over a dense range of rows (a DOF coupled to many, such as a common
+            // ground): one scan of the position table beats a comparison sort.
+            let mut write = 0;
+            for (r, &p) in (lo..).zip(&position[lo..=hi]) {
+                if p as usize > start {
+                    column[write] = r as u32;
+                    write += 1;
+                }
+            }
+        } else {
+            column.sort_unstable();
+        }
+        for (p, &r) in (start + 1..).zip(column.iter()) {
+            position[r as usize] = p as u32;
+        }
+        previous = u32::MAX;
+        for &e in elements {
+            if std::mem::replace(&mut previous, e) != e {
+                write_scatter(self.globals(e as usize), self.offsets[e as usize], c, position, scatter);
+            }
+        }
+        len
+    }
+}
+
+/// Writes the scatter entries of the local column(s) of an element (global DOFs `g`, scatter
+/// range from `base`) that stand for global column `c`, from the positions (+1) of its rows.
+#[inline]
+fn write_scatter(g: &[u32], base: usize, c: usize, position: &[u32], scatter: &mut [u32]) {
+    for (local, &d) in g.iter().enumerate() {
+        if d as usize == c {
+            let slots = &mut scatter[base + local * g.len()..base + (local + 1) * g.len()];
+            for (slot, &r) in slots.iter_mut().zip(g) {
+                *slot = position[r as usize] - 1;
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::dof::{DofKind, NodeId};
+
+    /// A test element: arbitrary DOFs (in any order, possibly repeated) and a matrix whose entry
+    /// (r, c) encodes the element, r and c, so that every scatter slot is checked.
+    struct Probe {
+        dofs: Vec<Dof>,
+        id: f64,
+    }
+
+    impl Element for Probe {
+        fn dofs(&self) -> &[Dof] {
+            &self.dofs
+        }
+        fn stiffness_into(&self, k: &mut [f64]) {
+            let n = self.dofs.len();
+            for c in 0..n {
+                for r in 0..n {
+                    k[c * n + r] = self.id + (r * n + c) as f64 * 1e-3;
+                }
+            }
+        }
+    }
+
+    fn uy(node: usize) -> Dof {
+        Dof::new(NodeId(node), DofKind::Uy)
+    }
+
+    fn rz(node: usize) -> Dof {
+        Dof::new(NodeId(node), DofKind::Rz)
+    }
+
+    /// The pattern and values by the definition: every element entry pair, summed densely.
+    fn reference(map: &DofMap, elements: &[Probe]) -> (SparsePattern, Vec<Vec<f64>>) {
+        let n = map.len();
+        let mut entries = Vec::new();
+        let mut dense = vec![vec![0.0; n]; n];
+        for e in elements {
+            let g: Vec<usize> = e.dofs.iter().map(|&d| map.index(d).unwrap()).collect();
+            let mut k = vec![0.0; g.len() * g.len()];
+            e.stiffness_into(&mut k);
+            for (lc, &c) in g.iter().enumerate() {
+                for (lr, &r) in g.iter().enumerate() {
+                    entries.push((r, c));
+                    dense[r][c] += k[lc * g.len() + lr];
+                }
+            }
+        }
+        (SparsePattern::from_entries(n, entries), dense)
+    }
+
+    #[test]
+    fn pattern_and_values_match_the_definition() {
+        // A beam-like chain with DOFs listed in ascending order (the one-pass path), elements
+        // listing them backwards or twice (the sorting path), a hub coupled to 100 nodes (the
+        // long-column scan) and, for the subset, DOFs that no element touches.
+        let hub = 100;
+        let mut elements = Vec::new();
+        for i in 0..99 {
+            let dofs = if i % 7 == 3 {
+                vec![rz(i + 1), uy(i + 1), rz(i), uy(i)]
+            } else {
+                vec![uy(i), rz(i), uy(i + 1), rz(i + 1)]
+            };
+            elements.push(Probe { dofs, id: i as f64 });
+        }
+        for i in 0..100 {
+            elements.push(Probe { dofs: vec![uy(hub), uy(i)], id: 1000.0 + i as f64 });
+        }
+        elements.push(Probe { dofs: vec![uy(5), uy(40), uy(5)], id: 2000.0 });
+        let map = DofMap::from_elements(&elements);
+        for subset in [&elements[..], &elements[..50], &elements[99..]] {
+            let asm = Assembler::try_new(&map, subset).unwrap();
+            let (pattern, dense) = reference(&map, subset);
+            assert_eq!(**asm.pattern(), pattern);
+            let k = asm.assemble(subset, MatrixKind::Stiffness).unwrap();
+            assert_eq!(pattern.to_dense(&k), dense);
+        }
+    }
+
+    #[test]
+    fn wide_indices_match_the_compact_ones() {
+        let pattern = SparsePattern::from_entries(4, [(0, 3), (3, 0), (1, 2), (2, 1)]);
+        assert_eq!(pattern.col_ptr(), [0, 2, 4, 6, 8]);
+        assert_eq!(pattern.row_idx(), [0, 3, 1, 2, 1, 2, 0, 3]);
+        assert_eq!(pattern.position(3, 0), Some(1));
+        assert_eq!(pattern.position(2, 0), None);
+        assert_eq!(pattern.position(0, 4), None);
+        assert_eq!(pattern.clone(), pattern);
     }
 }

@@ -189,10 +189,12 @@ pub struct Elimination {
     reduced: Arc<SparsePattern>,
     free: Vec<usize>,
     rows: ReactionRows,
-    /// Full value position of each reduced value.
-    gather: Vec<u32>,
+    /// The reduced values as runs of consecutive full values, (full start, length): the reduced
+    /// columns are the full ones with the constrained rows cut out, so a large model has about one
+    /// run per constrained entry instead of one index per value.
+    runs: Vec<(u32, u32)>,
     /// (full position, free row, constraint index) of each K_fp entry.
-    coupling: Vec<(usize, usize, usize)>,
+    coupling: Vec<(u32, u32, u32)>,
 }
 
 impl Elimination {
@@ -201,39 +203,55 @@ impl Elimination {
         let constrained = constrained_indices(map, constrained)?;
         let n = pattern.n();
         assert!(pattern.nnz() < u32::MAX as usize, "more than 2^32 - 1 stored entries");
-        let mut constraint_of = vec![None; n];
+        // One table for both roles: `slot[i] < n_free` is the reduced index of a free DOF,
+        // `n_free + c` marks constraint c. (u32: `DofMap` numbers fewer than 2^32 - 1 DOFs.)
+        let n_free = n - constrained.len();
+        let mut slot = vec![u32::MAX; n];
         for (c, &i) in constrained.iter().enumerate() {
-            constraint_of[i] = Some(c);
+            slot[i] = (n_free + c) as u32;
         }
-        let free: Vec<usize> = (0..n).filter(|&i| constraint_of[i].is_none()).collect();
-        let mut free_of = vec![None; n];
-        for (r, &i) in free.iter().enumerate() {
-            free_of[i] = Some(r);
+        let mut free = Vec::with_capacity(n_free);
+        for (i, s) in slot.iter_mut().enumerate() {
+            if *s == u32::MAX {
+                *s = free.len() as u32;
+                free.push(i);
+            }
         }
+        let n_free = n_free as u32;
         // The free rows of each free column, in the full pattern's (sorted) order, are already the
-        // reduced column: filter instead of rebuilding.
+        // reduced column: filter instead of rebuilding. One pass also collects K_fp and the
+        // reaction rows (the entries of constrained rows, in the order `ReactionRows::new` uses).
         let mut col_ptr = Vec::with_capacity(free.len() + 1);
         col_ptr.push(0);
-        let mut row_idx = Vec::new();
-        let mut gather = Vec::new();
+        // An upper bound: untouched capacity never becomes resident and is returned below.
+        let mut row_idx = Vec::with_capacity(pattern.nnz());
+        let mut runs: Vec<(u32, u32)> = Vec::new();
         let mut coupling = Vec::new();
+        let mut terms = Vec::new();
         for j in 0..n {
-            for (i, p) in pattern.column(j) {
-                match (free_of[i], free_of[j], constraint_of[j]) {
-                    (Some(ri), Some(_), _) => {
-                        row_idx.push(ri);
-                        gather.push(p as u32);
+            let (start, rows) = pattern.column_rows(j);
+            let sj = slot[j];
+            for (p, &i) in (start..).zip(rows) {
+                let si = slot[i as usize];
+                match (si < n_free, sj < n_free) {
+                    (true, true) => {
+                        row_idx.push(si);
+                        match runs.last_mut() {
+                            Some((s, len)) if (*s + *len) as usize == p => *len += 1,
+                            _ => runs.push((p as u32, 1)),
+                        }
                     }
-                    (Some(ri), None, Some(c)) => coupling.push((p, ri, c)),
-                    _ => {}
+                    (true, false) => coupling.push((p as u32, si, sj - n_free)),
+                    (false, _) => terms.push((p, (si - n_free) as usize, j)),
                 }
             }
-            if free_of[j].is_some() {
-                col_ptr.push(row_idx.len());
+            if sj < n_free {
+                col_ptr.push(row_idx.len() as u32);
             }
         }
+        row_idx.shrink_to_fit();
         let reduced = Arc::new(SparsePattern::from_sorted_columns(free.len(), col_ptr, row_idx));
-        Ok(Self { reduced, free, rows: ReactionRows::new(pattern, constrained), gather, coupling })
+        Ok(Self { reduced, free, rows: ReactionRows { constrained, terms }, runs, coupling })
     }
 }
 
@@ -251,8 +269,11 @@ impl ConstraintStrategy for Elimination {
     }
 
     fn reduce_matrix_into(&self, k: &[f64], a: &mut [f64]) {
-        for (a, &p) in a.iter_mut().zip(&self.gather) {
-            *a = k[p as usize];
+        let mut rest = a;
+        for &(start, len) in &self.runs {
+            let (dst, tail) = rest.split_at_mut(len as usize);
+            dst.copy_from_slice(&k[start as usize..(start + len) as usize]);
+            rest = tail;
         }
     }
 
@@ -261,7 +282,7 @@ impl ConstraintStrategy for Elimination {
             *b = f[i];
         }
         for &(p, r, c) in &self.coupling {
-            b[r] -= k[p] * prescribed[c];
+            b[r as usize] -= k[p as usize] * prescribed[c as usize];
         }
     }
 
@@ -273,5 +294,83 @@ impl ConstraintStrategy for Elimination {
             u[i] = value;
         }
         self.rows.reactions_into(k, f, u, reactions);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::assembly::Assembler;
+    use crate::dof::{DofKind, NodeId};
+    use crate::element::{Element, MatrixKind};
+
+    /// An element coupling its DOFs with entries that differ everywhere (not a physical stiffness:
+    /// elimination is plain linear algebra on the values).
+    struct Coupling(Vec<Dof>);
+
+    impl Element for Coupling {
+        fn dofs(&self) -> &[Dof] {
+            &self.0
+        }
+        fn stiffness_into(&self, k: &mut [f64]) {
+            let n = self.0.len();
+            for (p, v) in k.iter_mut().enumerate() {
+                let (c, r) = (p / n, p % n);
+                *v = if r == c { 10.0 + r as f64 } else { 0.1 * (r + c) as f64 + 0.01 * self.0[0].node.0 as f64 };
+            }
+        }
+    }
+
+    #[test]
+    fn elimination_reduces_and_expands_like_the_dense_formulas() {
+        let uy = |i| Dof::new(NodeId(i), DofKind::Uy);
+        let rz = |i| Dof::new(NodeId(i), DofKind::Rz);
+        let mut elements: Vec<Coupling> = (0..6).map(|i| Coupling(vec![uy(i), rz(i), uy(i + 1), rz(i + 1)])).collect();
+        elements.push(Coupling(vec![uy(0), uy(3), uy(6)]));
+        let map = DofMap::from_elements(&elements);
+        let asm = Assembler::try_new(&map, &elements).unwrap();
+        let k = asm.assemble(&elements, MatrixKind::Stiffness).unwrap();
+        let pattern = asm.pattern();
+        let n = map.len();
+        // Constrained: the first DOF, one in the middle and the last, not in index order.
+        let constrained = [uy(3), uy(0), rz(6)];
+        let elimination = Elimination::try_new(&map, pattern, &constrained).unwrap();
+        let fixed: Vec<usize> = constrained.iter().map(|&d| map.index(d).unwrap()).collect();
+        let free: Vec<usize> = (0..n).filter(|i| !fixed.contains(i)).collect();
+        assert_eq!(elimination.system_dofs(), free);
+
+        let dense = pattern.to_dense(&k);
+        let reduced = elimination.pattern();
+        let mut a = vec![0.0; reduced.nnz()];
+        elimination.reduce_matrix_into(&k, &mut a);
+        let mut expected = Vec::new();
+        for (rj, &j) in free.iter().enumerate() {
+            let rows: Vec<usize> = pattern.column(j).map(|(i, _)| i).filter(|i| !fixed.contains(i)).collect();
+            let reduced_rows: Vec<usize> = reduced.column(rj).map(|(ri, _)| free[ri]).collect();
+            assert_eq!(reduced_rows, rows, "column {j}");
+            expected.extend(rows.iter().map(|&i| dense[i][j]));
+        }
+        assert_eq!(a, expected);
+
+        let f: Vec<f64> = (0..n).map(|i| 1.0 + i as f64).collect();
+        let prescribed = [0.5, -0.25, 2.0];
+        let mut b = vec![0.0; free.len()];
+        elimination.reduce_rhs_into(&k, &f, &prescribed, &mut b);
+        for (r, &i) in free.iter().enumerate() {
+            let coupling: f64 = fixed.iter().zip(&prescribed).map(|(&p, &v)| dense[i][p] * v).sum();
+            assert!((b[r] - (f[i] - coupling)).abs() < 1e-12, "rhs row {i}");
+        }
+
+        let x: Vec<f64> = (0..free.len()).map(|r| 0.1 * r as f64 - 0.3).collect();
+        let (mut u, mut reactions) = (vec![0.0; n], vec![0.0; 3]);
+        elimination.expand_into(&x, &k, &f, &prescribed, &mut u, &mut reactions);
+        for (r, &i) in free.iter().enumerate() {
+            assert_eq!(u[i], x[r]);
+        }
+        for ((&p, &v), &reaction) in fixed.iter().zip(&prescribed).zip(&reactions) {
+            assert_eq!(u[p], v);
+            let expected: f64 = (0..n).map(|j| dense[p][j] * u[j]).sum::<f64>() - f[p];
+            assert!((reaction - expected).abs() < 1e-12, "reaction at {p}");
+        }
     }
 }

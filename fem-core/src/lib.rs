@@ -32,6 +32,7 @@
 //! ```
 
 mod assembly;
+mod condense;
 mod constraints;
 mod dof;
 mod element;
@@ -42,6 +43,7 @@ mod solve;
 mod transient;
 
 pub use assembly::{Assembler, SparsePattern};
+pub use condense::MAX_CONDENSED_DOFS;
 pub use constraints::{Constraint, ConstraintMethod, ConstraintStrategy, Elimination, Penalty};
 pub use dof::{Dof, DofKind, DofMap, NodeId};
 pub use element::{Element, MassLumping, MatrixKind};

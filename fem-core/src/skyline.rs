@@ -1,4 +1,5 @@
-//! A skyline (profile) Cholesky factorization for banded systems.
+//! A skyline (profile) factorization A = UᵀDU, the square-root-free Cholesky, for banded
+//! symmetric positive-definite systems.
 //!
 //! Beam-and-spring models numbered along their length have a narrow profile: every column reaches
 //! only a few rows above the diagonal. For them a profile factorization stores the factor in one
@@ -6,26 +7,46 @@
 //! overhead, which makes it several times faster than a general sparse Cholesky on both ends of
 //! the scale: 20-DOF systems solved millions of times in a sweep, and million-DOF beams solved
 //! once. No maintained Rust crate offers a profile solver, so it is written here (the algorithm
-//! is the classical active-column one: Bathe, *Finite Element Procedures*, 1996, §8.2.3).
+//! is the classical active-column one: Bathe, *Finite Element Procedures*, 1996, §8.2.3, the
+//! LDLᵀ form of his COLSOL).
 
 use crate::assembly::SparsePattern;
 
-/// A profile LLᵀ factorization A = UᵀU on a fixed pattern and DOF order.
+/// A profile factorization A = UᵀDU (U unit upper triangular, D diagonal) on a fixed pattern and
+/// DOF order.
+///
+/// Column j of U (in the factor's order) holds rows `first_j..=j`, diagonal last; column heights
+/// follow from `start` alone, so no first-row array is stored. The diagonal slot holds 1/d_j (the
+/// unit diagonal of U needs no storage): factorization and substitutions multiply instead of
+/// divide, and take no square roots, whose latency would otherwise sit on the chain from one
+/// column to the next.
 #[derive(Debug, Clone)]
 pub struct Skyline {
     /// New position → original row (the ordering); `None` for the pattern's own order, which
     /// then needs no permuted copy of the right-hand side.
     order: Option<Vec<usize>>,
-    /// For column j (new numbering), the first stored row.
-    first: Vec<usize>,
-    /// Start of column j in `u`; column j holds rows first[j]..=j, diagonal last.
-    start: Vec<usize>,
-    /// Original value position of each stored entry, or `u32::MAX` for a fill entry.
-    source: Vec<u32>,
-    /// The factor U, column by column.
+    /// Start of column j in `u` (length n + 1); column j holds rows `j + 1 − height..=j`. u32:
+    /// the solve of a large system is bound by memory traffic, and this array is read by every
+    /// pass.
+    start: Vec<u32>,
+    /// Where the factor's entries come from in the matrix values.
+    source: Source,
+    /// U column by column, each ending with 1/d_j.
     u: Vec<f64>,
-    /// Permuted right-hand side.
+    /// Permuted right-hand sides (room for two, for [`Skyline::solve_pair_in_place`]); empty in
+    /// the natural order.
     work: Vec<f64>,
+}
+
+/// Where [`Skyline::factor`] reads the values of the profile.
+#[derive(Debug, Clone)]
+enum Source {
+    /// The value position of the first entry of each column: in the pattern's own order, a
+    /// column's entries on and above the diagonal are a prefix of its sorted rows and, when they
+    /// have no holes (as in a banded finite-element matrix), are the factor column exactly.
+    Columns(Vec<u32>),
+    /// The value position of every profile entry, or `u32::MAX` for a fill entry.
+    Entries(Vec<u32>),
 }
 
 /// For each column j of the permuted matrix (`position[old] = new`), its first stored row.
@@ -34,8 +55,8 @@ fn first_rows(pattern: &SparsePattern, position: &[usize]) -> Vec<usize> {
     let mut first: Vec<usize> = (0..n).collect();
     for c in 0..n {
         let j = position[c];
-        for (r, _) in pattern.column(c) {
-            let i = position[r];
+        for &r in pattern.column_rows(c).1 {
+            let i = position[r as usize];
             if i < j {
                 first[j] = first[j].min(i);
             }
@@ -44,9 +65,16 @@ fn first_rows(pattern: &SparsePattern, position: &[usize]) -> Vec<usize> {
     first
 }
 
-/// Sum over columns of (j − first row), the number of off-diagonal entries a profile stores.
-fn profile(pattern: &SparsePattern, position: &[usize]) -> usize {
-    first_rows(pattern, position).iter().enumerate().map(|(j, &f)| j - f).sum()
+/// The first stored row of column j in the pattern's own order: rows are sorted, so it is the
+/// column's first row unless that lies below the diagonal. O(n), not O(nnz).
+fn natural_first_row(pattern: &SparsePattern, j: usize) -> usize {
+    pattern.column_rows(j).1.first().map_or(j, |&r| (r as usize).min(j))
+}
+
+/// `acc − Σ xₖ yₖ`, subtracting in order (the rounding of the textbook loop).
+#[inline(always)]
+fn sub_dot(acc: f64, x: &[f64], y: &[f64]) -> f64 {
+    x.iter().zip(y).fold(acc, |s, (&a, &b)| s - a * b)
 }
 
 impl Skyline {
@@ -55,54 +83,74 @@ impl Skyline {
     /// (then a general sparse factorization is the better choice).
     pub fn try_new(pattern: &SparsePattern, max_entries: usize) -> Option<Self> {
         let n = pattern.n();
-        let natural: Vec<usize> = (0..n).collect();
-        let mut order = None;
-        let mut best = profile(pattern, &natural) + n;
-        if best > max_entries || n <= 4096 {
+        let natural_len: usize = (0..n).map(|j| j - natural_first_row(pattern, j) + 1).sum();
+        let mut rcm = None;
+        if natural_len > max_entries || n <= 4096 {
             // Reverse Cuthill–McKee (through sprs) narrows the band of models not numbered along
             // their length, e.g. the paper's Eq. 1 order, which lists the whisker, then the wall.
-            let rcm = sprs::linalg::reverse_cuthill_mckee(pattern.to_sprs(&vec![1.0; pattern.nnz()]).view()).perm.vec();
+            let order =
+                sprs::linalg::reverse_cuthill_mckee(pattern.to_sprs(&vec![1.0; pattern.nnz()]).view()).perm.vec();
             let mut position = vec![0; n];
-            for (k, &old) in rcm.iter().enumerate() {
+            for (k, &old) in order.iter().enumerate() {
                 position[old] = k;
             }
-            let p = profile(pattern, &position) + n;
-            if p < best {
-                best = p;
-                order = Some(rcm);
+            let first = first_rows(pattern, &position);
+            let len: usize = first.iter().enumerate().map(|(j, &f)| j - f + 1).sum();
+            if len < natural_len {
+                rcm = Some((order, position, first, len));
             }
         }
-        if best > max_entries {
+        let len = rcm.as_ref().map_or(natural_len, |r| r.3);
+        if len > max_entries || len >= u32::MAX as usize {
             return None;
         }
-        let position = match &order {
-            None => natural,
-            Some(order) => {
-                let mut position = vec![0; n];
-                for (k, &old) in order.iter().enumerate() {
-                    position[old] = k;
-                }
-                position
-            }
-        };
-        let first = first_rows(pattern, &position);
         let mut start = Vec::with_capacity(n + 1);
         start.push(0);
-        for j in 0..n {
-            start.push(start[j] + (j - first[j] + 1));
-        }
-        let mut source = vec![u32::MAX; start[n]];
-        for c in 0..n {
-            let j = position[c];
-            for (r, p) in pattern.column(c) {
-                let i = position[r];
-                if i <= j {
-                    source[start[j] + (i - first[j])] = p as u32;
+        let (order, source) = match rcm {
+            None => {
+                let mut dense = true;
+                for j in 0..n {
+                    let height = j - natural_first_row(pattern, j) + 1;
+                    // Rows are sorted and distinct: the column has no holes iff it has `height`
+                    // rows on and above the diagonal.
+                    dense &= pattern.column_rows(j).1.partition_point(|&i| i as usize <= j) == height;
+                    start.push(start[j] + height as u32);
+                }
+                if dense {
+                    (None, Source::Columns((0..n).map(|j| pattern.column_rows(j).0 as u32).collect()))
+                } else {
+                    let mut source = vec![u32::MAX; len];
+                    for (j, &base) in start[..n].iter().enumerate() {
+                        let (s, rows) = pattern.column_rows(j);
+                        let first = natural_first_row(pattern, j);
+                        let base = base as usize;
+                        for (p, &i) in (s..).zip(rows).take_while(|&(_, &i)| i as usize <= j) {
+                            source[base + (i as usize - first)] = p as u32;
+                        }
+                    }
+                    (None, Source::Entries(source))
                 }
             }
-        }
-        let work = if order.is_some() { vec![0.0; n] } else { Vec::new() };
-        Some(Self { order, first, start, source, u: vec![0.0; best], work })
+            Some((order, position, first, _)) => {
+                for j in 0..n {
+                    start.push(start[j] + (j - first[j] + 1) as u32);
+                }
+                let mut source = vec![u32::MAX; len];
+                for c in 0..n {
+                    let j = position[c];
+                    let (s, rows) = pattern.column_rows(c);
+                    for (p, &r) in (s..).zip(rows) {
+                        let i = position[r as usize];
+                        if i <= j {
+                            source[start[j] as usize + (i - first[j])] = p as u32;
+                        }
+                    }
+                }
+                (Some(order), Source::Entries(source))
+            }
+        };
+        let work = if order.is_some() { vec![0.0; 2 * n] } else { Vec::new() };
+        Some(Self { order, start, source, u: vec![0.0; len], work })
     }
 
     /// Number of stored entries of the factor.
@@ -118,31 +166,49 @@ impl Skyline {
     /// Factors the matrix with values `a` (on the pattern given at construction). On a pivot that
     /// is not positive returns `Err(row)` with the original row.
     pub fn factor(&mut self, a: &[f64]) -> Result<(), usize> {
-        for (u, &s) in self.u.iter_mut().zip(&self.source) {
-            *u = if s == u32::MAX { 0.0 } else { a[s as usize] };
-        }
-        let n = self.first.len();
-        for j in 0..n {
-            let (fj, sj) = (self.first[j], self.start[j]);
-            for i in fj..j {
-                let (fi, si) = (self.first[i], self.start[i]);
-                let k0 = fi.max(fj);
-                let mut sum = self.u[sj + (i - fj)];
-                for k in k0..i {
-                    sum -= self.u[si + (k - fi)] * self.u[sj + (k - fj)];
-                }
-                // U_ii is the last entry of column i.
-                self.u[sj + (i - fj)] = sum / self.u[self.start[i + 1] - 1];
+        let Self { order, start, source, u, .. } = self;
+        if let Source::Entries(source) = source {
+            for (u, &s) in u.iter_mut().zip(source.iter()) {
+                *u = if s == u32::MAX { 0.0 } else { a[s as usize] };
             }
-            let diag = self.start[j + 1] - 1;
-            let mut d = self.u[diag];
-            for k in sj..diag {
-                d -= self.u[k] * self.u[k];
+        }
+        // Active-column LDLᵀ (Bathe's COLSOL), column j in place: g_ij = A_ij − Σₖ U_ki g_kj for
+        // its rows i (k ∈ max(first_i, first_j)..i), then U_ij = g_ij / d_i and
+        // d_j = A_jj − Σᵢ U_ij g_ij. For a narrow band the time is the chain from d_{j−1} to d_j;
+        // without a square root it is two products, a difference and a reciprocal. Slices
+        // instead of indices keep bounds checks out of the inner loops.
+        for (j, range) in start.windows(2).enumerate() {
+            let (done, rest) = u.split_at_mut(range[0] as usize);
+            let column = &mut rest[..(range[1] - range[0]) as usize];
+            if let Source::Columns(positions) = source {
+                // Copied here rather than in a pass of its own: the column is needed right now.
+                let p = positions[j] as usize;
+                column.copy_from_slice(&a[p..p + column.len()]);
+            }
+            let (diag, off) = column.split_last_mut().expect("a column holds its diagonal");
+            let fj = j - off.len();
+            for t in 1..off.len() {
+                let i = fj + t;
+                let ci = &done[start[i] as usize..start[i + 1] as usize - 1];
+                let fi = i - ci.len();
+                let (above, rest) = off.split_at_mut(t);
+                // Rows k ∈ max(fi, fj)..i are stored in both columns.
+                rest[0] = if fi >= fj {
+                    sub_dot(rest[0], ci, &above[fi - fj..])
+                } else {
+                    sub_dot(rest[0], &ci[fj - fi..], above)
+                };
+            }
+            let mut d = *diag;
+            for (g, &end) in off.iter_mut().zip(&start[fj + 1..]) {
+                let uij = *g * done[end as usize - 1];
+                d -= uij * *g;
+                *g = uij;
             }
             if !(d > 0.0 && d.is_finite()) {
-                return Err(self.order.as_ref().map_or(j, |o| o[j]));
+                return Err(order.as_ref().map_or(j, |o| o[j]));
             }
-            self.u[diag] = d.sqrt();
+            *diag = 1.0 / d;
         }
         Ok(())
     }
@@ -150,38 +216,105 @@ impl Skyline {
     /// Solves A x = b in place after a successful [`Skyline::factor`].
     pub fn solve_in_place(&mut self, b: &mut [f64]) {
         let Some(order) = &self.order else {
-            Self::substitute(&self.first, &self.start, &self.u, b);
+            substitute(&self.start, &self.u, b);
             return;
         };
-        for (w, &old) in self.work.iter_mut().zip(order) {
+        let work = &mut self.work[..order.len()];
+        for (w, &old) in work.iter_mut().zip(order) {
             *w = b[old];
         }
-        Self::substitute(&self.first, &self.start, &self.u, &mut self.work);
-        for (w, &old) in self.work.iter().zip(order) {
+        substitute(&self.start, &self.u, work);
+        for (w, &old) in work.iter().zip(order) {
             b[old] = *w;
         }
     }
 
-    /// Forward and back substitution with U in place of `x` (in the factor's order).
-    fn substitute(first: &[usize], start: &[usize], u: &[f64], x: &mut [f64]) {
-        let n = first.len();
-        // Uᵀ y = b.
-        for j in 0..n {
-            let (fj, sj, diag) = (first[j], start[j], start[j + 1] - 1);
-            let mut sum = x[j];
-            for (&ukj, &xk) in u[sj..diag].iter().zip(&x[fj..j]) {
-                sum -= ukj * xk;
-            }
-            x[j] = sum / u[diag];
+    /// Solves A x₁ = b₁ and A x₂ = b₂ in place after a successful [`Skyline::factor`], in one
+    /// forward and one backward pass: each column of U is loaded once for both right-hand sides,
+    /// which for a small, narrow system costs little more than one solve. The results equal two
+    /// calls of [`Skyline::solve_in_place`] exactly (the same operations in the same order).
+    pub fn solve_pair_in_place(&mut self, b1: &mut [f64], b2: &mut [f64]) {
+        let Some(order) = &self.order else {
+            substitute_pair(&self.start, &self.u, b1, b2);
+            return;
+        };
+        let n = order.len();
+        let (w1, w2) = self.work[..2 * n].split_at_mut(n);
+        for ((p, q), &old) in w1.iter_mut().zip(w2.iter_mut()).zip(order) {
+            (*p, *q) = (b1[old], b2[old]);
         }
-        // U x = y.
-        for j in (0..n).rev() {
-            let (fj, sj, diag) = (first[j], start[j], start[j + 1] - 1);
-            let xj = x[j] / u[diag];
-            x[j] = xj;
-            for (xk, &ukj) in x[fj..j].iter_mut().zip(&u[sj..diag]) {
-                *xk -= ukj * xj;
+        substitute_pair(&self.start, &self.u, w1, w2);
+        for ((p, q), &old) in w1.iter().zip(w2.iter()).zip(order) {
+            (b1[old], b2[old]) = (*p, *q);
+        }
+    }
+}
+
+/// Solves UᵀDU x = b in place of `x`, in the factor's order: forward with the unit Uᵀ, then
+/// back with the unit U, scaling each entry by 1/d just before the back pass first touches it.
+/// (Scaling in a pass of its own would read all of U a third time, which is what a large system's
+/// solve costs: it is bound by memory bandwidth.)
+fn substitute(start: &[u32], u: &[f64], x: &mut [f64]) {
+    let n = x.len();
+    assert_eq!(n + 1, start.len(), "right-hand side of the wrong length");
+    for (j, range) in start.windows(2).enumerate() {
+        let col = &u[range[0] as usize..range[1] as usize - 1];
+        let (done, rest) = x.split_at_mut(j);
+        rest[0] = sub_dot(rest[0], col, &done[j - col.len()..]);
+    }
+    // x[scaled..] holds D⁻¹ y (minus the back pass's updates so far).
+    let mut scaled = n;
+    for (j, range) in start.windows(2).enumerate().rev() {
+        let col = &u[range[0] as usize..range[1] as usize - 1];
+        let first = j - col.len();
+        if first < scaled {
+            for (xk, &end) in x[first..scaled].iter_mut().zip(&start[first + 1..]) {
+                *xk *= u[end as usize - 1];
             }
+            scaled = first;
+        }
+        let (above, rest) = x.split_at_mut(j);
+        let xj = rest[0];
+        for (xk, &ukj) in above[first..].iter_mut().zip(col) {
+            *xk -= ukj * xj;
+        }
+    }
+}
+
+/// [`substitute`] for two right-hand sides at once, with the same operations on each.
+fn substitute_pair(start: &[u32], u: &[f64], x1: &mut [f64], x2: &mut [f64]) {
+    let n = x1.len();
+    assert!(n + 1 == start.len() && x2.len() == n, "right-hand sides of the wrong length");
+    for (j, range) in start.windows(2).enumerate() {
+        let col = &u[range[0] as usize..range[1] as usize - 1];
+        let first = j - col.len();
+        let (done1, rest1) = x1.split_at_mut(j);
+        let (done2, rest2) = x2.split_at_mut(j);
+        let (mut s1, mut s2) = (rest1[0], rest2[0]);
+        for ((&ukj, &p), &q) in col.iter().zip(&done1[first..]).zip(&done2[first..]) {
+            s1 -= ukj * p;
+            s2 -= ukj * q;
+        }
+        (rest1[0], rest2[0]) = (s1, s2);
+    }
+    let mut scaled = n;
+    for (j, range) in start.windows(2).enumerate().rev() {
+        let col = &u[range[0] as usize..range[1] as usize - 1];
+        let first = j - col.len();
+        if first < scaled {
+            let ends = &start[first + 1..];
+            for ((p, q), &end) in x1[first..scaled].iter_mut().zip(x2[first..scaled].iter_mut()).zip(ends) {
+                let inv = u[end as usize - 1];
+                (*p, *q) = (*p * inv, *q * inv);
+            }
+            scaled = first;
+        }
+        let (above1, rest1) = x1.split_at_mut(j);
+        let (above2, rest2) = x2.split_at_mut(j);
+        let (y1, y2) = (rest1[0], rest2[0]);
+        for ((p, q), &ukj) in above1[first..].iter_mut().zip(above2[first..].iter_mut()).zip(col) {
+            *p -= ukj * y1;
+            *q -= ukj * y2;
         }
     }
 }
@@ -190,42 +323,77 @@ impl Skyline {
 mod tests {
     use super::*;
 
-    /// A random-ish SPD matrix on an arrow-plus-band pattern, compared with a dense solve.
-    #[test]
-    fn solves_like_a_dense_cholesky() {
-        let n = 9;
-        let mut entries = Vec::new();
-        for i in 0..n {
-            for j in 0..n {
-                if (i as i64 - j as i64).abs() <= 1 || i == n - 1 || j == n - 1 {
-                    entries.push((i, j));
-                }
-            }
-        }
-        let pattern = SparsePattern::from_entries(n, entries);
-        // A = diagonally dominant symmetric values.
+    /// Diagonally dominant symmetric values on `pattern` (so SPD).
+    fn spd_values(pattern: &SparsePattern) -> Vec<f64> {
         let mut a = vec![0.0; pattern.nnz()];
-        for j in 0..n {
+        for j in 0..pattern.n() {
             for (i, p) in pattern.column(j) {
                 a[p] = if i == j { 10.0 + i as f64 } else { -1.0 / (1.0 + (i + j) as f64) };
             }
         }
-        let mut sky = Skyline::try_new(&pattern, usize::MAX).unwrap();
+        a
+    }
+
+    fn pattern_where(n: usize, coupled: impl Fn(usize, usize) -> bool) -> SparsePattern {
+        let entries = (0..n).flat_map(|i| (0..n).map(move |j| (i, j)));
+        SparsePattern::from_entries(n, entries.filter(|&(i, j)| coupled(i, j) || coupled(j, i)))
+    }
+
+    /// Factors SPD values on `pattern`, checks the residual of a solve against the matrix, and
+    /// checks that the fused pair solve gives exactly the two single solves.
+    fn check_solves(pattern: &SparsePattern) -> Skyline {
+        let n = pattern.n();
+        let a = spd_values(pattern);
+        let mut sky = Skyline::try_new(pattern, usize::MAX).unwrap();
         sky.factor(&a).unwrap();
         let b: Vec<f64> = (0..n).map(|i| (i as f64).sin() + 1.0).collect();
+        let c: Vec<f64> = (0..n).map(|i| (i as f64 * 0.7).cos() - 0.3).collect();
         let mut x = b.clone();
         sky.solve_in_place(&mut x);
         let mut ax = vec![0.0; n];
         pattern.mul_vec_into(&a, &x, &mut ax);
         for (p, q) in ax.iter().zip(&b) {
-            assert!((p - q).abs() < 1e-14 * 20.0, "{p} vs {q}");
+            // Entries of A are at most 10 + n, x is O(1): a few ulps of that per row.
+            assert!((p - q).abs() < 1e-14 * (10.0 + n as f64), "{p} vs {q}");
         }
+        let mut y = c.clone();
+        sky.solve_in_place(&mut y);
+        let (mut x2, mut y2) = (b, c);
+        sky.solve_pair_in_place(&mut x2, &mut y2);
+        assert_eq!((x2, y2), (x, y), "the pair solve does the single solves' operations");
+        sky
+    }
+
+    #[test]
+    fn solves_in_the_natural_order() {
+        // A band plus a last row and column coupled to all: no holes, so columns are copied whole.
+        let n = 9;
+        let sky = check_solves(&pattern_where(n, |i, j| i.abs_diff(j) <= 1 || j == n - 1));
+        assert!(sky.order.is_none());
+        assert!(matches!(sky.source, Source::Columns(_)));
+    }
+
+    #[test]
+    fn solves_in_the_natural_order_with_holes() {
+        // Column j reaches row j − 2 but skips row j − 1 for even j: the profile has fill.
+        let sky = check_solves(&pattern_where(8, |i, j| j == i + 2 || (j == i + 1 && i % 2 == 0)));
+        assert!(sky.order.is_none());
+        assert!(matches!(sky.source, Source::Entries(_)));
+    }
+
+    #[test]
+    fn solves_in_reverse_cuthill_mckee_order() {
+        // A hub numbered first reaches into every column; RCM numbers it last.
+        let n = 12;
+        let sky = check_solves(&pattern_where(n, |i, j| i == 0 || j == i + 1));
+        assert!(sky.order.is_some());
+        assert!(sky.len() < n * (n + 1) / 2);
     }
 
     #[test]
     fn a_non_positive_pivot_names_its_row() {
         let pattern = SparsePattern::from_entries(2, [(0, 1), (1, 0)]);
-        // [[1, 2], [2, 1]] is indefinite.
+        // [[1, 2], [2, 1]] is indefinite: the second pivot is 1 − 2·2/1 = −3.
         let mut a = vec![0.0; pattern.nnz()];
         for j in 0..2 {
             for (i, p) in pattern.column(j) {
@@ -233,6 +401,6 @@ mod tests {
             }
         }
         let mut sky = Skyline::try_new(&pattern, usize::MAX).unwrap();
-        assert!(sky.factor(&a).is_err());
+        assert_eq!(sky.factor(&a), Err(1));
     }
 }

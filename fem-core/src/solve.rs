@@ -12,6 +12,7 @@ use faer::sparse::{SparseColMatRef, SymbolicSparseColMatRef};
 use faer::{Conj, MatMut, Par, Side};
 
 use crate::assembly::SparsePattern;
+use crate::condense::Condensation;
 use crate::constraints::{ConstraintMethod, ConstraintStrategy, Elimination, Penalty};
 use crate::dof::{Dof, DofMap};
 use crate::error::CoreError;
@@ -29,7 +30,14 @@ pub const MIN_SCALED_EIGENVALUE: f64 = 1e-12;
 /// error names the DOF at which the factorization broke down.
 pub const DENSE_DIAGNOSIS_LIMIT: usize = 2000;
 
-/// An LLᵀ factorization of a symmetric positive-definite matrix on a fixed pattern.
+/// Entry `i` of the fixed start direction of the inverse-iteration check, in [-1, 1): a
+/// pseudo-random sequence with no structure a mode could be orthogonal to.
+pub(crate) fn start_direction(i: usize) -> f64 {
+    ((i as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15) >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+}
+
+/// A Cholesky-type factorization of a symmetric positive-definite matrix on a fixed pattern
+/// (LDLᵀ in the profile backend, LLᵀ in the sparse one).
 ///
 /// All structural work is done once in [`CholeskySolver::try_new`]; [`CholeskySolver::factor`]
 /// redoes only the numeric work, with no allocation. Two backends, chosen from the pattern:
@@ -46,9 +54,10 @@ pub struct CholeskySolver {
     pattern: Arc<SparsePattern>,
     diagonal: Vec<usize>,
     backend: Backend,
-    /// Scratch vectors for the inverse-iteration check.
+    /// Fixed start direction w of the inverse-iteration check (entries in [-1, 1)).
+    start: Vec<f64>,
+    /// Scratch vector of the inverse-iteration check.
     probe: Vec<f64>,
-    image: Vec<f64>,
     factored: bool,
 }
 
@@ -131,8 +140,8 @@ impl CholeskySolver {
         };
         Ok(Self {
             diagonal: pattern.diagonal_positions(),
+            start: (0..n).map(start_direction).collect(),
             probe: vec![0.0; n],
-            image: vec![0.0; n],
             backend,
             pattern,
             factored: false,
@@ -151,6 +160,34 @@ impl CholeskySolver {
 
     /// Numeric factorization of the matrix with values `a` on the pattern, then the mechanism check.
     pub fn factor(&mut self, a: &[f64]) -> Result<(), FactorError> {
+        self.factor_unchecked(a)?;
+        let mut y = std::mem::take(&mut self.probe);
+        self.start_vector(a, &mut y);
+        self.solve_in_place(&mut y);
+        self.probe = y;
+        self.check(a)
+    }
+
+    /// As [`CholeskySolver::factor`], then solves A x = b in place (`b` becomes x). The
+    /// mechanism check's solve runs fused with this one, so a factor-and-solve costs little more
+    /// than one solve; this is the path a parameter sweep takes at every point.
+    pub fn factor_and_solve_in_place(&mut self, a: &[f64], b: &mut [f64]) -> Result<(), FactorError> {
+        self.factor_unchecked(a)?;
+        let mut y = std::mem::take(&mut self.probe);
+        self.start_vector(a, &mut y);
+        match &mut self.backend {
+            Backend::Skyline(s) => s.solve_pair_in_place(&mut y, b),
+            Backend::Sparse { .. } => {
+                self.solve_in_place(&mut y);
+                self.solve_in_place(b);
+            }
+        }
+        self.probe = y;
+        self.check(a)
+    }
+
+    /// The numeric factorization alone; the factor counts as usable until the check says otherwise.
+    fn factor_unchecked(&mut self, a: &[f64]) -> Result<(), FactorError> {
         self.factored = false;
         let n = self.pattern.n();
         for (j, &p) in self.diagonal.iter().enumerate() {
@@ -183,8 +220,20 @@ impl CholeskySolver {
                 }
             }
         }
-        // The factor is usable for the check's own solves; it is kept only if the check passes.
         self.factored = true;
+        Ok(())
+    }
+
+    /// The inverse-iteration start z = D^1/2 w, with w the fixed scaled start vector.
+    fn start_vector(&self, a: &[f64], z: &mut [f64]) {
+        for ((zi, &w), &p) in z.iter_mut().zip(&self.start).zip(&self.diagonal) {
+            *zi = w * a[p].sqrt();
+        }
+    }
+
+    /// Accepts the factor if the Rayleigh quotient of the inverse-iteration vector in `probe`
+    /// (A⁻¹ z) is at least [`MIN_SCALED_EIGENVALUE`].
+    fn check(&mut self, a: &[f64]) -> Result<(), FactorError> {
         let (rho, peak_row) = self.smallest_scaled_eigenvalue(a);
         let definite = rho >= MIN_SCALED_EIGENVALUE; // false for NaN too
         if !definite {
@@ -194,37 +243,33 @@ impl CholeskySolver {
         Ok(())
     }
 
-    /// One step of inverse iteration from a fixed pseudo-random start, then the Rayleigh quotient
-    /// ρ = yᵀAy / yᵀDy with the *given* matrix (not the factor). ρ is never below the smallest
-    /// eigenvalue of the Jacobi-scaled matrix, so a well-posed system is never flagged; for a
-    /// singular one the factor's near-zero pivot amplifies the null direction by 1/noise (≥ 1e9)
-    /// over every real mode, so y is that direction and ρ falls to rounding level. Returns ρ with
-    /// the row of the largest entry of y (the DOF that moves most in the softest mode).
+    /// One step of inverse iteration from a fixed pseudo-random start (`probe` holds y = A⁻¹ z on
+    /// entry), then the Rayleigh quotient ρ = yᵀAy / yᵀDy with the *given* matrix (not the
+    /// factor). ρ is never below the smallest eigenvalue of the Jacobi-scaled matrix, so a
+    /// well-posed system is never flagged; for a singular one the factor's near-zero pivot
+    /// amplifies the null direction by 1/noise (≥ 1e9) over every real mode, so y is that
+    /// direction and ρ falls to rounding level. Returns ρ with the row of the largest entry of y
+    /// (the DOF that moves most in the softest mode).
     fn smallest_scaled_eigenvalue(&mut self, a: &[f64]) -> (f64, usize) {
         let n = self.pattern.n();
         if n == 0 {
             return (f64::INFINITY, 0); // nothing free: nothing can move
         }
-        let mut y = std::mem::take(&mut self.probe);
-        for (i, yi) in y.iter_mut().enumerate() {
-            // Scaled start vector w (entries in [-1, 1), no structure), z = D^1/2 w.
-            let w = ((i as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15) >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0;
-            *yi = w * a[self.diagonal[i]].sqrt();
+        let y = &mut self.probe;
+        let (mut norm, mut peak_row) = (0.0_f64, 0);
+        for (i, v) in y.iter().enumerate() {
+            if v.abs() > norm {
+                (norm, peak_row) = (v.abs(), i);
+            }
         }
-        self.solve_in_place(&mut y);
-        let norm = y.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
         if !(norm.is_finite() && norm > 0.0) {
-            self.probe = y;
             return (f64::NAN, 0);
         }
-        y.iter_mut().for_each(|v| *v /= norm);
-        let mut image = std::mem::take(&mut self.image);
-        self.pattern.mul_vec_into(a, &y, &mut image);
-        let energy: f64 = y.iter().zip(&image).map(|(p, q)| p * q).sum();
-        let weight: f64 = (0..n).map(|i| a[self.diagonal[i]] * y[i] * y[i]).sum();
-        let peak_row = (0..n).max_by(|&i, &j| y[i].abs().total_cmp(&y[j].abs())).unwrap_or(0);
-        self.probe = y;
-        self.image = image;
+        // Scaling by the largest entry keeps yᵀAy far from overflow and underflow.
+        let inv = 1.0 / norm;
+        y.iter_mut().for_each(|v| *v *= inv);
+        let energy = self.pattern.quadratic_form(a, y);
+        let weight: f64 = y.iter().zip(&self.diagonal).map(|(v, &p)| a[p] * v * v).sum();
         (energy / weight, peak_row)
     }
 
@@ -267,6 +312,12 @@ pub struct StaticSolver {
     b: Vec<f64>,
     n_constraints: usize,
     full_nnz: usize,
+    /// Static condensation onto the varying rows, if [`StaticSolver::set_varying`] chose one.
+    condensation: Option<Condensation>,
+    /// Diagonal value positions of the factored system (for the condensed path only).
+    diagonal: Vec<usize>,
+    /// The condensed path's solution buffer (swapped with `b`).
+    probe_solution: Vec<f64>,
 }
 
 impl StaticSolver {
@@ -293,7 +344,34 @@ impl StaticSolver {
             dofs: map.dofs().to_vec(),
             n_constraints: constrained.len(),
             full_nnz,
+            condensation: None,
+            diagonal: Vec::new(),
+            probe_solution: Vec::new(),
         })
+    }
+
+    /// Declares the DOFs (equation indices) whose matrix rows change between solves, e.g. those
+    /// a swept spring connects. When they are few, each solve then factors only their Schur
+    /// complement, with the rest factored once and reused for as long as its entries stay the
+    /// same (checked at every solve, so a wrong declaration costs time, not correctness).
+    /// Solutions agree with the general path to rounding. Returns whether condensation is used;
+    /// an empty list turns it off.
+    pub fn set_varying(&mut self, dofs: &[usize]) -> bool {
+        let mut row_of = vec![None; self.dofs.len()];
+        for (r, &i) in self.strategy.system_dofs().iter().enumerate() {
+            row_of[i] = Some(r);
+        }
+        let rows: Vec<usize> = dofs.iter().filter_map(|&i| row_of.get(i).copied().flatten()).collect();
+        self.condensation = Condensation::try_new(self.strategy.pattern(), &rows);
+        if self.condensation.is_some() && self.diagonal.is_empty() {
+            self.diagonal = self.strategy.pattern().diagonal_positions();
+        }
+        self.condensation.is_some()
+    }
+
+    /// Number of system rows condensed onto (0 when condensation is off).
+    pub fn n_condensed(&self) -> usize {
+        self.condensation.as_ref().map_or(0, Condensation::n_varying)
     }
 
     /// The strategy in use.
@@ -325,10 +403,24 @@ impl StaticSolver {
         }
         self.strategy.reduce_matrix_into(k, &mut self.a);
         self.strategy.reduce_rhs_into(k, f, prescribed, &mut self.b);
-        if let Err(FactorError::NotPositiveDefinite { row }) = self.cholesky.factor(&self.a) {
+        let condensed = match &mut self.condensation {
+            Some(c) => {
+                let x = &mut self.probe_solution;
+                x.resize(self.b.len(), 0.0);
+                let ok = c.solve(self.strategy.pattern(), &self.diagonal, &self.a, &self.b, x).is_ok();
+                if ok {
+                    std::mem::swap(&mut self.b, x);
+                }
+                ok
+            }
+            None => false,
+        };
+        if !condensed
+            && let Err(FactorError::NotPositiveDefinite { row }) =
+                self.cholesky.factor_and_solve_in_place(&self.a, &mut self.b)
+        {
             return Err(self.mechanism_error(row));
         }
-        self.cholesky.solve_in_place(&mut self.b);
         out.displacements.resize(self.dofs.len(), 0.0);
         out.reactions.resize(self.n_constraints, 0.0);
         self.strategy.expand_into(&self.b, k, f, prescribed, &mut out.displacements, &mut out.reactions);

@@ -1,6 +1,10 @@
 //! Assembly and solve of a beam on an elastic foundation (a spring to ground at every node),
-//! N = 1e3, 1e4, 1e5 elements. The N = 1e6 case, with peak memory, is the example binary
+//! N = 1e3, 1e4, 1e5 elements: the whole job, and its phases one by one (pattern, symbolic
+//! analysis, numeric factorization and solve on a prepared solver). The N = 1e6 case, with peak
+//! memory, is the example binary
 //! `cargo run --release -p fem-elements --example beam_foundation -- 1000000`.
+
+use std::time::Duration;
 
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
 use fem_core::{Assembler, ConstraintMethod, Dof, DofKind, DofMap, Element, MatrixKind, NodeId, StaticSolver};
@@ -23,25 +27,54 @@ fn model(n: usize) -> Vec<Box<dyn Element>> {
     elements
 }
 
+fn ground(n: usize) -> Dof {
+    Dof::new(NodeId(n + 1), DofKind::Uy)
+}
+
+/// A unit load at mid-span.
+fn load(map: &DofMap, n: usize) -> Vec<f64> {
+    let mut f = vec![0.0; map.len()];
+    f[map.index(Dof::new(NodeId(n / 2), DofKind::Uy)).unwrap()] = 1.0;
+    f
+}
+
 fn assemble_and_solve(elements: &[Box<dyn Element>], n: usize) -> f64 {
-    let ground = Dof::new(NodeId(n + 1), DofKind::Uy);
     let map = DofMap::from_elements(elements);
     let asm = Assembler::try_new(&map, elements).unwrap();
     let k = asm.assemble(elements, MatrixKind::Stiffness).unwrap();
     let mut solver =
-        StaticSolver::try_new(&map, asm.pattern().clone(), &[ground], ConstraintMethod::Elimination).unwrap();
-    let mut f = vec![0.0; map.len()];
-    f[map.index(Dof::new(NodeId(n / 2), DofKind::Uy)).unwrap()] = 1.0;
-    solver.solve(&k, &f, &[0.0]).unwrap().displacements[0]
+        StaticSolver::try_new(&map, asm.pattern().clone(), &[ground(n)], ConstraintMethod::Elimination).unwrap();
+    solver.solve(&k, &load(&map, n), &[0.0]).unwrap().displacements[0]
 }
 
 fn bench(c: &mut Criterion) {
     let mut group = c.benchmark_group("beam_on_foundation");
-    group.sample_size(10);
+    group.sample_size(10).warm_up_time(Duration::from_secs(1)).measurement_time(Duration::from_secs(2));
     for n in [1_000usize, 10_000, 100_000] {
         let elements = model(n);
         group.bench_with_input(BenchmarkId::new("assemble_and_solve", n), &n, |b, &n| {
             b.iter(|| assemble_and_solve(&elements, n))
+        });
+        let map = DofMap::from_elements(&elements);
+        group.bench_with_input(BenchmarkId::new("pattern", n), &n, |b, _| {
+            b.iter(|| Assembler::try_new(&map, &elements).unwrap())
+        });
+        let asm = Assembler::try_new(&map, &elements).unwrap();
+        group.bench_with_input(BenchmarkId::new("assemble", n), &n, |b, _| {
+            b.iter(|| asm.assemble(&elements, MatrixKind::Stiffness).unwrap())
+        });
+        group.bench_with_input(BenchmarkId::new("symbolic", n), &n, |b, &n| {
+            b.iter(|| {
+                StaticSolver::try_new(&map, asm.pattern().clone(), &[ground(n)], ConstraintMethod::Elimination).unwrap()
+            })
+        });
+        let k = asm.assemble(&elements, MatrixKind::Stiffness).unwrap();
+        let f = load(&map, n);
+        let mut solver =
+            StaticSolver::try_new(&map, asm.pattern().clone(), &[ground(n)], ConstraintMethod::Elimination).unwrap();
+        let mut out = Default::default();
+        group.bench_with_input(BenchmarkId::new("numeric_and_solve", n), &n, |b, _| {
+            b.iter(|| solver.solve_into(&k, &f, &[0.0], &mut out).unwrap())
         });
     }
     group.finish();

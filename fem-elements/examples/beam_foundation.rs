@@ -61,16 +61,15 @@ fn main() {
     let asm = Assembler::try_new(&map, &elements).unwrap();
     let t_pattern = t0.elapsed();
     let k = asm.assemble(&elements, MatrixKind::Stiffness).unwrap();
-    // A single solve needs the elements no longer: the assembled values carry everything.
+    // A single solve needs neither the elements nor the scatter map any more: the assembled
+    // values carry everything. The solver takes the last handle on the full pattern, which
+    // elimination needs only while it builds the reduced one.
     drop(elements);
+    let pattern = asm.pattern().clone();
+    drop(asm);
     let t_assemble = t0.elapsed();
-    let mut solver = StaticSolver::try_new(
-        &map,
-        asm.pattern().clone(),
-        &[Dof::new(ground, DofKind::Uy)],
-        ConstraintMethod::Elimination,
-    )
-    .unwrap();
+    let mut solver =
+        StaticSolver::try_new(&map, pattern, &[Dof::new(ground, DofKind::Uy)], ConstraintMethod::Elimination).unwrap();
     let t_symbolic = t0.elapsed();
     let mut f = vec![0.0; map.len()];
     f[map.index(Dof::new(NodeId(n / 2), DofKind::Uy)).unwrap()] = 1.0;

@@ -326,6 +326,19 @@ impl Expr {
         }
     }
 
+    /// Calls `f` with every parameter index a resolved expression reads.
+    pub fn indices(&self, f: &mut impl FnMut(usize)) {
+        match self {
+            Expr::Index(i) => f(*i),
+            Expr::Neg(a) | Expr::Call(_, a) => a.indices(f),
+            Expr::Binary(_, a, b) => {
+                a.indices(f);
+                b.indices(f);
+            }
+            Expr::Number(_) | Expr::Name(_) => {}
+        }
+    }
+
     /// Whether the expression is a single literal number.
     pub fn as_number(&self) -> Option<f64> {
         match self {

@@ -130,6 +130,56 @@ impl ElementDef {
     pub fn is_spring(&self) -> bool {
         matches!(self.kind, ElementKindDef::Spring { .. })
     }
+
+    /// Calls `f` with every value expression of the element.
+    fn expressions(&self, f: &mut impl FnMut(&Expr)) {
+        let section = |s: &SectionDef, f: &mut dyn FnMut(&Expr)| match s {
+            SectionDef::Circular(r) => f(r),
+            SectionDef::General(i, a) => {
+                f(i);
+                if let Some(a) = a {
+                    f(a);
+                }
+            }
+        };
+        match &self.kind {
+            ElementKindDef::Beam { e, section: s, density, .. } => {
+                f(e);
+                section(s, f);
+                if let Some(d) = density {
+                    f(d);
+                }
+            }
+            ElementKindDef::Rigid { e, section: s, factor, .. } => {
+                f(e);
+                section(s, f);
+                f(factor);
+            }
+            ElementKindDef::Tapered { e, ra, rb, density, .. } => {
+                for x in [Some(e), Some(ra), Some(rb), density.as_ref()].into_iter().flatten() {
+                    f(x);
+                }
+            }
+            ElementKindDef::Spring { k, .. } => f(k),
+            ElementKindDef::Dashpot { c, .. } => f(c),
+            ElementKindDef::PointMass { m, j, .. } => {
+                f(m);
+                if let Some(j) = j {
+                    f(j);
+                }
+            }
+        }
+    }
+
+    /// The nodes whose positions the element's matrices use (the ends of a beam).
+    fn positioned_nodes(&self) -> Option<[NodeId; 2]> {
+        match &self.kind {
+            ElementKindDef::Beam { a, b, .. }
+            | ElementKindDef::Rigid { a, b, .. }
+            | ElementKindDef::Tapered { a, b, .. } => Some([*a, *b]),
+            _ => None,
+        }
+    }
 }
 
 /// A constraint as declared.
@@ -197,7 +247,10 @@ pub struct Model {
 }
 
 /// The model at one parameter point: concrete elements and values, SI units.
-#[derive(Debug, Clone, PartialEq)]
+///
+/// [`Model::instance_into`] refills one in place, so a sweep reuses its buffers (and
+/// `clone_from` copies into the existing ones).
+#[derive(Debug, PartialEq, Default)]
 pub struct Instance {
     /// Parameter values, in the order of [`Model::parameters`].
     pub parameters: Vec<f64>,
@@ -213,8 +266,33 @@ pub struct Instance {
     pub penalty: Option<f64>,
 }
 
+impl Clone for Instance {
+    fn clone(&self) -> Self {
+        let mut out = Self::default();
+        out.clone_from(self);
+        out
+    }
+
+    /// Field by field, so that a sweep's per-point copy reuses the target's buffers.
+    fn clone_from(&mut self, source: &Self) {
+        self.parameters.clone_from(&source.parameters);
+        self.node_x.clone_from(&source.node_x);
+        self.elements.clone_from(&source.elements);
+        self.prescribed.clone_from(&source.prescribed);
+        self.loads.clone_from(&source.loads);
+        self.penalty = source.penalty;
+    }
+}
+
+/// Whether the expression reads a parameter flagged in `marked`.
+fn reads_any(e: &Expr, marked: &[bool]) -> bool {
+    let mut reads = false;
+    e.indices(&mut |i| reads |= marked[i]);
+    reads
+}
+
 /// A solved instance.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Default)]
 pub struct Solution {
     /// The instance solved.
     pub instance: Instance,
@@ -499,7 +577,12 @@ impl Model {
             map: empty,
         };
         let base = model.evaluate(&[])?;
-        let elements = model.build_elements(&base)?;
+        let mut elements = Vec::new();
+        {
+            let mut xs = Vec::new();
+            model.node_positions_into(&base, &mut xs)?;
+            model.build_elements_into(&base, &xs, &mut elements)?;
+        }
         let map = match &spec.dof_order {
             None => DofMap::from_elements(&elements),
             Some(order) => {
@@ -616,7 +699,14 @@ impl Model {
 
     /// Evaluates all parameters with `overrides` applied.
     pub fn evaluate(&self, overrides: &[(usize, f64)]) -> Result<Vec<f64>, ModelError> {
-        self.params.evaluate(overrides).map_err(|e| ModelError::Invalid {
+        let mut values = Vec::new();
+        self.evaluate_into(overrides, &mut values)?;
+        Ok(values)
+    }
+
+    /// As [`Model::evaluate`], refilling `values` in place.
+    pub fn evaluate_into(&self, overrides: &[(usize, f64)], values: &mut Vec<f64>) -> Result<(), ModelError> {
+        self.params.evaluate_into(overrides, values).map_err(|e| ModelError::Invalid {
             path: self.path.clone(),
             location: format!("parameter \"{}\"", e.name),
             message: e.message,
@@ -636,159 +726,177 @@ impl Model {
         }
     }
 
-    fn build_elements(&self, values: &[f64]) -> Result<Vec<AnyElement>, ModelError> {
-        let xs = self.node_positions(values)?;
-        let mut out = Vec::with_capacity(self.elements.len());
-        for (i, def) in self.elements.iter().enumerate() {
-            let loc = || format!("element #{} \"{}\"", i + 1, def.name);
-            let field = |expr: &Expr, f: &str| self.eval_field(expr, values, || format!("{} field {f}", loc()));
-            let element_err =
-                |e: ElementError| self.invalid(loc(), format!("{e}; change the value or the parameter it refers to"));
-            let second_moment = |s: &SectionDef| -> Result<f64, ModelError> {
-                match s {
-                    SectionDef::Circular(r) => {
-                        let r = field(r, "radius")?;
-                        if r <= 0.0 {
-                            return Err(self.invalid(
-                                format!("{} field radius", loc()),
-                                format!("radius = {r} m is invalid; it must be > 0"),
-                            ));
-                        }
-                        Ok(circular_second_moment(r))
-                    }
-                    SectionDef::General(i, _) => field(i, "second_moment_of_area"),
-                }
-            };
-            let area = |s: &SectionDef| -> Result<f64, ModelError> {
-                match s {
-                    SectionDef::Circular(r) => Ok(std::f64::consts::PI * field(r, "radius")?.powi(2)),
-                    SectionDef::General(_, Some(a)) => field(a, "area"),
-                    SectionDef::General(_, None) => Ok(0.0),
-                }
-            };
-            let non_negative = |expr: &Expr, f: &str, unit: &str| -> Result<f64, ModelError> {
-                let v = field(expr, f)?;
-                if v < 0.0 {
-                    return Err(self.invalid(
-                        format!("{} field {f}", loc()),
-                        format!("{f} = {v} {unit} is invalid; it must be >= 0"),
-                    ));
-                }
-                Ok(v)
-            };
-            let length = |a: NodeId, b: NodeId| -> Result<f64, ModelError> {
-                let l = xs[b.0] - xs[a.0];
-                if l > 0.0 {
-                    Ok(l)
-                } else {
-                    Err(self.invalid(
-                        loc(),
-                        format!(
-                            "nodes \"{}\" (x = {} m) and \"{}\" (x = {} m) {}; a beam runs from the node with the \
-                             smaller x (`from`) to the one with the larger x (`to`)",
-                            self.node_names[a.0],
-                            xs[a.0],
-                            self.node_names[b.0],
-                            xs[b.0],
-                            if l == 0.0 { "coincide" } else { "are in reverse order" }
-                        ),
-                    ))
-                }
-            };
-            out.push(match &def.kind {
-                ElementKindDef::Beam { a, b, e, section, density } => {
-                    let beam = EulerBernoulliBeam::try_new(
-                        *a,
-                        *b,
-                        length(*a, *b)?,
-                        field(e, "youngs_modulus")?,
-                        second_moment(section)?,
-                    )
-                    .map_err(element_err)?;
-                    let mu = match density {
-                        None => 0.0,
-                        Some(rho) => {
-                            let a = area(section)?;
-                            if a < 0.0 {
-                                return Err(self.invalid(
-                                    format!("{} field area", loc()),
-                                    format!("area = {a} m^2 is invalid; it must be >= 0"),
-                                ));
-                            }
-                            non_negative(rho, "density", "kg/m^3")? * a
-                        }
-                    };
-                    AnyElement::Beam(beam.try_with_mass_per_length(mu).map_err(element_err)?)
-                }
-                ElementKindDef::Rigid { a, b, e, section, factor } => {
-                    let reference = field(e, "youngs_modulus")? * second_moment(section)?;
-                    AnyElement::Rigid(
-                        RigidBeam::try_new(*a, *b, length(*a, *b)?, reference, field(factor, "rigid_factor")?)
-                            .map_err(element_err)?,
-                    )
-                }
-                ElementKindDef::Tapered { a, b, e, ra, rb, density } => {
-                    let beam = TaperedBeam::try_new(
-                        *a,
-                        *b,
-                        length(*a, *b)?,
-                        field(e, "youngs_modulus")?,
-                        field(ra, "radius_from")?,
-                        field(rb, "radius_to")?,
-                    )
-                    .map_err(element_err)?;
-                    let rho = match density {
-                        Some(rho) => non_negative(rho, "density", "kg/m^3")?,
-                        None => 0.0,
-                    };
-                    AnyElement::Tapered(beam.try_with_density(rho).map_err(element_err)?)
-                }
-                ElementKindDef::Spring { a, b, k } => {
-                    AnyElement::Spring(Spring::try_new(*a, *b, field(k, "stiffness")?).map_err(element_err)?)
-                }
-                ElementKindDef::Dashpot { a, b, c } => AnyElement::Dashpot(
-                    Dashpot::try_new(*a, *b, non_negative(c, "damping", "N s/m")?).map_err(element_err)?,
-                ),
-                ElementKindDef::PointMass { node, m, j } => {
-                    let j = match j {
-                        Some(j) => non_negative(j, "rotary_inertia", "kg m^2")?,
-                        None => 0.0,
-                    };
-                    AnyElement::PointMass(
-                        PointMass::try_new(*node, non_negative(m, "mass", "kg")?, j).map_err(element_err)?,
-                    )
-                }
-            });
+    /// Rebuilds `out` with the elements at `values`, node positions `xs` (m).
+    fn build_elements_into(&self, values: &[f64], xs: &[f64], out: &mut Vec<AnyElement>) -> Result<(), ModelError> {
+        out.clear();
+        for i in 0..self.elements.len() {
+            out.push(self.build_element(i, values, xs)?);
         }
-        Ok(out)
+        Ok(())
     }
 
-    fn node_positions(&self, values: &[f64]) -> Result<Vec<f64>, ModelError> {
-        self.node_x
-            .iter()
-            .enumerate()
-            .map(|(i, x)| self.eval_field(x, values, || format!("node \"{}\" field x", self.node_names[i])))
-            .collect()
+    /// Element `i` at parameter `values` and node positions `xs` (m).
+    fn build_element(&self, i: usize, values: &[f64], xs: &[f64]) -> Result<AnyElement, ModelError> {
+        let def = &self.elements[i];
+        let loc = || format!("element #{} \"{}\"", i + 1, def.name);
+        let field = |expr: &Expr, f: &str| self.eval_field(expr, values, || format!("{} field {f}", loc()));
+        let element_err =
+            |e: ElementError| self.invalid(loc(), format!("{e}; change the value or the parameter it refers to"));
+        let second_moment = |s: &SectionDef| -> Result<f64, ModelError> {
+            match s {
+                SectionDef::Circular(r) => {
+                    let r = field(r, "radius")?;
+                    if r <= 0.0 {
+                        return Err(self.invalid(
+                            format!("{} field radius", loc()),
+                            format!("radius = {r} m is invalid; it must be > 0"),
+                        ));
+                    }
+                    Ok(circular_second_moment(r))
+                }
+                SectionDef::General(i, _) => field(i, "second_moment_of_area"),
+            }
+        };
+        let area = |s: &SectionDef| -> Result<f64, ModelError> {
+            match s {
+                SectionDef::Circular(r) => Ok(std::f64::consts::PI * field(r, "radius")?.powi(2)),
+                SectionDef::General(_, Some(a)) => field(a, "area"),
+                SectionDef::General(_, None) => Ok(0.0),
+            }
+        };
+        let non_negative = |expr: &Expr, f: &str, unit: &str| -> Result<f64, ModelError> {
+            let v = field(expr, f)?;
+            if v < 0.0 {
+                return Err(self
+                    .invalid(format!("{} field {f}", loc()), format!("{f} = {v} {unit} is invalid; it must be >= 0")));
+            }
+            Ok(v)
+        };
+        let length = |a: NodeId, b: NodeId| -> Result<f64, ModelError> {
+            let l = xs[b.0] - xs[a.0];
+            if l > 0.0 {
+                Ok(l)
+            } else {
+                Err(self.invalid(
+                    loc(),
+                    format!(
+                        "nodes \"{}\" (x = {} m) and \"{}\" (x = {} m) {}; a beam runs from the node with the \
+                         smaller x (`from`) to the one with the larger x (`to`)",
+                        self.node_names[a.0],
+                        xs[a.0],
+                        self.node_names[b.0],
+                        xs[b.0],
+                        if l == 0.0 { "coincide" } else { "are in reverse order" }
+                    ),
+                ))
+            }
+        };
+        Ok(match &def.kind {
+            ElementKindDef::Beam { a, b, e, section, density } => {
+                let beam = EulerBernoulliBeam::try_new(
+                    *a,
+                    *b,
+                    length(*a, *b)?,
+                    field(e, "youngs_modulus")?,
+                    second_moment(section)?,
+                )
+                .map_err(element_err)?;
+                let mu = match density {
+                    None => 0.0,
+                    Some(rho) => {
+                        let a = area(section)?;
+                        if a < 0.0 {
+                            return Err(self.invalid(
+                                format!("{} field area", loc()),
+                                format!("area = {a} m^2 is invalid; it must be >= 0"),
+                            ));
+                        }
+                        non_negative(rho, "density", "kg/m^3")? * a
+                    }
+                };
+                AnyElement::Beam(beam.try_with_mass_per_length(mu).map_err(element_err)?)
+            }
+            ElementKindDef::Rigid { a, b, e, section, factor } => {
+                let reference = field(e, "youngs_modulus")? * second_moment(section)?;
+                AnyElement::Rigid(
+                    RigidBeam::try_new(*a, *b, length(*a, *b)?, reference, field(factor, "rigid_factor")?)
+                        .map_err(element_err)?,
+                )
+            }
+            ElementKindDef::Tapered { a, b, e, ra, rb, density } => {
+                let beam = TaperedBeam::try_new(
+                    *a,
+                    *b,
+                    length(*a, *b)?,
+                    field(e, "youngs_modulus")?,
+                    field(ra, "radius_from")?,
+                    field(rb, "radius_to")?,
+                )
+                .map_err(element_err)?;
+                let rho = match density {
+                    Some(rho) => non_negative(rho, "density", "kg/m^3")?,
+                    None => 0.0,
+                };
+                AnyElement::Tapered(beam.try_with_density(rho).map_err(element_err)?)
+            }
+            ElementKindDef::Spring { a, b, k } => {
+                AnyElement::Spring(Spring::try_new(*a, *b, field(k, "stiffness")?).map_err(element_err)?)
+            }
+            ElementKindDef::Dashpot { a, b, c } => AnyElement::Dashpot(
+                Dashpot::try_new(*a, *b, non_negative(c, "damping", "N s/m")?).map_err(element_err)?,
+            ),
+            ElementKindDef::PointMass { node, m, j } => {
+                let j = match j {
+                    Some(j) => non_negative(j, "rotary_inertia", "kg m^2")?,
+                    None => 0.0,
+                };
+                AnyElement::PointMass(
+                    PointMass::try_new(*node, non_negative(m, "mass", "kg")?, j).map_err(element_err)?,
+                )
+            }
+        })
+    }
+
+    fn node_positions_into(&self, values: &[f64], out: &mut Vec<f64>) -> Result<(), ModelError> {
+        out.clear();
+        for (i, x) in self.node_x.iter().enumerate() {
+            out.push(self.eval_field(x, values, || format!("node \"{}\" field x", self.node_names[i]))?);
+        }
+        Ok(())
     }
 
     /// The model at parameter values `values` (from [`Model::evaluate`]).
     pub fn instance(&self, values: &[f64]) -> Result<Instance, ModelError> {
-        let node_x = self.node_positions(values)?;
-        let elements = self.build_elements(values)?;
-        let prescribed = self
-            .constraints
-            .iter()
-            .enumerate()
-            .map(|(i, c)| self.eval_field(&c.value, values, || format!("constraint #{} field value", i + 1)))
-            .collect::<Result<Vec<_>, _>>()?;
-        let mut loads = vec![0.0; self.map.len()];
+        let mut out = Instance::default();
+        self.instance_into(values, &mut out)?;
+        Ok(out)
+    }
+
+    /// As [`Model::instance`], refilling `out` in place: after the first call on a given `out`
+    /// it allocates nothing, which is what a parameter sweep needs.
+    pub fn instance_into(&self, values: &[f64], out: &mut Instance) -> Result<(), ModelError> {
+        out.parameters.clear();
+        out.parameters.extend_from_slice(values);
+        self.node_positions_into(values, &mut out.node_x)?;
+        self.build_elements_into(values, &out.node_x, &mut out.elements)?;
+        self.rhs_into(values, out)
+    }
+
+    /// The prescribed values, loads and penalty of `out` at `values`.
+    fn rhs_into(&self, values: &[f64], out: &mut Instance) -> Result<(), ModelError> {
+        out.prescribed.clear();
+        for (i, c) in self.constraints.iter().enumerate() {
+            out.prescribed.push(self.eval_field(&c.value, values, || format!("constraint #{} field value", i + 1))?);
+        }
+        out.loads.clear();
+        out.loads.resize(self.map.len(), 0.0);
         for (i, (dof, expr, _)) in self.loads.iter().enumerate() {
             let v = self.eval_field(expr, values, || format!("load #{} field value", i + 1))?;
             if let Some(j) = self.map.index(*dof) {
-                loads[j] += v;
+                out.loads[j] += v;
             }
         }
-        let penalty = match &self.penalty {
+        out.penalty = match &self.penalty {
             None => None,
             Some(p) => {
                 let beta = self.eval_field(p, values, || "penalty".into())?;
@@ -798,7 +906,29 @@ impl Model {
                 Some(beta)
             }
         };
-        Ok(Instance { parameters: values.to_vec(), node_x, elements, prescribed, loads, penalty })
+        Ok(())
+    }
+
+    /// Brings `out`, an instance of this model at values that differ from `values` only in the
+    /// parameters `marked` by [`Parameters::dependents`], up to date at `values`: rebuilds the
+    /// elements `varying` (and the node positions when `node_x_varies`), the prescribed values,
+    /// loads and penalty; the other elements are unchanged by construction.
+    fn refresh_instance(
+        &self,
+        values: &[f64],
+        out: &mut Instance,
+        varying: &[usize],
+        node_x_varies: bool,
+    ) -> Result<(), ModelError> {
+        out.parameters.clear();
+        out.parameters.extend_from_slice(values);
+        if node_x_varies {
+            self.node_positions_into(values, &mut out.node_x)?;
+        }
+        for &e in varying {
+            out.elements[e] = self.build_element(e, values, &out.node_x)?;
+        }
+        self.rhs_into(values, out)
     }
 
     fn time_function(&self, t: &TimeDef, values: &[f64], location: &str) -> Result<TimeFunction, ModelError> {
@@ -867,6 +997,11 @@ impl Model {
         self.follicle_depths_of(0, values)
     }
 
+    /// The main follicle's RS depth at `values`, in m (no landmarks: a study's inner loop).
+    pub fn follicle_rs_depth(&self, values: &[f64]) -> Option<f64> {
+        Some(self.follicles.first()?.rs.eval(values))
+    }
+
     /// As [`Model::follicle_depths`] for follicle `index` of [`Model::follicles`].
     pub fn follicle_depths_of(&self, index: usize, values: &[f64]) -> Option<(f64, Vec<(String, f64)>)> {
         let f = self.follicles.get(index)?;
@@ -875,13 +1010,92 @@ impl Model {
 
     /// A solver for this model with constraints imposed by `method`.
     pub fn solver(&self, method: BcMethod) -> Result<ModelSolver<'_>, ModelError> {
-        Ok(ModelSolver { model: self, method, solver: None, k: self.assembler.zero_values() })
+        Ok(ModelSolver {
+            model: self,
+            method,
+            solver: None,
+            k: self.assembler.zero_values(),
+            varying_dofs: Vec::new(),
+            sweep: None,
+        })
+    }
+
+    /// A solver for a sweep over the parameters `varied` (indices into [`Model::parameters`]):
+    /// the stiffness rows that do not depend on them are condensed once
+    /// ([`StaticSolver::set_varying`]), so each point factors only the Schur complement on the
+    /// DOFs of the elements that change. Points solve to the same values as with
+    /// [`Model::solver`] up to rounding, for any values, varied or not.
+    pub fn sweep_solver(&self, method: BcMethod, varied: &[usize]) -> Result<ModelSolver<'_>, ModelError> {
+        let mut solver = self.solver(method)?;
+        solver.varying_dofs = self.varying_dofs(varied);
+        let (marked, varying_elements, node_x_varies) = self.dependence(varied);
+        solver.sweep = Some(SweepCache {
+            marked,
+            varying_elements,
+            node_x_varies,
+            instance: Instance::default(),
+            valid: false,
+            k_static: self.assembler.zero_values(),
+        });
+        Ok(solver)
+    }
+
+    /// The equation indices of the DOFs of every element whose matrices depend on the parameters
+    /// `varied` (through its values or its nodes' positions), ascending; with a penalty that
+    /// depends on them, the constrained DOFs too.
+    pub fn varying_dofs(&self, varied: &[usize]) -> Vec<usize> {
+        let (marked, elements, _) = self.dependence(varied);
+        let depends = |e: &Expr| reads_any(e, &marked);
+        let mut dofs = Vec::new();
+        let mut add = |dof: Dof| {
+            if let Some(i) = self.map.index(dof) {
+                dofs.push(i);
+            }
+        };
+        for def in elements.iter().map(|&e| &self.elements[e]) {
+            match &def.kind {
+                ElementKindDef::Spring { a, b, .. } | ElementKindDef::Dashpot { a, b, .. } => {
+                    add(*a);
+                    add(*b);
+                }
+                ElementKindDef::PointMass { node, .. } => DofKind::ALL.iter().for_each(|&k| add(Dof::new(*node, k))),
+                _ => {
+                    for n in def.positioned_nodes().expect("a beam") {
+                        DofKind::ALL.iter().for_each(|&k| add(Dof::new(n, k)));
+                    }
+                }
+            }
+        }
+        if self.penalty.as_ref().is_some_and(depends) {
+            self.constraints.iter().for_each(|c| add(c.dof));
+        }
+        dofs.sort_unstable();
+        dofs.dedup();
+        dofs
     }
 
     /// Evaluates, builds and solves at `overrides` (convenience for single solves).
     pub fn solve(&self, overrides: &[(usize, f64)], method: BcMethod) -> Result<Solution, ModelError> {
         let values = self.evaluate(overrides)?;
         self.solver(method)?.solve(&values)
+    }
+
+    /// For a sweep over `varied`: the parameters that change with them, the elements whose
+    /// matrices do (through their values or their nodes' positions), ascending, and whether any
+    /// node position does.
+    fn dependence(&self, varied: &[usize]) -> (Vec<bool>, Vec<usize>, bool) {
+        let marked = self.params.dependents(varied);
+        let depends = |e: &Expr| reads_any(e, &marked);
+        let elements = (0..self.elements.len())
+            .filter(|&i| {
+                let def = &self.elements[i];
+                let mut varies = false;
+                def.expressions(&mut |e| varies |= depends(e));
+                varies || def.positioned_nodes().is_some_and(|nodes| nodes.iter().any(|n| depends(&self.node_x[n.0])))
+            })
+            .collect();
+        let node_x_varies = self.node_x.iter().any(depends);
+        (marked, elements, node_x_varies)
     }
 
     fn describe_core(&self, e: &CoreError) -> String {
@@ -914,17 +1128,79 @@ pub struct ModelSolver<'m> {
     method: BcMethod,
     solver: Option<(f64, StaticSolver)>,
     k: Vec<f64>,
+    /// DOFs whose rows change in a sweep (see [`Model::sweep_solver`]); empty: none declared.
+    varying_dofs: Vec<usize>,
+    /// What a sweep keeps from point to point (see [`Model::sweep_solver`]).
+    sweep: Option<SweepCache>,
+}
+
+/// The parts of a sweep's instance and stiffness that do not depend on the varied parameters.
+#[derive(Debug, Clone)]
+struct SweepCache {
+    /// Parameters that change with the varied ones ([`Parameters::dependents`]).
+    marked: Vec<bool>,
+    /// Elements whose matrices depend on them, ascending.
+    varying_elements: Vec<usize>,
+    /// Whether a node position depends on them.
+    node_x_varies: bool,
+    /// The instance last built; valid for points whose unmarked parameters equal its own.
+    instance: Instance,
+    valid: bool,
+    /// Stiffness values of the elements that do not vary.
+    k_static: Vec<f64>,
 }
 
 impl ModelSolver<'_> {
     /// Builds and solves the instance at parameter `values`.
     pub fn solve(&mut self, values: &[f64]) -> Result<Solution, ModelError> {
+        let mut out = Solution::default();
+        self.solve_into(values, &mut out)?;
+        Ok(out)
+    }
+
+    /// As [`ModelSolver::solve`], refilling `out` in place: a sweep that reuses one `out` per
+    /// thread allocates nothing per point.
+    pub fn solve_into(&mut self, values: &[f64], out: &mut Solution) -> Result<(), ModelError> {
         let model = self.model;
-        let instance = model.instance(values)?;
-        model
-            .assembler
-            .assemble_into(&instance.elements, MatrixKind::Stiffness, &mut self.k)
-            .map_err(|e| model.core_error(e))?;
+        match &mut self.sweep {
+            None => {
+                model.instance_into(values, &mut out.instance)?;
+                model
+                    .assembler
+                    .assemble_into(&out.instance.elements, MatrixKind::Stiffness, &mut self.k)
+                    .map_err(|e| model.core_error(e))?;
+            }
+            Some(c) => {
+                let reusable = c.valid
+                    && c.instance.parameters.len() == values.len()
+                    && c.instance.parameters.iter().zip(values).zip(&c.marked).all(|((a, b), &m)| m || a == b);
+                c.valid = false;
+                let asm = &model.assembler;
+                if reusable {
+                    model.refresh_instance(values, &mut c.instance, &c.varying_elements, c.node_x_varies)?;
+                } else {
+                    model.instance_into(values, &mut c.instance)?;
+                    c.k_static.fill(0.0);
+                    let mut varying = c.varying_elements.iter().peekable();
+                    for (e, element) in c.instance.elements.iter().enumerate() {
+                        if varying.next_if_eq(&&e).is_none() {
+                            asm.add_element_into(e, element, MatrixKind::Stiffness, &mut c.k_static)
+                                .map_err(|e| model.core_error(e))?;
+                        }
+                    }
+                }
+                // Static entries summed in element order, as a full assembly sums them; only the
+                // varying elements' entries are added in another order (rounding only).
+                self.k.copy_from_slice(&c.k_static);
+                for &e in &c.varying_elements {
+                    asm.add_element_into(e, &c.instance.elements[e], MatrixKind::Stiffness, &mut self.k)
+                        .map_err(|e| model.core_error(e))?;
+                }
+                c.valid = true;
+                out.instance.clone_from(&c.instance);
+            }
+        }
+        let instance = &out.instance;
         let method = match self.method {
             BcMethod::Elimination => ConstraintMethod::Elimination,
             BcMethod::Penalty => ConstraintMethod::Penalty {
@@ -944,12 +1220,16 @@ impl ModelSolver<'_> {
         };
         if self.solver.as_ref().is_none_or(|(b, _)| *b != beta) {
             let dofs: Vec<Dof> = model.constraints.iter().map(|c| c.dof).collect();
-            let s = StaticSolver::try_new(&model.map, model.assembler.pattern().clone(), &dofs, method)
+            let mut s = StaticSolver::try_new(&model.map, model.assembler.pattern().clone(), &dofs, method)
                 .map_err(|e| model.core_error(e))?;
+            if !self.varying_dofs.is_empty() {
+                s.set_varying(&self.varying_dofs);
+            }
             self.solver = Some((beta, s));
         }
         let (_, solver) = self.solver.as_mut().expect("set above");
-        let solution = solver.solve(&self.k, &instance.loads, &instance.prescribed).map_err(|e| model.core_error(e))?;
-        Ok(Solution { instance, solution })
+        solver
+            .solve_into(&self.k, &instance.loads, &instance.prescribed, &mut out.solution)
+            .map_err(|e| model.core_error(e))
     }
 }

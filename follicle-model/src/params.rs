@@ -120,8 +120,31 @@ impl Parameters {
     /// Evaluates every parameter; `overrides` (index, value) replace a parameter's expression by a
     /// number, and everything that depends on it follows.
     pub fn evaluate(&self, overrides: &[(usize, f64)]) -> Result<Vec<f64>, ParameterError> {
-        let mut values = vec![f64::NAN; self.list.len()];
-        let mut fixed = vec![false; self.list.len()];
+        let mut values = Vec::new();
+        self.evaluate_into(overrides, &mut values)?;
+        Ok(values)
+    }
+
+    /// Which parameters change when those in `varied` do: `varied` and every parameter whose
+    /// expression uses one of them, directly or through others.
+    pub fn dependents(&self, varied: &[usize]) -> Vec<bool> {
+        let mut marked = vec![false; self.list.len()];
+        for &i in varied {
+            marked[i] = true;
+        }
+        // The evaluation order lists each parameter after the ones it uses.
+        for &i in &self.order {
+            let mut uses = false;
+            self.list[i].expr.indices(&mut |j| uses |= marked[j]);
+            marked[i] |= uses;
+        }
+        marked
+    }
+
+    /// As [`Parameters::evaluate`], refilling `values` in place (no allocation once it has grown).
+    pub fn evaluate_into(&self, overrides: &[(usize, f64)], values: &mut Vec<f64>) -> Result<(), ParameterError> {
+        values.clear();
+        values.resize(self.list.len(), f64::NAN);
         for &(i, v) in overrides {
             if !v.is_finite() {
                 return Err(ParameterError {
@@ -130,13 +153,13 @@ impl Parameters {
                 });
             }
             values[i] = v;
-            fixed[i] = true;
         }
         for &i in &self.order {
-            if fixed[i] {
+            // Overrides are a handful: a scan beats a lookup table.
+            if overrides.iter().any(|&(j, _)| j == i) {
                 continue;
             }
-            let v = self.list[i].expr.eval(&values);
+            let v = self.list[i].expr.eval(values);
             if !v.is_finite() {
                 return Err(ParameterError {
                     name: self.list[i].name.clone(),
@@ -149,7 +172,7 @@ impl Parameters {
             }
             values[i] = v;
         }
-        Ok(values)
+        Ok(())
     }
 }
 
@@ -160,23 +183,12 @@ fn is_identifier(s: &str) -> bool {
 
 /// Topological order of the parameters (each after the ones it uses), or the cycle found.
 fn dependency_order(list: &[Parameter]) -> Result<Vec<usize>, ParameterError> {
-    fn deps(e: &Expr, out: &mut Vec<usize>) {
-        match e {
-            Expr::Index(i) => out.push(*i),
-            Expr::Neg(a) | Expr::Call(_, a) => deps(a, out),
-            Expr::Binary(_, a, b) => {
-                deps(a, out);
-                deps(b, out);
-            }
-            Expr::Number(_) | Expr::Name(_) => {}
-        }
-    }
     let n = list.len();
     let graph: Vec<Vec<usize>> = list
         .iter()
         .map(|p| {
             let mut d = Vec::new();
-            deps(&p.expr, &mut d);
+            p.expr.indices(&mut |i| d.push(i));
             d
         })
         .collect();

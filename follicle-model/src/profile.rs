@@ -64,6 +64,13 @@ impl Serialize for Shape {
     }
 }
 
+/// The profile sample depths of a chain from `x0` to `x1` (m), into `out`: [`PROFILE_POINTS`]
+/// evenly spaced points, both ends included.
+pub fn profile_depths_into(x0: f64, x1: f64, out: &mut Vec<f64>) {
+    out.clear();
+    out.extend((0..PROFILE_POINTS).map(|k| x0 + (x1 - x0) * k as f64 / (PROFILE_POINTS - 1) as f64));
+}
+
 /// Number of strict sign changes in `values`, ignoring entries of magnitude at most `tol`.
 pub fn sign_changes(values: impl IntoIterator<Item = f64>, tol: f64) -> usize {
     let mut last = 0.0_f64;
@@ -81,7 +88,7 @@ pub fn sign_changes(values: impl IntoIterator<Item = f64>, tol: f64) -> usize {
 }
 
 /// A beam chain's nodal positions (m), translations (m) and rotations (rad), base first.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Default)]
 pub struct Chain {
     /// Node positions, strictly increasing, in m.
     pub x: Vec<f64>,
@@ -95,27 +102,16 @@ impl Chain {
     /// Deflections (m) at increasing positions `xs` (m), all inside the chain: one pass over the
     /// segments instead of a search per point (this is the inner loop of every study point).
     pub fn sample(&self, xs: &[f64]) -> Vec<f64> {
-        let n = self.x.len();
-        // The segment's Hermite cubic in power form, u = c0 + t (c1 + t (c2 + t c3)), t = (x − x_i)/L.
-        let segment = |i: usize| {
-            let l = self.x[i + 1] - self.x[i];
-            let (u0, u1, s0, s1) = (self.u[i], self.u[i + 1], l * self.theta[i], l * self.theta[i + 1]);
-            (self.x[i], 1.0 / l, [u0, s0, 3.0 * (u1 - u0) - 2.0 * s0 - s1, 2.0 * (u0 - u1) + s0 + s1])
-        };
-        let mut i = 0;
-        let (mut xi, mut inv_l, mut c) = segment(0);
-        xs.iter()
-            .map(|&x| {
-                if i + 2 < n && x > self.x[i + 1] {
-                    while i + 2 < n && x > self.x[i + 1] {
-                        i += 1;
-                    }
-                    (xi, inv_l, c) = segment(i);
-                }
-                let t = (x - xi) * inv_l;
-                c[0] + t * (c[1] + t * (c[2] + t * c[3]))
-            })
-            .collect()
+        let mut cursor = Cursor::new(self);
+        xs.iter().map(|&x| cursor.at(self, x)).collect()
+    }
+
+    /// Segment `i`'s Hermite cubic in power form: (x_i, 1/L, c) with
+    /// u = c0 + t (c1 + t (c2 + t c3)), t = (x − x_i)/L.
+    fn segment(&self, i: usize) -> (f64, f64, [f64; 4]) {
+        let l = self.x[i + 1] - self.x[i];
+        let (u0, u1, s0, s1) = (self.u[i], self.u[i + 1], l * self.theta[i], l * self.theta[i + 1]);
+        (self.x[i], 1.0 / l, [u0, s0, 3.0 * (u1 - u0) - 2.0 * s0 - s1, 2.0 * (u0 - u1) + s0 + s1])
     }
 
     /// Deflection at `x` (m) by cubic Hermite interpolation; `None` outside the chain.
@@ -128,6 +124,242 @@ impl Chain {
         let l = self.x[i + 1] - self.x[i];
         let xi = (x - self.x[i]) / l;
         Some(hermite_deflection(xi, l, [self.u[i], self.theta[i], self.u[i + 1], self.theta[i + 1]]))
+    }
+}
+
+/// Evaluates a chain at increasing positions, moving segment by segment (one pass for a whole
+/// profile). A position on a node belongs to the segment on its left.
+#[derive(Debug, Clone, Copy)]
+struct Cursor {
+    i: usize,
+    xi: f64,
+    inv_l: f64,
+    c: [f64; 4],
+}
+
+impl Cursor {
+    fn new(chain: &Chain) -> Self {
+        let (xi, inv_l, c) = chain.segment(0);
+        Self { i: 0, xi, inv_l, c }
+    }
+
+    /// The deflection at `x` (m), not below the last position asked for.
+    fn at(&mut self, chain: &Chain, x: f64) -> f64 {
+        let n = chain.x.len();
+        if self.i + 2 < n && x > chain.x[self.i + 1] {
+            while self.i + 2 < n && x > chain.x[self.i + 1] {
+                self.i += 1;
+            }
+            (self.xi, self.inv_l, self.c) = chain.segment(self.i);
+        }
+        let t = (x - self.xi) * self.inv_l;
+        let c = &self.c;
+        c[0] + t * (c[1] + t * (c[2] + t * c[3]))
+    }
+}
+
+/// r(x) = u(x) − f(x) of a solved follicle, from its whisker and wall chains, as the piecewise
+/// cubic it is: its range on an interval comes from the pieces' ends and stationary points, so
+/// most questions about the sampled profile are answered without sampling it.
+#[derive(Debug, Clone, Copy)]
+pub struct Relative<'c> {
+    /// The whisker chain (u).
+    pub whisker: &'c Chain,
+    /// The wall chain (f).
+    pub wall: &'c Chain,
+}
+
+/// The power-form cubic c on t ∈ [0, 1], restated on s ∈ [0, 1] with t = α + β s
+/// (a Taylor shift: the coefficients are c(α), β c′(α), β² c″(α)/2, β³ c3).
+fn shifted(c: &[f64; 4], alpha: f64, beta: f64) -> [f64; 4] {
+    let a = alpha;
+    let d0 = c[0] + a * (c[1] + a * (c[2] + a * c[3]));
+    let d1 = c[1] + a * (2.0 * c[2] + 3.0 * a * c[3]);
+    let d2 = c[2] + 3.0 * a * c[3];
+    [d0, beta * d1, beta * beta * d2, beta * beta * beta * c[3]]
+}
+
+/// Smallest and largest value of the cubic d on s ∈ [0, 1]: at the ends or a stationary point.
+fn cubic_range(d: &[f64; 4]) -> (f64, f64) {
+    let value = |s: f64| d[0] + s * (d[1] + s * (d[2] + s * d[3]));
+    let (v0, v1) = (d[0], d[0] + d[1] + d[2] + d[3]);
+    let (mut lo, mut hi) = (v0.min(v1), v0.max(v1));
+    // d′(s) = d1 + 2 d2 s + 3 d3 s²; the stable quadratic formula gives both roots (or the one
+    // root of a linear d′) without cancellation.
+    let (qa, qb, qc) = (3.0 * d[3], 2.0 * d[2], d[1]);
+    let disc = qb * qb - 4.0 * qa * qc;
+    if disc >= 0.0 {
+        let q = -0.5 * (qb + qb.signum() * disc.sqrt());
+        for s in [q / qa, qc / q] {
+            if s > 0.0 && s < 1.0 {
+                let v = value(s);
+                lo = lo.min(v);
+                hi = hi.max(v);
+            }
+        }
+    }
+    (lo, hi)
+}
+
+impl Relative<'_> {
+    /// The pieces of [a, b] between breakpoints of either chain, each as (start, end,
+    /// r in power form on s ∈ [0, 1]), for a ≤ b inside both chains.
+    fn pieces(&self, a: f64, b: f64, mut visit: impl FnMut(f64, f64, [f64; 4])) {
+        let (w, f) = (self.whisker, self.wall);
+        let (mut i, mut j) = (0, 0);
+        // The segments holding a: the last whose left end is at most a (clamped to the chain).
+        while i + 2 < w.x.len() && w.x[i + 1] <= a {
+            i += 1;
+        }
+        while j + 2 < f.x.len() && f.x[j + 1] <= a {
+            j += 1;
+        }
+        let mut p = a;
+        loop {
+            let q = b.min(w.x[i + 1]).min(f.x[j + 1]).max(p);
+            let (xu, inv_u, cu) = w.segment(i);
+            let (xf, inv_f, cf) = f.segment(j);
+            let du = shifted(&cu, (p - xu) * inv_u, (q - p) * inv_u);
+            let df = shifted(&cf, (p - xf) * inv_f, (q - p) * inv_f);
+            visit(p, q, [du[0] - df[0], du[1] - df[1], du[2] - df[2], du[3] - df[3]]);
+            if q >= b {
+                break;
+            }
+            if i + 2 < w.x.len() && w.x[i + 1] <= q {
+                i += 1;
+            }
+            if j + 2 < f.x.len() && f.x[j + 1] <= q {
+                j += 1;
+            }
+            p = q;
+        }
+    }
+
+    /// Smallest and largest r (m) on [a, b] (a ≤ b, inside both chains).
+    pub fn range(&self, a: f64, b: f64) -> (f64, f64) {
+        let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+        self.pieces(a, b, |_, _, d| {
+            let (l, h) = cubic_range(&d);
+            lo = lo.min(l);
+            hi = hi.max(h);
+        });
+        (lo, hi)
+    }
+
+    /// Sign changes of r over the profile samples `xs` (from [`profile_depths_into`]) below
+    /// `window_end`, ignoring samples with |r| ≤ `tol`: the count of [`sign_changes`] over
+    /// the sampled profile. Pieces on which r stays beyond ±2 `tol` count as one sample of their
+    /// sign (the rounding of their range is far below `tol`); the others are split in four down
+    /// to a few samples, which are then evaluated one by one.
+    pub fn sign_changes(&self, xs: &[f64], window_end: f64, tol: f64) -> usize {
+        let mut scan = SignScan {
+            relative: *self,
+            xs,
+            k: 0,
+            k_window: xs.partition_point(|&x| x < window_end),
+            tol,
+            last: 0.0,
+            changes: 0,
+            cursors: (Cursor::new(self.whisker), Cursor::new(self.wall)),
+        };
+        let (x0, x1) = (xs[0], xs[xs.len() - 1]);
+        self.pieces(x0, window_end.min(x1), |p, q, d| scan.piece(p, q, &d));
+        scan.changes
+    }
+
+    /// Whether every profile sample of `xs` in [a, b] (and r at a and b) satisfies `r > 0`
+    /// (`positive`) or `r < 0`; samples are evaluated only when the range of r on [a, b] does
+    /// not decide it. `scale` (m) bounds the rounding of r: |u| and |f| are at most about it.
+    pub fn one_sign(&self, a: f64, b: f64, xs: &[f64], positive: bool, scale: f64) -> bool {
+        let (lo, hi) = self.range(a, b);
+        let (lo, hi) = if positive { (lo, hi) } else { (-hi, -lo) };
+        let margin = 1e-12 * scale;
+        if lo > margin {
+            return true;
+        }
+        if hi < -margin {
+            return false;
+        }
+        let ok = |r: f64| if positive { r > 0.0 } else { r < 0.0 };
+        let r_at =
+            |x: f64| self.whisker.deflection(x).unwrap_or(f64::NAN) - self.wall.deflection(x).unwrap_or(f64::NAN);
+        if !(ok(r_at(a)) && ok(r_at(b))) {
+            return false;
+        }
+        let (mut cu, mut cf) = (Cursor::new(self.whisker), Cursor::new(self.wall));
+        xs.iter().filter(|x| (a..=b).contains(*x)).all(|&x| ok(cu.at(self.whisker, x) - cf.at(self.wall, x)))
+    }
+}
+
+/// The state of [`Relative::sign_changes`]: the next sample, the last significant value seen.
+struct SignScan<'c> {
+    relative: Relative<'c>,
+    /// The sample depths.
+    xs: &'c [f64],
+    /// Next sample index.
+    k: usize,
+    /// First sample index at or past the window's end.
+    k_window: usize,
+    tol: f64,
+    last: f64,
+    changes: usize,
+    cursors: (Cursor, Cursor),
+}
+
+/// A piece with more samples than this that comes near zero is split; one with fewer has them
+/// evaluated (a split costs about as much as evaluating this many samples).
+const SPLIT_ABOVE: usize = 8;
+
+impl SignScan<'_> {
+    /// The first sample index from `self.k` with x > q, at most the window's end.
+    fn first_sample_after(&self, q: f64) -> usize {
+        let mut k = self.k;
+        // Pieces hold a few to a hundred samples: jump by 16, then step.
+        while k + 16 <= self.k_window && self.xs[k + 15] <= q {
+            k += 16;
+        }
+        while k < self.k_window && self.xs[k] <= q {
+            k += 1;
+        }
+        k
+    }
+
+    fn push(&mut self, v: f64) {
+        if self.last != 0.0 && (v > 0.0) != (self.last > 0.0) {
+            self.changes += 1;
+        }
+        self.last = v;
+    }
+
+    /// The piece (p, q] with r in power form `d` on it.
+    fn piece(&mut self, p: f64, q: f64, d: &[f64; 4]) {
+        let end = self.first_sample_after(q);
+        if end <= self.k {
+            return; // no sample on it
+        }
+        let (lo, hi) = cubic_range(d);
+        if lo > 2.0 * self.tol {
+            self.push(1.0);
+        } else if hi < -2.0 * self.tol {
+            self.push(-1.0);
+        } else if end - self.k > SPLIT_ABOVE {
+            for m in 0..4 {
+                let pm = p + (q - p) * m as f64 / 4.0;
+                let qm = if m == 3 { q } else { p + (q - p) * (m + 1) as f64 / 4.0 };
+                self.piece(pm, qm, &shifted(d, m as f64 / 4.0, 0.25));
+            }
+            return;
+        } else {
+            let Relative { whisker, wall } = self.relative;
+            for k in self.k..end {
+                let x = self.xs[k];
+                let r = self.cursors.0.at(whisker, x) - self.cursors.1.at(wall, x);
+                if r.abs() > self.tol {
+                    self.push(r);
+                }
+            }
+        }
+        self.k = end;
     }
 }
 
@@ -189,7 +421,13 @@ pub struct FollicleResult {
     pub profile: Profile,
 }
 
-fn chain(model: &Model, solution: &Solution, nodes: &[NodeId], what: &str) -> Result<Chain, ModelError> {
+fn chain_into(
+    model: &Model,
+    solution: &Solution,
+    nodes: &[NodeId],
+    what: &str,
+    out: &mut Chain,
+) -> Result<(), ModelError> {
     let map = model.dof_map();
     let d = &solution.solution.displacements;
     let value = |node: NodeId, kind: DofKind| -> Result<f64, ModelError> {
@@ -202,19 +440,52 @@ fn chain(model: &Model, solution: &Solution, nodes: &[NodeId], what: &str) -> Re
             ),
         })
     };
-    let x: Vec<f64> = nodes.iter().map(|n| solution.instance.node_x[n.0]).collect();
-    if x.windows(2).any(|w| w[1] <= w[0]) {
+    out.x.clear();
+    out.u.clear();
+    out.theta.clear();
+    for &n in nodes {
+        out.x.push(solution.instance.node_x[n.0]);
+        out.u.push(value(n, DofKind::Uy)?);
+        out.theta.push(value(n, DofKind::Rz)?);
+    }
+    if out.x.windows(2).any(|w| w[1] <= w[0]) {
         return Err(ModelError::Invalid {
             path: model.path().into(),
             location: format!("follicle field {what}"),
             message: "the nodes must be listed base first, with strictly increasing x".into(),
         });
     }
-    Ok(Chain {
-        x,
-        u: nodes.iter().map(|&n| value(n, DofKind::Uy)).collect::<Result<_, _>>()?,
-        theta: nodes.iter().map(|&n| value(n, DofKind::Rz)).collect::<Result<_, _>>()?,
-    })
+    Ok(())
+}
+
+/// Refills `whisker` and `wall` with the chains of follicle `index` of [`Model::follicles`] in
+/// `solution`, checking that the wall spans the whisker (no allocation once the buffers have
+/// grown: a study calls this at every point).
+pub fn follicle_chains_into(
+    model: &Model,
+    solution: &Solution,
+    index: usize,
+    whisker: &mut Chain,
+    wall: &mut Chain,
+) -> Result<(), ModelError> {
+    let def = model.follicles().get(index).ok_or_else(|| ModelError::Invalid {
+        path: model.path().into(),
+        location: "follicle".into(),
+        message:
+            "the model has no `follicle` section, so r(x) is not defined; add one naming the whisker and wall nodes"
+                .into(),
+    })?;
+    chain_into(model, solution, &def.whisker, "whisker", whisker)?;
+    chain_into(model, solution, &def.wall, "wall", wall)?;
+    let (x0, x1) = (whisker.x[0], whisker.x[whisker.x.len() - 1]);
+    if wall.x[0] > x0 || wall.x[wall.x.len() - 1] < x1 {
+        return Err(ModelError::Invalid {
+            path: model.path().into(),
+            location: "follicle field wall".into(),
+            message: format!("the wall must span the whisker chain [{x0} m, {x1} m]"),
+        });
+    }
+    Ok(())
 }
 
 /// Spring forces of a solved instance, in element order.
@@ -258,6 +529,24 @@ pub fn reactions(model: &Model, solution: &Solution) -> Vec<Reaction> {
         .collect()
 }
 
+/// The largest of |r| on the follicle and the nodal |u| and |f| (m): the scale of r's rounding.
+/// Rounding noise of r = u − f is relative to u and f, not to r: a whisker that only follows its
+/// wall (a neighbour in a row) has r at noise level and no shape.
+pub fn r_scale(whisker: &Chain, wall: &Chain) -> f64 {
+    let (x0, x1) = (whisker.x[0], whisker.x[whisker.x.len() - 1]);
+    let (lo, hi) = Relative { whisker, wall }.range(x0, x1);
+    whisker.u.iter().chain(&wall.u).fold(lo.abs().max(hi.abs()), |m, v| m.max(v.abs()))
+}
+
+/// Sign changes of r at the profile samples on [0, [`SHAPE_WINDOW`] L) of the whisker chain,
+/// ignoring magnitudes below 1e-9 of [`r_scale`] (rounding noise of a zero, not a side).
+/// `xs` are the profile sample depths ([`profile_depths_into`]); `scale` is [`r_scale`].
+pub fn shape_sign_changes(whisker: &Chain, wall: &Chain, xs: &[f64], scale: f64) -> usize {
+    let (x0, x1) = (whisker.x[0], whisker.x[whisker.x.len() - 1]);
+    let window_end = x0 + SHAPE_WINDOW * (x1 - x0);
+    Relative { whisker, wall }.sign_changes(xs, window_end, 1e-9 * scale)
+}
+
 impl FollicleResult {
     /// Post-processes a solution of a model that has a `follicle` section.
     pub fn try_new(model: &Model, solution: &Solution) -> Result<Self, ModelError> {
@@ -266,27 +555,14 @@ impl FollicleResult {
 
     /// Post-processes follicle `index` of [`Model::follicles`].
     pub fn try_new_for(model: &Model, solution: &Solution, index: usize) -> Result<Self, ModelError> {
-        let def = model.follicles().get(index).ok_or_else(|| ModelError::Invalid {
-            path: model.path().into(),
-            location: "follicle".into(),
-            message:
-                "the model has no `follicle` section, so r(x) is not defined; add one naming the whisker and wall nodes"
-                    .into(),
-        })?;
-        let whisker = chain(model, solution, &def.whisker, "whisker")?;
-        let wall = chain(model, solution, &def.wall, "wall")?;
-        let (x0, x1) = (whisker.x[0], *whisker.x.last().expect("two nodes"));
-        if wall.x[0] > x0 || *wall.x.last().expect("two nodes") < x1 {
-            return Err(ModelError::Invalid {
-                path: model.path().into(),
-                location: "follicle field wall".into(),
-                message: format!("the wall must span the whisker chain [{x0} m, {x1} m]"),
-            });
-        }
+        let (mut whisker, mut wall) = (Chain::default(), Chain::default());
+        follicle_chains_into(model, solution, index, &mut whisker, &mut wall)?;
+        let def = &model.follicles()[index];
+        let (x0, x1) = (whisker.x[0], whisker.x[whisker.x.len() - 1]);
         let (x_rs, landmarks) =
             model.follicle_depths_of(index, &solution.instance.parameters).expect("follicle present");
-        let x: Vec<f64> =
-            (0..PROFILE_POINTS).map(|k| x0 + (x1 - x0) * k as f64 / (PROFILE_POINTS - 1) as f64).collect();
+        let mut x = Vec::with_capacity(PROFILE_POINTS);
+        profile_depths_into(x0, x1, &mut x);
         let u = whisker.sample(&x);
         let f = wall.sample(&x);
         let r = u.iter().zip(&f).map(|(u, f)| u - f).collect();
@@ -297,16 +573,7 @@ impl FollicleResult {
             location: "follicle field rs".into(),
             message: format!("the RS depth {x_rs} m lies outside the whisker chain [{x0} m, {x1} m]"),
         })?;
-        // Rounding noise of r = u − f is relative to u and f, not to r: a whisker that only
-        // follows its wall (a neighbour in a row) has r at noise level and no shape.
-        let nodal = whisker.u.iter().chain(&wall.u);
-        let peak = profile.r.iter().chain(nodal).fold(0.0_f64, |m, v| m.max(v.abs()));
-        let window_end = x0 + SHAPE_WINDOW * (x1 - x0);
-        // Magnitudes below 1e-9 of the peak are rounding noise of a zero, not a side.
-        let n = sign_changes(
-            profile.x.iter().zip(&profile.r).filter(|(x, _)| **x < window_end).map(|(_, r)| *r),
-            1e-9 * peak,
-        );
+        let n = shape_sign_changes(&whisker, &wall, &profile.x, r_scale(&whisker, &wall));
         Ok(Self {
             name: def.name.clone(),
             x_rs,
@@ -346,5 +613,102 @@ mod tests {
             assert!((sampled - (x * x * x - x)).abs() < 1e-15);
         }
         assert!(c.deflection(1.1).is_none());
+    }
+
+    use proptest::prelude::*;
+
+    /// The sampled profile by the plain definition: every sample evaluated.
+    fn sampled(w: &Chain, f: &Chain) -> (Vec<f64>, Vec<f64>) {
+        let (x0, x1) = (w.x[0], w.x[w.x.len() - 1]);
+        let mut x = Vec::new();
+        profile_depths_into(x0, x1, &mut x);
+        let r = w.sample(&x).iter().zip(f.sample(&x)).map(|(u, f)| u - f).collect();
+        (x, r)
+    }
+
+    /// A whisker on the paper's node depths and a wall on other ones (so that pieces split at
+    /// both), with nodal values from `v` (m and rad, scaled to a 1 mm follicle).
+    fn chains(v: &[f64], wall_offset: f64) -> (Chain, Chain) {
+        let wx = vec![0.0, 0.2e-3, 0.6e-3, 0.8e-3, 1.0e-3];
+        let fx = vec![0.0, 0.35e-3 + wall_offset, 1.0e-3];
+        let whisker = Chain {
+            u: v[0..5].iter().map(|a| a * 1e-6).collect(),
+            theta: v[5..10].iter().map(|a| a * 1e-2).collect(),
+            x: wx,
+        };
+        let wall = Chain {
+            u: v[10..13].iter().map(|a| a * 1e-6).collect(),
+            theta: v[13..16].iter().map(|a| a * 1e-2).collect(),
+            x: fx,
+        };
+        (whisker, wall)
+    }
+
+    proptest! {
+        // Random piecewise cubics cross zero several times, at depths that fall anywhere between
+        // samples: the shortcut must count exactly what the samples show.
+        #[test]
+        fn shortcut_sign_count_equals_the_sampled_count(
+            v in proptest::collection::vec(-1.0f64..1.0, 16),
+            offset in -0.1e-3f64..0.1e-3,
+        ) {
+            let (w, f) = chains(&v, offset);
+            let (x, r) = sampled(&w, &f);
+            let (x0, x1) = (x[0], x[x.len() - 1]);
+            let window_end = x0 + SHAPE_WINDOW * (x1 - x0);
+            for tol in [0.0, 1e-9 * r_scale(&w, &f), 1e-2 * r_scale(&w, &f)] {
+                let brute = sign_changes(x.iter().zip(&r).filter(|(x, _)| **x < window_end).map(|(_, r)| *r), tol);
+                prop_assert_eq!(Relative { whisker: &w, wall: &f }.sign_changes(&x, window_end, tol), brute);
+            }
+        }
+
+        // The range bounds every value and is attained: compared with 20 001 dense samples, whose
+        // extremes lie within (Δx)² |r''| / 8 ≈ 1e-10 of the true ones for these cubics.
+        #[test]
+        fn range_bounds_and_attains_the_extremes(
+            v in proptest::collection::vec(-1.0f64..1.0, 16),
+            ends in (0.0f64..1.0, 0.0f64..1.0),
+        ) {
+            let (w, f) = chains(&v, 0.0);
+            let (a, b) = (ends.0.min(ends.1) * 1e-3, ends.0.max(ends.1) * 1e-3);
+            let (lo, hi) = Relative { whisker: &w, wall: &f }.range(a, b);
+            let dense: Vec<f64> = (0..=20_000)
+                .map(|k| a + (b - a) * k as f64 / 20_000.0)
+                .map(|x| w.deflection(x).unwrap() - f.deflection(x).unwrap())
+                .collect();
+            let (dlo, dhi) = dense.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &r| (l.min(r), h.max(r)));
+            let scale = r_scale(&w, &f);
+            prop_assert!(lo <= dlo + 1e-12 * scale && hi >= dhi - 1e-12 * scale, "{lo} {hi} vs {dlo} {dhi}");
+            prop_assert!(dlo - lo <= 1e-6 * scale && hi - dhi <= 1e-6 * scale, "{lo} {hi} vs {dlo} {dhi}");
+        }
+
+        #[test]
+        fn one_sign_equals_the_sampled_check(
+            v in proptest::collection::vec(-1.0f64..1.0, 16),
+            ends in (0.0f64..1.0, 0.0f64..1.0),
+            positive in any::<bool>(),
+        ) {
+            let (w, f) = chains(&v, 0.0);
+            let (x, r) = sampled(&w, &f);
+            let (a, b) = (ends.0.min(ends.1) * 1e-3, ends.0.max(ends.1) * 1e-3);
+            let ok = |r: f64| if positive { r > 0.0 } else { r < 0.0 };
+            let r_at = |x: f64| w.deflection(x).unwrap() - f.deflection(x).unwrap();
+            let brute = ok(r_at(a)) && ok(r_at(b)) && x.iter().zip(&r).filter(|(x, _)| (a..=b).contains(*x)).all(|(_, r)| ok(*r));
+            let fast = Relative { whisker: &w, wall: &f }.one_sign(a, b, &x, positive, r_scale(&w, &f));
+            prop_assert_eq!(fast, brute);
+        }
+    }
+
+    /// r ≡ 0 up to rounding (a whisker that follows its wall) has no sign change: noise below
+    /// the tolerance is ignored by the shortcut as by the samples.
+    #[test]
+    fn a_wall_following_whisker_has_no_shape() {
+        let v: Vec<f64> = (0..16).map(|i| ((i * 7919) % 13) as f64 / 13.0 - 0.5).collect();
+        let (w, _) = chains(&v, 0.0);
+        let mut f = w.clone();
+        f.u.iter_mut().enumerate().for_each(|(i, u)| *u += if i % 2 == 0 { 1e-22 } else { -1e-22 });
+        let (mut xs, scale) = (Vec::new(), r_scale(&w, &f));
+        profile_depths_into(w.x[0], w.x[w.x.len() - 1], &mut xs);
+        assert_eq!(shape_sign_changes(&w, &f, &xs, scale), 0);
     }
 }

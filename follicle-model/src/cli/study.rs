@@ -1,6 +1,7 @@
 //! `follicle study FILE.ron [--out DIR] [--threads N]`
 
 use std::path::PathBuf;
+use std::time::Instant;
 
 use crate::error::ModelError;
 use crate::output::{ensure_dir, write_atomic};
@@ -63,7 +64,9 @@ pub fn write_outputs(results: &StudyResults<'_>, dir: &std::path::Path) -> Resul
 
 /// Runs `follicle study`.
 pub fn run(args: &StudyArgs) -> Result<(), ModelError> {
+    let reading = Instant::now();
     let study = Study::from_file(&args.study)?;
+    let grid = reading.elapsed();
     if let Some((index, count)) = args.shard {
         let range = study.shard_range(index, count);
         let results = study.run_range(range.clone(), args.threads.map(usize::from), true)?;
@@ -85,12 +88,22 @@ pub fn run(args: &StudyArgs) -> Result<(), ModelError> {
         println!("wrote      {}/results.csv, shard.json", dir.display());
         return Ok(());
     }
+    let solving = Instant::now();
     let results = study.run(args.threads.map(usize::from), true)?;
+    let solved = solving.elapsed();
     let dir = args.out.clone().unwrap_or_else(|| PathBuf::from(format!("study-{}", study.name)));
+    let writing = Instant::now();
     write_outputs(&results, &dir)?;
+    let written = writing.elapsed();
     let feasible = results.points.iter().filter(|p| p.feasible).count();
     println!("study      {} ({})", study.name, study.path);
     println!("points     {}", results.points.len());
+    println!(
+        "time       read and grid {:.2} s, solve {:.2} s, write {:.2} s",
+        grid.as_secs_f64(),
+        solved.as_secs_f64(),
+        written.as_secs_f64()
+    );
     if !study.rules.is_empty() {
         println!("feasible   {feasible}");
     }

@@ -2,14 +2,18 @@
 
 use std::io::IsTerminal;
 
-use fem_core::{Dof, DofKind};
+use std::io::Write as _;
+
 use rayon::prelude::*;
 
 use super::spec::{FigureSpec, SideSpec};
 use super::{Depth, GridPoint, Output, Rule, Study};
 use crate::error::ModelError;
-use crate::model::{BcMethod, Model, Solution};
-use crate::profile::{Chain, FollicleResult, PROFILE_POINTS, Shape, spring_forces};
+use crate::model::{BcMethod, Solution};
+use crate::profile::{
+    Chain, PROFILE_POINTS, Relative, Shape, follicle_chains_into, profile_depths_into, r_scale, shape_sign_changes,
+    spring_forces,
+};
 
 /// The results at one grid point (SI).
 #[derive(Debug, Clone, PartialEq)]
@@ -45,19 +49,24 @@ pub struct StudyResults<'s> {
     pub landmarks: Vec<(String, f64)>,
 }
 
-fn whisker_and_wall(model: &Model, solution: &Solution) -> (Chain, Chain) {
-    let def = model.follicle().expect("validated: follicle model");
-    let map = model.dof_map();
-    let d = &solution.solution.displacements;
-    // FollicleResult::try_new has already checked that every node has Uy and Rz DOFs.
-    let get = |n, k| d[map.index(Dof::new(n, k)).expect("checked by FollicleResult")];
-    let chain = |nodes: &[fem_core::NodeId]| Chain {
-        x: nodes.iter().map(|n| solution.instance.node_x[n.0]).collect(),
-        u: nodes.iter().map(|&n| get(n, DofKind::Uy)).collect(),
-        theta: nodes.iter().map(|&n| get(n, DofKind::Rz)).collect(),
-    };
-    (chain(&def.whisker), chain(&def.wall))
+/// One thread's buffers: the solver and everything a point refills, so that a point allocates
+/// only its own results.
+#[derive(Debug, Clone)]
+struct Worker<'m> {
+    solver: crate::model::ModelSolver<'m>,
+    values: Vec<f64>,
+    solution: Solution,
+    whisker: Chain,
+    wall: Chain,
+    /// Profile sample depths, recomputed only when the chain's ends move.
+    xs: Vec<f64>,
+    /// Points solved since the progress bar last heard of it.
+    unreported: u64,
 }
+
+/// Points a worker solves between progress-bar updates: the bar takes a lock, which at a point
+/// per microsecond on several threads would serialize them.
+const PROGRESS_BATCH: u64 = 1024;
 
 impl Study {
     fn depth(&self, d: Depth, values: &[f64], x: &[f64]) -> f64 {
@@ -69,17 +78,18 @@ impl Study {
         }
     }
 
-    fn solve_point(
-        &self,
-        solver: &mut crate::model::ModelSolver<'_>,
-        p: &GridPoint,
-    ) -> Result<PointResult, ModelError> {
+    fn solve_point(&self, w: &mut Worker<'_>, p: &GridPoint) -> Result<PointResult, ModelError> {
         let model = &self.model;
-        let values = model.evaluate(&p.overrides)?;
-        let solution = solver.solve(&values)?;
-        let f = FollicleResult::try_new(model, &solution)?;
-        let (whisker, wall) = whisker_and_wall(model, &solution);
-        let x = f.profile.x;
+        model.evaluate_into(&p.overrides, &mut w.values)?;
+        w.solver.solve_into(&w.values, &mut w.solution)?;
+        follicle_chains_into(model, &w.solution, 0, &mut w.whisker, &mut w.wall)?;
+        let (x0, x1) = (w.whisker.x[0], w.whisker.x[w.whisker.x.len() - 1]);
+        if w.xs.first() != Some(&x0) || w.xs.last() != Some(&x1) {
+            profile_depths_into(x0, x1, &mut w.xs);
+        }
+        let (values, solution, whisker, wall, xs) = (&w.values, &w.solution, &w.whisker, &w.wall, &w.xs);
+        let relative = Relative { whisker, wall };
+        let x_ends = [x0, x1];
         let r_at = |depth: f64| -> Result<f64, ModelError> {
             match (whisker.deflection(depth), wall.deflection(depth)) {
                 (Some(u), Some(w)) => Ok(u - w),
@@ -87,22 +97,28 @@ impl Study {
                     path: self.path.clone(),
                     location: "depth".into(),
                     message: format!(
-                        "depth {depth} m lies outside the whisker chain [{} m, {} m]; give a depth inside the follicle",
-                        x[0],
-                        x[x.len() - 1]
+                        "depth {depth} m lies outside the whisker chain [{x0} m, {x1} m]; give a depth inside the follicle"
                     ),
                 }),
             }
         };
+        let x_rs = model.follicle_rs_depth(values).expect("validated: follicle model");
+        let r_rs = r_at(x_rs).map_err(|_| ModelError::Invalid {
+            path: model.path().into(),
+            location: "follicle field rs".into(),
+            message: format!("the RS depth {x_rs} m lies outside the whisker chain [{x0} m, {x1} m]"),
+        })?;
+        let scale = r_scale(whisker, wall);
+        let n_changes = shape_sign_changes(whisker, wall, xs, scale);
         let mut outputs = Vec::with_capacity(self.outputs.len());
         let forces = if self.outputs.iter().any(|o| matches!(o, Output::SpringForce { .. })) {
-            spring_forces(model, &solution)
+            spring_forces(model, solution)
         } else {
             Vec::new()
         };
         for o in &self.outputs {
             outputs.push(match o {
-                Output::R { at, .. } => r_at(self.depth(*at, &values, &x))?,
+                Output::R { at, .. } => r_at(self.depth(*at, values, &x_ends))?,
                 Output::SpringForce { element, .. } => {
                     let name = &model.elements()[*element].name;
                     // spring_forces lists springs only, in element order; find ours by name.
@@ -116,30 +132,33 @@ impl Study {
         let mut feasible = true;
         for rule in &self.rules {
             feasible &= match *rule {
-                Rule::MaxAbsR { at, below } => r_at(self.depth(at, &values, &x))?.abs() < below,
+                Rule::MaxAbsR { at, below } => r_at(self.depth(at, values, &x_ends))?.abs() < below,
                 Rule::OneSign { from, to, side } => {
-                    let (a, b) = (self.depth(from, &values, &x), self.depth(to, &values, &x));
+                    let (a, b) = (self.depth(from, values, &x_ends), self.depth(to, values, &x_ends));
                     let (a, b) = (a.min(b), a.max(b));
-                    let ok = |r: f64| match side {
-                        SideSpec::OppositeToDeflection => r > 0.0,
-                        SideSpec::WithDeflection => r < 0.0,
-                    };
-                    ok(r_at(a)?)
-                        && ok(r_at(b)?)
-                        && x.iter().zip(&f.profile.r).filter(|(x, _)| (a..=b).contains(*x)).all(|(_, r)| ok(*r))
+                    // Depths outside the chain are an error, as for outputs.
+                    r_at(a)?;
+                    r_at(b)?;
+                    relative.one_sign(a, b, xs, matches!(side, SideSpec::OppositeToDeflection), scale)
                 }
             };
         }
         // A profile per point is kept only for what draws or writes profiles: a 1e6-point map
         // would otherwise hold 8 GB of them.
-        let (x, r) = if self.keeps_profiles() { (x, f.profile.r) } else { (Vec::new(), Vec::new()) };
+        let (x, r) = if self.keeps_profiles() {
+            let x = xs.clone();
+            let r = whisker.sample(&x).iter().zip(wall.sample(&x)).map(|(u, f)| u - f).collect();
+            (x, r)
+        } else {
+            (Vec::new(), Vec::new())
+        };
         Ok(PointResult {
             vars: p.vars.clone(),
             params: self.varied_params.iter().map(|&i| values[i]).collect(),
             outputs,
-            r_rs: f.r_rs,
-            shape: f.shape,
-            sign_changes: f.sign_changes,
+            r_rs,
+            shape: Shape::from_sign_changes(n_changes),
+            sign_changes: n_changes,
             feasible,
             x,
             r,
@@ -184,16 +203,28 @@ impl Study {
         } else {
             indicatif::ProgressBar::hidden()
         };
-        let template = self.model.solver(BcMethod::Penalty)?;
+        let template = Worker {
+            solver: self.model.sweep_solver(BcMethod::Penalty, &self.varied_params)?,
+            values: Vec::new(),
+            solution: Solution::default(),
+            whisker: Chain::default(),
+            wall: Chain::default(),
+            xs: Vec::new(),
+            unreported: 0,
+        };
         let work = || -> Result<Vec<PointResult>, ModelError> {
             self.points[range.clone()]
                 .par_iter()
                 // One solver (pattern, symbolic factorization, buffers) per rayon work split.
                 .map_init(
                     || template.clone(),
-                    |solver, p| {
-                        let r = self.solve_point(solver, p).map_err(|e| self.at_point(p, e));
-                        bar.inc(1);
+                    |worker, p| {
+                        let r = self.solve_point(worker, p).map_err(|e| self.at_point(p, e));
+                        worker.unreported += 1;
+                        if worker.unreported == PROGRESS_BATCH {
+                            bar.inc(PROGRESS_BATCH);
+                            worker.unreported = 0;
+                        }
                         r
                     },
                 )
@@ -283,20 +314,26 @@ impl StudyResults<'_> {
             .points
             .par_chunks(4096)
             .map(|chunk| {
-                let mut w = csv::Writer::from_writer(Vec::new());
+                // Numbers, shape names and booleans never need CSV quoting, so rows are written
+                // straight into the buffer, as the csv writer would write them.
+                let mut out = Vec::with_capacity(chunk.len() * 80);
                 for p in chunk {
-                    let mut row: Vec<String> = p.vars.iter().map(|v| format!("{v:e}")).collect();
-                    row.extend(extra.iter().map(|&k| format!("{:e}", p.params[k])));
-                    row.extend(p.outputs.iter().map(|v| format!("{v:e}")));
+                    let numbers = p.vars.iter().chain(extra.iter().map(|&k| &p.params[k])).chain(&p.outputs);
+                    for (i, v) in numbers.enumerate() {
+                        if i > 0 {
+                            out.push(b',');
+                        }
+                        write!(out, "{v:e}").expect("in-memory write");
+                    }
                     if s.record_shape {
-                        row.extend([p.shape.to_string(), p.sign_changes.to_string()]);
+                        write!(out, ",{},{}", p.shape, p.sign_changes).expect("in-memory write");
                     }
                     if !s.rules.is_empty() {
-                        row.push(p.feasible.to_string());
+                        write!(out, ",{}", p.feasible).expect("in-memory write");
                     }
-                    w.write_record(&row).expect("in-memory write");
+                    out.push(b'\n');
                 }
-                w.into_inner().expect("in-memory flush")
+                out
             })
             .collect();
         for c in chunks {
