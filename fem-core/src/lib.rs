@@ -3,8 +3,10 @@
 //! A small, model-agnostic finite-element core: DOF numbering ([`DofMap`]), the [`Element`]
 //! interface, sparse assembly on a pattern built once ([`Assembler`]), Dirichlet constraints as
 //! swappable strategies ([`Penalty`], [`Elimination`]) and a sparse Cholesky solve with a cached
-//! symbolic factorization ([`StaticSolver`]); for dynamics, modal analysis ([`try_modes`]) and
-//! Newmark / HHT-α time integration ([`TransientSolver`]) on the same assembled K, M and C.
+//! symbolic factorization ([`StaticSolver`]), which for parameter sweeps can condense the system
+//! onto the few rows that change between solves ([`StaticSolver::set_varying`]); for dynamics,
+//! modal analysis ([`try_modes`]) and Newmark / HHT-α time integration ([`TransientSolver`]) on
+//! the same assembled K, M and C.
 //!
 //! Units are SI throughout: m, rad, N, N·m, Pa. The core knows nothing about any particular model.
 //!

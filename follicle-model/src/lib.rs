@@ -5,7 +5,9 @@
 //! (`models/luo2021.ron`) and solved with [`fem_core`] and [`fem_elements`].
 //!
 //! - [`spec`]: the RON model format; [`Model`]: the validated model, evaluated per parameter
-//!   point; [`ModelSolver`]: repeated solves reusing the pattern and symbolic factorization.
+//!   point; [`ModelSolver`]: repeated solves reusing the pattern and symbolic factorization
+//!   ([`Model::solver`]), or for a sweep over a few parameters also the elements and the
+//!   condensed stiffness that do not depend on them ([`Model::sweep_solver`]).
 //! - [`profile`]: absolute u(x), wall f(x) and relative r(x) = u − f profiles, r at the ring
 //!   sinus, spring forces, and the C / S1 / S2 shape class.
 //! - [`plot`]: figures (SVG and PNG) with the follicle landmarks marked.

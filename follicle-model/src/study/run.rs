@@ -64,8 +64,9 @@ struct Worker<'m> {
     unreported: u64,
 }
 
-/// Points a worker solves between progress-bar updates: the bar takes a lock, which at a point
-/// per microsecond on several threads would serialize them.
+/// Most points a worker solves between progress-bar updates: the bar takes a lock, which at a
+/// point per microsecond on several threads would serialize them. Small studies update every
+/// 1/200 of their points, so that the bar still moves.
 const PROGRESS_BATCH: u64 = 1024;
 
 impl Study {
@@ -212,6 +213,7 @@ impl Study {
             xs: Vec::new(),
             unreported: 0,
         };
+        let batch = (range.len() as u64 / 200).clamp(1, PROGRESS_BATCH);
         let work = || -> Result<Vec<PointResult>, ModelError> {
             self.points[range.clone()]
                 .par_iter()
@@ -221,8 +223,8 @@ impl Study {
                     |worker, p| {
                         let r = self.solve_point(worker, p).map_err(|e| self.at_point(p, e));
                         worker.unreported += 1;
-                        if worker.unreported == PROGRESS_BATCH {
-                            bar.inc(PROGRESS_BATCH);
+                        if worker.unreported == batch {
+                            bar.inc(batch);
                             worker.unreported = 0;
                         }
                         r
