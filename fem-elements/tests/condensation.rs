@@ -85,6 +85,14 @@ impl Pair {
             .filter_map(|d| map.index(d))
             .collect();
         assert!(condensed.set_varying(&dofs), "a few DOFs of a 20-DOF system are condensed");
+        // Each spring adds its two Uy DOFs, less the ground's if eliminated.
+        let mut expected: Vec<Dof> = varying_springs.iter().flat_map(|&s| elements[7 + s].dofs().to_vec()).collect();
+        expected.sort_by_key(|d| (d.node.0, d.kind.slot()));
+        expected.dedup();
+        if method == ConstraintMethod::Elimination {
+            expected.retain(|d| !constrained.contains(d));
+        }
+        assert_eq!(condensed.n_condensed(), expected.len());
         Self { general, condensed, assembler, map }
     }
 
