@@ -20,7 +20,7 @@
 //! caller solves the point by the general path, which then gives the diagnosis.
 
 use crate::assembly::SparsePattern;
-use crate::solve::{CholeskySolver, MIN_SCALED_EIGENVALUE, start_direction};
+use crate::solve::{CholeskySolver, MIN_SCALED_EIGENVALUE, scaled_rayleigh_quotient, start_direction};
 
 /// The largest varying set that is condensed: S is dense, and factored at every solve.
 pub const MAX_CONDENSED_DOFS: usize = 48;
@@ -229,15 +229,8 @@ impl Condensation {
         for (&i, &y) in self.v.iter().zip(&self.probe_v) {
             self.probe[i] = y;
         }
-        let norm = self.probe.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
-        if !(norm.is_finite() && norm > 0.0) {
-            return Err(Declined);
-        }
-        let inv = 1.0 / norm;
-        self.probe.iter_mut().for_each(|v| *v *= inv);
-        let energy = pattern.quadratic_form(a, &self.probe);
-        let weight: f64 = self.probe.iter().zip(diagonal).map(|(v, &p)| a[p] * v * v).sum();
-        let definite = energy / weight >= MIN_SCALED_EIGENVALUE; // false for NaN too
+        let (rho, _) = scaled_rayleigh_quotient(pattern, diagonal, a, &mut self.probe);
+        let definite = rho >= MIN_SCALED_EIGENVALUE; // false for NaN too
         if !definite {
             return Err(Declined);
         }

@@ -36,6 +36,32 @@ pub(crate) fn start_direction(i: usize) -> f64 {
     ((i as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15) >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
 }
 
+/// The Rayleigh quotient ρ = yᵀAy / yᵀDy of the matrix with values `a` on `pattern` (D its
+/// diagonal, at value positions `diagonal`), with the row of y's largest entry; y is scaled to a
+/// largest entry of 1 first, which keeps yᵀAy far from overflow and underflow. NaN for a zero or
+/// non-finite y.
+pub(crate) fn scaled_rayleigh_quotient(
+    pattern: &SparsePattern,
+    diagonal: &[usize],
+    a: &[f64],
+    y: &mut [f64],
+) -> (f64, usize) {
+    let (mut norm, mut peak_row) = (0.0_f64, 0);
+    for (i, v) in y.iter().enumerate() {
+        if v.abs() > norm {
+            (norm, peak_row) = (v.abs(), i);
+        }
+    }
+    if !(norm.is_finite() && norm > 0.0) {
+        return (f64::NAN, 0);
+    }
+    let inv = 1.0 / norm;
+    y.iter_mut().for_each(|v| *v *= inv);
+    let energy = pattern.quadratic_form(a, y);
+    let weight: f64 = y.iter().zip(diagonal).map(|(v, &p)| a[p] * v * v).sum();
+    (energy / weight, peak_row)
+}
+
 /// A Cholesky-type factorization of a symmetric positive-definite matrix on a fixed pattern
 /// (LDLᵀ in the profile backend, LLᵀ in the sparse one).
 ///
@@ -153,6 +179,11 @@ impl CholeskySolver {
         self.pattern.n()
     }
 
+    /// Value positions of the diagonal entries, by row.
+    pub(crate) fn diagonal_positions(&self) -> &[usize] {
+        &self.diagonal
+    }
+
     /// Whether the profile (skyline) backend is in use.
     pub fn uses_profile_backend(&self) -> bool {
         matches!(self.backend, Backend::Skyline(_))
@@ -255,22 +286,7 @@ impl CholeskySolver {
         if n == 0 {
             return (f64::INFINITY, 0); // nothing free: nothing can move
         }
-        let y = &mut self.probe;
-        let (mut norm, mut peak_row) = (0.0_f64, 0);
-        for (i, v) in y.iter().enumerate() {
-            if v.abs() > norm {
-                (norm, peak_row) = (v.abs(), i);
-            }
-        }
-        if !(norm.is_finite() && norm > 0.0) {
-            return (f64::NAN, 0);
-        }
-        // Scaling by the largest entry keeps yᵀAy far from overflow and underflow.
-        let inv = 1.0 / norm;
-        y.iter_mut().for_each(|v| *v *= inv);
-        let energy = self.pattern.quadratic_form(a, y);
-        let weight: f64 = y.iter().zip(&self.diagonal).map(|(v, &p)| a[p] * v * v).sum();
-        (energy / weight, peak_row)
+        scaled_rayleigh_quotient(&self.pattern, &self.diagonal, a, &mut self.probe)
     }
 
     /// Solves A x = b in place (`b` becomes x). Requires a successful [`CholeskySolver::factor`].
@@ -314,10 +330,8 @@ pub struct StaticSolver {
     full_nnz: usize,
     /// Static condensation onto the varying rows, if [`StaticSolver::set_varying`] chose one.
     condensation: Option<Condensation>,
-    /// Diagonal value positions of the factored system (for the condensed path only).
-    diagonal: Vec<usize>,
     /// The condensed path's solution buffer (swapped with `b`).
-    probe_solution: Vec<f64>,
+    x_condensed: Vec<f64>,
 }
 
 impl StaticSolver {
@@ -345,8 +359,7 @@ impl StaticSolver {
             n_constraints: constrained.len(),
             full_nnz,
             condensation: None,
-            diagonal: Vec::new(),
-            probe_solution: Vec::new(),
+            x_condensed: Vec::new(),
         })
     }
 
@@ -363,9 +376,6 @@ impl StaticSolver {
         }
         let rows: Vec<usize> = dofs.iter().filter_map(|&i| row_of.get(i).copied().flatten()).collect();
         self.condensation = Condensation::try_new(self.strategy.pattern(), &rows);
-        if self.condensation.is_some() && self.diagonal.is_empty() {
-            self.diagonal = self.strategy.pattern().diagonal_positions();
-        }
         self.condensation.is_some()
     }
 
@@ -405,9 +415,10 @@ impl StaticSolver {
         self.strategy.reduce_rhs_into(k, f, prescribed, &mut self.b);
         let condensed = match &mut self.condensation {
             Some(c) => {
-                let x = &mut self.probe_solution;
+                let x = &mut self.x_condensed;
                 x.resize(self.b.len(), 0.0);
-                let ok = c.solve(self.strategy.pattern(), &self.diagonal, &self.a, &self.b, x).is_ok();
+                let diagonal = self.cholesky.diagonal_positions();
+                let ok = c.solve(self.strategy.pattern(), diagonal, &self.a, &self.b, x).is_ok();
                 if ok {
                     std::mem::swap(&mut self.b, x);
                 }
