@@ -5,12 +5,12 @@
 //! `cargo bench -p follicle-model --bench reproduce`. Issue #3's target: under 2 s on 2 cores.
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use follicle_model::cli::reproduce::reproduce;
-use follicle_model::study::paper::default_studies_dir;
+use follicle_model::paper::find_models_dir;
+use follicle_model::reproduce::reproduce;
 
 fn bench(c: &mut Criterion) {
     let out = std::env::temp_dir().join(format!("follicle-reproduce-bench-{}", std::process::id()));
-    let studies = default_studies_dir();
+    let studies = find_models_dir().expect("run from the repository").join("studies");
     let mut group = c.benchmark_group("reproduce");
     group.sample_size(10);
     group.bench_function("all_studies_with_figures", |b| {

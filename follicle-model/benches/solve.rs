@@ -12,8 +12,8 @@
 //! Throughput is reported per point: criterion prints "elem/s", i.e. solves per second.
 
 use criterion::{BatchSize, Criterion, Throughput, criterion_group, criterion_main};
-use follicle_model::study::Study;
-use follicle_model::{BcMethod, Model, Solution};
+use follicle_model::Study;
+use follicle_model::{BcMethod, Solution};
 
 const STUDY: &str = r#"Study(
     schema_version: 1,
@@ -32,7 +32,7 @@ const STUDY: &str = r#"Study(
 
 fn bench(c: &mut Criterion) {
     let models = concat!(env!("CARGO_MANIFEST_DIR"), "/../models");
-    let model = Model::from_file(format!("{models}/luo2021.ron")).unwrap();
+    let model = follicle_model::load(format!("{models}/luo2021.ron")).unwrap();
     let base = model.evaluate(&[]).unwrap();
     let mut group = c.benchmark_group("luo2021");
     for bc in [BcMethod::Penalty, BcMethod::Elimination] {

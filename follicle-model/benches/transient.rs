@@ -5,11 +5,10 @@
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use fem_core::Integrator;
-use follicle_model::Model;
-use follicle_model::dynamics::{Transient, TransientSettings};
+use fem_model::dynamics::{Transient, TransientSettings};
 
 fn bench(c: &mut Criterion) {
-    let model = Model::from_file(concat!(env!("CARGO_MANIFEST_DIR"), "/../models/luo2021-dynamic.ron")).unwrap();
+    let model = follicle_model::load(concat!(env!("CARGO_MANIFEST_DIR"), "/../models/luo2021-dynamic.ron")).unwrap();
     let values = model.evaluate(&[]).unwrap();
     let settings = TransientSettings { dt: 1e-6, t_end: 0.1, integrator: Integrator::AverageAcceleration };
     let theta = model.dof_map().index(model.constraints()[0].dof).unwrap_or(0);

@@ -9,11 +9,11 @@
 use std::time::Instant;
 
 use follicle_model::profile::FollicleResult;
-use follicle_model::{BcMethod, Model, Solution};
+use follicle_model::{BcMethod, Solution};
 
 fn main() {
     let n: usize = std::env::args().nth(1).and_then(|a| a.parse().ok()).unwrap_or(20_000);
-    let model = Model::from_file(concat!(env!("CARGO_MANIFEST_DIR"), "/../models/luo2021.ron")).unwrap();
+    let model = follicle_model::load(concat!(env!("CARGO_MANIFEST_DIR"), "/../models/luo2021.ron")).unwrap();
     let k3 = model.parameters().index("k3").unwrap();
     let points: Vec<Vec<f64>> =
         (0..n).map(|i| model.evaluate(&[(k3, 1e4 * 100f64.powf(i as f64 / n as f64))]).unwrap()).collect();

@@ -1,15 +1,23 @@
-//! The `follicle` command-line program.
+//! The `follicle` command: the generic `fem` subcommands with the follicle plugin, and
+//! `reproduce`.
 
-use clap::Parser;
-use follicle_model::cli::{Cli, run};
+use clap::Subcommand;
+use follicle_model::Follicle;
+use follicle_model::reproduce::ReproduceArgs;
+
+/// The follicle's own subcommands.
+#[derive(Debug, Subcommand)]
+enum Extra {
+    /// Run the paper's studies (Figs 5-8), print paper vs ours and write every figure.
+    Reproduce(ReproduceArgs),
+}
 
 fn main() -> std::process::ExitCode {
-    let cli = Cli::parse();
-    match run(cli) {
-        Ok(()) => std::process::ExitCode::SUCCESS,
-        Err(e) => {
-            eprintln!("error: {e}");
-            std::process::ExitCode::FAILURE
-        }
-    }
+    fem_model::cli::main_with::<Follicle, Extra>(
+        "follicle",
+        "follicle: the whisker-follicle model of Luo et al. (2021) and other beam-and-spring models",
+        |e| match e {
+            Extra::Reproduce(args) => follicle_model::reproduce::run(&args),
+        },
+    )
 }

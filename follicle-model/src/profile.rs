@@ -7,12 +7,15 @@
 
 use std::fmt;
 
-use fem_core::{Dof, DofKind, Element, NodeId};
+use fem_core::{Dof, DofKind, NodeId};
 use fem_elements::hermite_deflection;
 use serde::Serialize;
 
-use crate::error::ModelError;
-use crate::model::{AnyElement, Model, Solution};
+use fem_model::plot::{LineFigure, PALETTE, Series};
+use fem_model::{Model, ModelError, Solution};
+
+use crate::sections::{follicle_depths, follicles};
+pub use fem_model::results::{Reaction, SpringForce, reactions, spring_forces};
 
 /// Number of points of a sampled profile (2 µm spacing over the paper's 1 mm follicle; the
 /// landmarks at 0, 0.2, 0.6 and 1 mm fall exactly on samples).
@@ -23,9 +26,10 @@ pub const PROFILE_POINTS: usize = 501;
 pub const SHAPE_WINDOW: f64 = 0.95;
 
 /// Shape class of r(x) by its number of sign changes on [0, 0.95 L) (the paper's Fig 6).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Default)]
 pub enum Shape {
     /// No sign change: the whisker stays on one side.
+    #[default]
     C,
     /// One sign change, below the RS.
     S1,
@@ -376,32 +380,6 @@ pub struct Profile {
     pub r: Vec<f64>,
 }
 
-/// The force in one spring.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct SpringForce {
-    /// Element name.
-    pub name: String,
-    /// Stiffness, in N/m.
-    pub stiffness: f64,
-    /// Elongation u_to − u_from, in m.
-    pub elongation: f64,
-    /// Force k·(u_to − u_from), in N, tension positive.
-    pub force: f64,
-}
-
-/// The reaction at one constrained DOF.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct Reaction {
-    /// The DOF, as "node kind".
-    pub dof: String,
-    /// Prescribed value, in m or rad.
-    pub prescribed: f64,
-    /// Reaction force (N) or moment (N·m) applied by the constraint.
-    pub value: f64,
-    /// "N" or "N m".
-    pub unit: &'static str,
-}
-
 /// Everything reported about a solved follicle model.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct FollicleResult {
@@ -468,7 +446,7 @@ pub fn follicle_chains_into(
     whisker: &mut Chain,
     wall: &mut Chain,
 ) -> Result<(), ModelError> {
-    let def = model.follicles().get(index).ok_or_else(|| ModelError::Invalid {
+    let def = follicles(model).get(index).ok_or_else(|| ModelError::Invalid {
         path: model.path().into(),
         location: "follicle".into(),
         message:
@@ -486,47 +464,6 @@ pub fn follicle_chains_into(
         });
     }
     Ok(())
-}
-
-/// Spring forces of a solved instance, in element order.
-pub fn spring_forces(model: &Model, solution: &Solution) -> Vec<SpringForce> {
-    let map = model.dof_map();
-    let d = &solution.solution.displacements;
-    model
-        .elements()
-        .iter()
-        .zip(&solution.instance.elements)
-        .filter_map(|(def, e)| match e {
-            AnyElement::Spring(s) => {
-                let dofs = s.dofs();
-                let ua = d[map.index(dofs[0]).expect("numbered")];
-                let ub = d[map.index(dofs[1]).expect("numbered")];
-                Some(SpringForce {
-                    name: def.name.clone(),
-                    stiffness: s.stiffness,
-                    elongation: ub - ua,
-                    force: s.force(ua, ub),
-                })
-            }
-            _ => None,
-        })
-        .collect()
-}
-
-/// Reactions of a solved instance, in constraint order.
-pub fn reactions(model: &Model, solution: &Solution) -> Vec<Reaction> {
-    model
-        .constraints()
-        .iter()
-        .zip(&solution.solution.reactions)
-        .zip(&solution.instance.prescribed)
-        .map(|((c, &value), &prescribed)| Reaction {
-            dof: model.dof_name(c.dof),
-            prescribed,
-            value,
-            unit: if c.dof.kind.is_rotation() { "N m" } else { "N" },
-        })
-        .collect()
 }
 
 /// The largest of |r| on the follicle and the nodal |u| and |f| (m): the scale of r's rounding.
@@ -557,10 +494,9 @@ impl FollicleResult {
     pub fn try_new_for(model: &Model, solution: &Solution, index: usize) -> Result<Self, ModelError> {
         let (mut whisker, mut wall) = (Chain::default(), Chain::default());
         follicle_chains_into(model, solution, index, &mut whisker, &mut wall)?;
-        let def = &model.follicles()[index];
+        let def = &follicles(model)[index];
         let (x0, x1) = (whisker.x[0], whisker.x[whisker.x.len() - 1]);
-        let (x_rs, landmarks) =
-            model.follicle_depths_of(index, &solution.instance.parameters).expect("follicle present");
+        let (x_rs, landmarks) = follicle_depths(model, index, &solution.instance.parameters).expect("follicle present");
         let mut x = Vec::with_capacity(PROFILE_POINTS);
         profile_depths_into(x0, x1, &mut x);
         let u = whisker.sample(&x);
@@ -583,6 +519,39 @@ impl FollicleResult {
             landmarks,
             profile,
         })
+    }
+}
+
+/// The profile table: x, u, f, r in SI with units in the header.
+pub fn profile_csv(result: &FollicleResult) -> Vec<u8> {
+    let p = &result.profile;
+    fem_model::output::csv_bytes(
+        &["x_m", "u_m", "f_m", "r_m"],
+        (0..p.x.len()).map(|i| vec![p.x[i], p.u[i], p.f[i], p.r[i]]),
+    )
+}
+
+/// The r(x) figure: r in µm against depth in mm, landmarks marked.
+pub fn profile_figure(model: &Model, f: &FollicleResult) -> LineFigure {
+    let mm = |x: f64| x * 1e3;
+    LineFigure {
+        title: format!(
+            "{}{}: relative displacement r(x) = u(x) − f(x), shape {}",
+            model.name,
+            if f.name.is_empty() { String::new() } else { format!(" ({})", f.name) },
+            f.shape
+        ),
+        x_label: "depth from follicle base x (mm)".into(),
+        y_label: "r (µm)".into(),
+        series: vec![Series {
+            label: format!("r(x); r(RS) = {:+.3} µm", f.r_rs * 1e6),
+            x: f.profile.x.iter().map(|&x| mm(x)).collect(),
+            y: f.profile.r.iter().map(|&r| r * 1e6).collect(),
+            color: PALETTE[0],
+            width: 3,
+        }],
+        markers: f.landmarks.iter().map(|(n, x)| (n.clone(), mm(*x))).collect(),
+        zero_line: true,
     }
 }
 

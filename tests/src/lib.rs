@@ -11,3 +11,8 @@ pub fn model_path(name: &str) -> PathBuf {
 pub fn rel_diff(a: f64, b: f64) -> f64 {
     (a - b).abs() / b.abs()
 }
+
+/// The repository's `models/studies/` folder.
+pub fn default_studies_dir() -> PathBuf {
+    model_path("studies")
+}

@@ -6,11 +6,12 @@
 //! Euler–Bernoulli cantilever frequencies (βₙL)² √(EI/ρAL⁴)/2π, βₙL = 1.8751, 4.6941, 7.8548.
 
 use fem_core::{Integrator, MassLumping};
-use follicle_model::dynamics::{FollicleProbe, TransientSettings, modal, transient};
+use fem_model::dynamics::{TransientSettings, modal, transient};
+use follicle_model::probe::FollicleProbe;
 use follicle_model::{BcMethod, Model};
 
 fn model(rel: &str) -> Model {
-    Model::from_file(format!("{}/../models/{rel}", env!("CARGO_MANIFEST_DIR"))).unwrap()
+    follicle_model::load(format!("{}/../models/{rel}", env!("CARGO_MANIFEST_DIR"))).unwrap()
 }
 
 fn param(m: &Model, values: &[f64], name: &str) -> f64 {
@@ -99,7 +100,7 @@ fn lumped_mass_option_of_the_model_file() {
     // mass at one node gives tens of %).
     let path = format!("{}/../models/examples/cantilever.ron", env!("CARGO_MANIFEST_DIR"));
     let text = std::fs::read_to_string(&path).unwrap().replace("mass_lumping: Consistent", "mass_lumping: Lumped");
-    let lumped = Model::from_ron(&text, "lumped.ron").unwrap();
+    let lumped = Model::from_ron_with::<follicle_model::Follicle>(&text, "lumped.ron").unwrap();
     assert_eq!(lumped.mass_lumping(), MassLumping::Lumped);
     let values = lumped.evaluate(&[]).unwrap();
     let (_, lm) = modal(&lumped, &values, 2).unwrap();
@@ -134,7 +135,7 @@ fn with(text: &str, from: &str, to: &str) -> String {
 fn bad_dynamic_input_gets_a_clear_error() {
     let path = format!("{}/../models/luo2021-dynamic.ron", env!("CARGO_MANIFEST_DIR"));
     let text = std::fs::read_to_string(&path).unwrap();
-    let m = Model::from_file(&path).unwrap();
+    let m = follicle_model::load(&path).unwrap();
     let values = m.evaluate(&[]).unwrap();
     // Non-positive dt, t_end < dt, HHT α out of range.
     for (dt, t_end, integrator, needle) in [
@@ -161,12 +162,15 @@ fn bad_dynamic_input_gets_a_clear_error() {
         ),
     ];
     for (bad, needle) in cases {
-        let e = Model::from_ron(&bad, "bad.ron").unwrap_err().to_string();
+        let e = Model::from_ron_with::<follicle_model::Follicle>(&bad, "bad.ron").unwrap_err().to_string();
         eprintln!("{e}");
         // Names the file, the item and the rule to follow (">= 0" or "> 0").
         assert!(e.starts_with("bad.ron: ") && e.contains(needle) && (e.contains(">= 0") || e.contains("> 0")), "{e}");
     }
     // An unknown field in the new syntax is caught with its position.
-    let e = Model::from_ron(&with(&text, "RampHold(ramp:", "RampHold(rmp:"), "bad.ron").unwrap_err().to_string();
+    let e =
+        Model::from_ron_with::<follicle_model::Follicle>(&with(&text, "RampHold(ramp:", "RampHold(rmp:"), "bad.ron")
+            .unwrap_err()
+            .to_string();
     assert!(e.starts_with("bad.ron:") && e.contains("rmp"), "{e}");
 }

@@ -13,8 +13,9 @@
 //! (≈ 0.3 µm against r ≈ 3 µm), so a relative error of the r levels of about 2–3 % (what
 //! Figs 7–8 show with the baseline fit) is amplified about tenfold: we allow 30 %.
 
-use follicle_model::study::Study;
-use follicle_model::study::paper::{default_studies_dir, fig5_band_widths};
+use follicle_model::Study;
+use follicle_model::paper::fig5_band_widths;
+use integration_tests::default_studies_dir;
 use integration_tests::rel_diff;
 
 fn widths() -> Vec<(f64, f64, f64, f64)> {

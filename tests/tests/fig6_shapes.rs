@@ -14,8 +14,8 @@
 //! Where a finding needs a threshold, the threshold is stated with the test.
 
 use follicle_model::profile::Shape;
-use follicle_model::study::paper::default_studies_dir;
-use follicle_model::study::{PointResult, Study};
+use follicle_model::{PointResult, Study};
+use integration_tests::default_studies_dir;
 
 struct Grid {
     k2: Vec<f64>,
@@ -53,12 +53,12 @@ fn fig6_grid_spans_the_paper_range() {
 fn fig6a_all_three_shapes_occur_and_c_needs_soft_k2_and_k3() {
     let g = grid();
     for s in [Shape::C, Shape::S1, Shape::S2] {
-        assert!(g.points.iter().any(|p| p.shape == s), "no {s} profile on the grid");
+        assert!(g.points.iter().any(|p| p.ext.shape == s), "no {s} profile on the grid");
     }
     // "C-shapes have relatively low values of both k2 and k3": below the grid's geometric
     // middle (10^4.5 N/m) in both.
     let mid = 10f64.powf(4.5);
-    for p in g.points.iter().filter(|p| p.shape == Shape::C) {
+    for p in g.points.iter().filter(|p| p.ext.shape == Shape::C) {
         assert!(p.vars[0] < mid && p.vars[1] < mid, "C-shape at k2 = {}, k3 = {}", p.vars[0], p.vars[1]);
     }
 }
@@ -68,10 +68,10 @@ fn fig6b_no_feasible_c_shape() {
     let g = grid();
     let feasible: Vec<_> = g.points.iter().filter(|p| p.feasible).collect();
     assert!(!feasible.is_empty(), "some profiles are feasible");
-    assert!(feasible.iter().all(|p| p.shape != Shape::C), "a feasible C-shape exists");
-    assert!(feasible.iter().any(|p| p.shape == Shape::S1) && feasible.iter().any(|p| p.shape == Shape::S2));
+    assert!(feasible.iter().all(|p| p.ext.shape != Shape::C), "a feasible C-shape exists");
+    assert!(feasible.iter().any(|p| p.ext.shape == Shape::S1) && feasible.iter().any(|p| p.ext.shape == Shape::S2));
     for p in &feasible {
-        assert!(p.r_rs > 0.0 && p.r_rs < 4.8e-6, "feasible r(RS) = {} m", p.r_rs);
+        assert!(p.ext.r_rs > 0.0 && p.ext.r_rs < 4.8e-6, "feasible r(RS) = {} m", p.ext.r_rs);
     }
 }
 
@@ -94,15 +94,16 @@ fn fig6c_feasibility_depends_strongly_on_k3_weakly_on_k2() {
 #[test]
 fn fig6c_s1_at_smaller_k2_than_s2() {
     let g = grid();
-    let k2_of =
-        |s: Shape| -> Vec<f64> { g.points.iter().filter(|p| p.feasible && p.shape == s).map(|p| p.vars[0]).collect() };
+    let k2_of = |s: Shape| -> Vec<f64> {
+        g.points.iter().filter(|p| p.feasible && p.ext.shape == s).map(|p| p.vars[0]).collect()
+    };
     let (s1, s2) = (log_median(k2_of(Shape::S1)), log_median(k2_of(Shape::S2)));
     assert!(s1 < s2, "median k2: S1 {s1} N/m, S2 {s2} N/m");
     // Along every k3 row, the S1 points lie left of (at smaller k2 than) the S2 points.
     for &k3 in &g.k3 {
         let row: Vec<_> = g.points.iter().filter(|p| p.vars[1] == k3).collect();
-        let max_s1 = row.iter().filter(|p| p.shape == Shape::S1).map(|p| p.vars[0]).fold(0.0, f64::max);
-        let min_s2 = row.iter().filter(|p| p.shape == Shape::S2).map(|p| p.vars[0]).fold(f64::INFINITY, f64::min);
+        let max_s1 = row.iter().filter(|p| p.ext.shape == Shape::S1).map(|p| p.vars[0]).fold(0.0, f64::max);
+        let min_s2 = row.iter().filter(|p| p.ext.shape == Shape::S2).map(|p| p.vars[0]).fold(f64::INFINITY, f64::min);
         assert!(max_s1 < min_s2, "k3 = {k3}: S1 up to k2 = {max_s1}, S2 from k2 = {min_s2}");
     }
 }

@@ -13,8 +13,8 @@
 //! and the single values come within 2.5 %. A ratio of two values combines two such
 //! deviations, hence 4 % rather than 2.5 %.
 
-use follicle_model::study::Study;
-use follicle_model::study::paper::default_studies_dir;
+use follicle_model::Study;
+use integration_tests::default_studies_dir;
 use integration_tests::rel_diff;
 
 const TOL: f64 = 0.04;

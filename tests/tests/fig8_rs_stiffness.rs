@@ -12,8 +12,8 @@
 //! (0.32 µm carries ±1.6 % rounding by itself); the baseline was fitted to the paper's
 //! profiles, not to these numbers.
 
-use follicle_model::study::Study;
-use follicle_model::study::paper::default_studies_dir;
+use follicle_model::Study;
+use integration_tests::default_studies_dir;
 use integration_tests::rel_diff;
 
 const TOL: f64 = 0.03;
@@ -38,9 +38,10 @@ fn fig8b_internal_force_rises_with_k3() {
     let r = results.column("r_rs").unwrap();
     let f = results.column("force_k3").unwrap();
     for i in 0..k3.len() {
-        // The recorded spring force is k3·r(RS) (closed form of a linear spring).
-        assert!(rel_diff(f[i], k3[i] * r[i]) < 1e-9, "force {} vs k3·r {}", f[i], k3[i] * r[i]);
+        // The recorded spring force is its tension k3·(u_wall − u_whisker) = −k3·r(RS) (closed
+        // form of a linear spring from the whisker to the wall; r > 0 compresses it).
+        assert!(rel_diff(f[i], -k3[i] * r[i]) < 1e-9, "force {} vs −k3·r {}", f[i], -k3[i] * r[i]);
     }
     // "although whisker displacement decreases, the product of stiffness and displacement increases".
-    assert!(f.windows(2).all(|w| w[1] > w[0]), "k3·r(RS) rises: {f:?}");
+    assert!(f.windows(2).all(|w| w[1].abs() > w[0].abs()), "|k3·r(RS)| rises: {f:?}");
 }

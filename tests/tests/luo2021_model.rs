@@ -12,7 +12,7 @@ use follicle_model::{BcMethod, Model};
 use integration_tests::{model_path, rel_diff};
 
 fn baseline() -> Model {
-    Model::from_file(model_path("luo2021.ron")).expect("the shipped model loads")
+    follicle_model::load(model_path("luo2021.ron")).expect("the shipped model loads")
 }
 
 fn solve(model: &Model, set: &[(&str, f64)], bc: BcMethod) -> (follicle_model::Solution, FollicleResult) {

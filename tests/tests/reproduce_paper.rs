@@ -17,8 +17,8 @@
 
 use std::path::PathBuf;
 
-use follicle_model::cli::reproduce::{json, reproduce};
-use follicle_model::study::paper::default_studies_dir;
+use follicle_model::reproduce::{json, reproduce};
+use integration_tests::default_studies_dir;
 
 /// (id, the paper's text, tolerance).
 const PAPER: [(&str, &str, f64); 13] = [

@@ -5,7 +5,8 @@
 use std::path::{Path, PathBuf};
 
 use clap::Parser;
-use follicle_model::cli::{Cli, run};
+use fem_model::cli::{Cli, run};
+use follicle_model::Follicle;
 use integration_tests::model_path;
 
 struct Tmp(PathBuf);
@@ -46,7 +47,7 @@ fn run_study(path: &Path, out: &Path) -> Result<(), String> {
         "2",
     ])
     .map_err(|e| e.to_string())?;
-    run(cli).map_err(|e| e.to_string())
+    run::<Follicle>(cli.command).map_err(|e| e.to_string())
 }
 
 fn expect_error(vary: &str, extra: &str, needles: &[&str]) {
@@ -144,6 +145,6 @@ fn a_good_study_writes_results_with_units_and_is_thread_independent() {
         "1",
     ])
     .unwrap();
-    run(cli).unwrap();
+    run::<Follicle>(cli.command).unwrap();
     assert_eq!(a, std::fs::read_to_string(t.0.join("b/results.csv")).unwrap(), "identical for 1 and 2 threads");
 }

@@ -7,7 +7,7 @@ use follicle_model::{BcMethod, Model, Solution};
 use integration_tests::{model_path, rel_diff};
 
 fn load(name: &str) -> Model {
-    Model::from_file(model_path(name)).unwrap_or_else(|e| panic!("{name}: {e}"))
+    follicle_model::load(model_path(name)).unwrap_or_else(|e| panic!("{name}: {e}"))
 }
 
 fn solve(model: &Model, set: &[(&str, f64)], bc: BcMethod) -> Solution {
@@ -29,7 +29,7 @@ fn every_shipped_model_loads_and_solves() {
     let models: Vec<_> = files.into_iter().filter(|p| p.extension().is_some_and(|e| e == "ron")).collect();
     assert!(models.len() >= 5, "{models:?}");
     for path in models {
-        let model = Model::from_file(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+        let model = follicle_model::load(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
         model.solve(&[], BcMethod::Elimination).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
     }
 }
@@ -103,7 +103,10 @@ fn coupled_whisker_row_moves_the_neighbours_and_balances_forces() {
     assert!(forces.iter().sum::<f64>().abs() < 1e-9 * scale);
     // Every follicle is reported. The neighbours' whiskers only follow their walls: r is at
     // rounding level and has no shape (C, no sign change), while the deflected one is S-shaped.
-    assert_eq!(row.follicles().iter().map(|f| f.name.as_str()).collect::<Vec<_>>(), ["C2", "C1", "C3"]);
+    assert_eq!(
+        follicle_model::sections::follicles(&row).iter().map(|f| f.name.as_str()).collect::<Vec<_>>(),
+        ["C2", "C1", "C3"]
+    );
     let c1 = FollicleResult::try_new_for(&row, &s, 1).unwrap();
     let wall = c1.profile.f.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
     assert!(c1.r_rs.abs() < 1e-9 * wall, "r {} vs wall {}", c1.r_rs, wall);
@@ -192,7 +195,7 @@ fn composition_errors_name_the_file_and_the_problem() {
     for (i, (text, needles)) in cases.iter().enumerate() {
         let name = if text.contains("self.ron") { "self.ron".to_string() } else { format!("case{i}.ron") };
         let path = write(&name, text.clone());
-        let err = Model::from_file(&path).map(|_| ()).unwrap_err().to_string();
+        let err = follicle_model::load(&path).map(|_| ()).unwrap_err().to_string();
         for n in needles {
             assert!(err.contains(n), "case {i}: `{n}` missing from: {err}");
         }
@@ -203,15 +206,15 @@ fn composition_errors_name_the_file_and_the_problem() {
 #[test]
 fn load_cases_add_prescribed_motions_and_unknown_cases_are_named() {
     let path = model_path("whole-whisker.ron");
-    let moved = Model::from_file_with_case(&path, "contact_displacement").unwrap();
+    let moved = Model::load::<follicle_model::Follicle>(&path, Some("contact_displacement")).unwrap();
     let s = moved.solve(&[], BcMethod::Elimination).unwrap();
     let target = s.instance.parameters[moved.parameters().index("contact_displacement").unwrap()];
     // Elimination imposes the value exactly.
     assert_eq!(dof(&moved, &s, "contact", fem_core::DofKind::Uy), target);
     // The paper's stimulus on the whole whisker: θ8 = −10° at the entrance.
-    let rotated = Model::from_file_with_case(&path, "entrance_rotation").unwrap();
+    let rotated = Model::load::<follicle_model::Follicle>(&path, Some("entrance_rotation")).unwrap();
     let s = rotated.solve(&[], BcMethod::Elimination).unwrap();
     assert!((dof(&rotated, &s, "W4", fem_core::DofKind::Rz) - (-10f64).to_radians()).abs() < 1e-15);
-    let err = Model::from_file_with_case(&path, "nope").unwrap_err().to_string();
+    let err = Model::load::<follicle_model::Follicle>(&path, Some("nope")).unwrap_err().to_string();
     assert!(err.contains("no load case \"nope\"") && err.contains("contact_displacement"), "{err}");
 }

@@ -5,13 +5,14 @@
 use std::path::PathBuf;
 
 use clap::Parser;
-use follicle_model::cli::{Cli, run};
+use fem_model::cli::{Cli, run};
+use follicle_model::Follicle;
 use integration_tests::model_path;
 
 fn follicle(args: &[&str]) -> Result<(), String> {
     let mut argv = vec!["follicle"];
     argv.extend_from_slice(args);
-    run(Cli::try_parse_from(argv).map_err(|e| e.to_string())?).map_err(|e| e.to_string())
+    run::<Follicle>(Cli::try_parse_from(argv).map_err(|e| e.to_string())?.command).map_err(|e| e.to_string())
 }
 
 #[test]

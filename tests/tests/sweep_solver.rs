@@ -3,13 +3,13 @@
 //! model (Luo et al. 2021): same displacements and reactions at every point, whatever is varied,
 //! and a study's r(RS) equal to a direct solve's.
 
+use follicle_model::Study;
 use follicle_model::profile::FollicleResult;
-use follicle_model::study::Study;
 use follicle_model::{BcMethod, Model, Solution};
 use integration_tests::model_path;
 
 fn luo() -> Model {
-    Model::from_file(model_path("luo2021.ron")).unwrap()
+    follicle_model::load(model_path("luo2021.ron")).unwrap()
 }
 
 /// Largest difference relative to the largest entry.
@@ -90,6 +90,6 @@ fn study_points_equal_direct_solves() {
         let (a, b) = (result.outputs[r_rs], f.r_rs);
         // r(RS) is a difference of displacements ~10× larger than it: 10 × AGREE.
         assert!((a - b).abs() <= 10.0 * AGREE * b.abs().max(1e-7), "{a} vs {b}");
-        assert_eq!(result.shape, f.shape);
+        assert_eq!(result.ext.shape, f.shape);
     }
 }

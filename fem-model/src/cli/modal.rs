@@ -1,4 +1,4 @@
-//! `follicle modal MODEL.ron [--set NAME=VALUE ...] [--modes N] [--json] [--out DIR]`
+//! `modal MODEL.ron [--set NAME=VALUE ...] [--modes N] [--json] [--out DIR]`
 
 use std::fmt::Write as _;
 use std::path::PathBuf;
@@ -12,9 +12,9 @@ use crate::error::ModelError;
 use crate::model::{Instance, Model};
 use crate::output::{ensure_dir, write_atomic};
 use crate::plot::{Figure, LineFigure, PALETTE, Series};
-use crate::profile::Chain;
+use crate::plugin::{ModalView, Plugin};
 
-/// Arguments of `follicle modal`.
+/// Arguments of `modal`.
 #[derive(Debug, Clone, clap::Args)]
 pub struct ModalArgs {
     /// The model file (RON); it needs mass (beam `density` or `PointMass` elements).
@@ -30,7 +30,7 @@ pub struct ModalArgs {
     pub output: OutputArgs,
 }
 
-/// The machine-readable report of `follicle modal --json` (SI units).
+/// The machine-readable report of `modal --json` (SI units).
 #[derive(Debug, Clone, Serialize)]
 pub struct ModalReport {
     /// Model name.
@@ -52,9 +52,9 @@ pub struct ModalReport {
     pub mass_lumping: fem_core::MassLumping,
 }
 
-/// Runs `follicle modal`.
-pub fn run(args: &ModalArgs) -> Result<(), ModelError> {
-    let model = Model::from_file(&args.model)?;
+/// Runs `modal`.
+pub fn run<P: Plugin>(args: &ModalArgs) -> Result<(), ModelError> {
+    let model = Model::load::<P>(&args.model, None)?;
     let pairs = args.set.iter().map(|s| parse_override(s)).collect::<Result<Vec<_>, _>>()?;
     let values = model.evaluate(&model.overrides(&pairs)?)?;
     let (instance, modes) = modal(&model, &values, args.modes)?;
@@ -74,17 +74,17 @@ pub fn run(args: &ModalArgs) -> Result<(), ModelError> {
         write_atomic(&dir.join("modal.json"), &serde_json::to_vec_pretty(&report).expect("serializable"))?;
         write_atomic(&dir.join("frequencies.csv"), &frequencies_csv(&modes))?;
         write_atomic(&dir.join("modes.csv"), &modes_csv(&model, &instance, &modes))?;
-        mode_figure(&model, &instance, &modes).write(&dir.join("mode_shapes"), (960, 600))?;
+        let view = P::modal_view(&model, &instance).unwrap_or_else(|| default_view(&model, &instance));
+        mode_figure(&model, &instance, &modes, &view).write(&dir.join("mode_shapes"), (960, 600))?;
     }
     if args.output.json {
         let json = serde_json::json!({"frequencies_hz": report.frequencies_hz, "modes": report.modes,
             "omega_rad_s": report.omega_rad_s, "dofs": report.dofs, "massless": report.massless,
             "model": report.model, "file": report.file, "mass_lumping": report.mass_lumping});
-        println!("{json}");
+        super::print(&format!("{json}\n"))
     } else {
-        print!("{}", summary(&model, &modes, args));
+        super::print(&summary(&model, &modes, args))
     }
-    Ok(())
 }
 
 fn frequencies_csv(modes: &Modes) -> Vec<u8> {
@@ -117,63 +117,66 @@ fn modes_csv(model: &Model, instance: &Instance, modes: &Modes) -> Vec<u8> {
     w.into_inner().expect("in-memory")
 }
 
-/// The nodes drawn in the mode figure: the follicle's whisker chain, or every node with Uy and
-/// Rz DOFs in order of x when there is no follicle section.
-fn drawn_chain(model: &Model, instance: &Instance) -> Vec<fem_core::NodeId> {
+/// The default view: every node with Uy and Rz DOFs, in order of x.
+fn default_view(model: &Model, instance: &Instance) -> ModalView {
     let map = model.dof_map();
     let has = |n: fem_core::NodeId, k| map.index(Dof::new(n, k)).is_some();
-    let mut nodes: Vec<fem_core::NodeId> = match model.follicle() {
-        Some(f) => f.whisker.clone(),
-        None => (0..model.node_names().len())
-            .map(fem_core::NodeId)
-            .filter(|&n| has(n, DofKind::Uy) && has(n, DofKind::Rz))
-            .collect(),
-    };
-    nodes.sort_by(|a, b| instance.node_x[a.0].total_cmp(&instance.node_x[b.0]));
-    nodes.dedup_by(|a, b| instance.node_x[a.0] == instance.node_x[b.0]);
-    nodes
+    let nodes = (0..model.node_names().len())
+        .map(fem_core::NodeId)
+        .filter(|&n| has(n, DofKind::Uy) && has(n, DofKind::Rz))
+        .collect();
+    let (_, unit) = crate::units::scale_for_all(instance.node_x.iter().copied(), "m");
+    ModalView { nodes, markers: Vec::new(), x_label: format!("position x ({unit})") }
 }
 
-/// Mode shapes (transverse deflection, each normalized to a peak of 1) along the drawn chain.
-pub fn mode_figure(model: &Model, instance: &Instance, modes: &Modes) -> LineFigure {
+/// Deflection at `x` of the cubic Hermite interpolation through nodes at `xs` with values `u`
+/// and slopes `theta` (None outside).
+fn hermite_at(xs: &[f64], u: &[f64], theta: &[f64], x: f64) -> Option<f64> {
+    let n = xs.len();
+    if n < 2 || x < xs[0] || x > xs[n - 1] {
+        return None;
+    }
+    let i = xs.partition_point(|&xi| xi <= x).clamp(1, n - 1) - 1;
+    let l = xs[i + 1] - xs[i];
+    Some(fem_elements::hermite_deflection((x - xs[i]) / l, l, [u[i], theta[i], u[i + 1], theta[i + 1]]))
+}
+
+/// Mode shapes (transverse deflection, each normalized to a peak of 1) along the view's nodes.
+pub fn mode_figure(model: &Model, instance: &Instance, modes: &Modes, view: &ModalView) -> LineFigure {
     let map = model.dof_map();
-    let nodes = drawn_chain(model, instance);
+    let mut nodes = view.nodes.clone();
+    nodes.sort_by(|a, b| instance.node_x[a.0].total_cmp(&instance.node_x[b.0]));
+    nodes.dedup_by(|a, b| instance.node_x[a.0] == instance.node_x[b.0]);
     let value = |shape: &[f64], n: fem_core::NodeId, k| map.index(Dof::new(n, k)).map_or(0.0, |i| shape[i]);
     let x: Vec<f64> = nodes.iter().map(|n| instance.node_x[n.0]).collect();
+    let (xf, _) = crate::units::scale_for_all(x.iter().copied(), "m");
     let series = modes
         .shapes
         .iter()
         .enumerate()
         .map(|(j, shape)| {
-            let chain = Chain {
-                x: x.clone(),
-                u: nodes.iter().map(|&n| value(shape, n, DofKind::Uy)).collect(),
-                theta: nodes.iter().map(|&n| value(shape, n, DofKind::Rz)).collect(),
-            };
-            let (x0, x1) = (x[0], *x.last().unwrap_or(&x[0]));
+            let u: Vec<f64> = nodes.iter().map(|&n| value(shape, n, DofKind::Uy)).collect();
+            let theta: Vec<f64> = nodes.iter().map(|&n| value(shape, n, DofKind::Rz)).collect();
+            let (x0, x1) = (x.first().copied().unwrap_or(0.0), x.last().copied().unwrap_or(0.0));
             let xs: Vec<f64> = (0..=200).map(|k| x0 + (x1 - x0) * k as f64 / 200.0).collect();
-            let ys: Vec<f64> = xs.iter().map(|&xi| chain.deflection(xi).unwrap_or(0.0)).collect();
+            let ys: Vec<f64> = xs.iter().map(|&xi| hermite_at(&x, &u, &theta, xi).unwrap_or(0.0)).collect();
             let peak = ys.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
             let scale = if peak > 0.0 { 1.0 / peak } else { 1.0 };
             Series {
                 label: format!("mode {}: {:.4} Hz", j + 1, modes.frequencies_hz[j]),
-                x: xs.iter().map(|v| v * 1e3).collect(),
+                x: xs.iter().map(|v| v / xf).collect(),
                 y: ys.iter().map(|v| v * scale).collect(),
                 color: PALETTE[j % PALETTE.len()],
                 width: 2,
             }
         })
         .collect();
-    let markers = model
-        .follicle_depths(&instance.parameters)
-        .map(|(_, l)| l.into_iter().map(|(n, x)| (n, x * 1e3)).collect())
-        .unwrap_or_default();
     LineFigure {
         title: format!("{}: mode shapes (transverse deflection, peak-normalized)", model.name),
-        x_label: "position x (mm)".into(),
+        x_label: view.x_label.clone(),
         y_label: "normalized deflection (-)".into(),
         series,
-        markers,
+        markers: view.markers.iter().map(|(n, x)| (n.clone(), x / xf)).collect(),
         zero_line: true,
     }
 }

@@ -20,6 +20,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::ModelError;
 use crate::model::{parse_ron, read_file};
+use crate::plugin::Sections;
 use crate::spec::{ConstraintSpec, ElementSpec, LoadSpec, ModelSpec, SectionSpec, ValueSpec};
 
 /// How deep `extends` and `Include` may nest (a guard against cycles the path check misses).
@@ -120,12 +121,12 @@ fn invalid(path: &Path, location: String, message: String) -> ModelError {
 }
 
 /// Reads a model file and resolves `extends` and `generators`, returning a plain specification.
-pub fn load_spec(path: &Path) -> Result<ModelSpec, ModelError> {
+pub fn load_spec<S: Sections>(path: &Path) -> Result<ModelSpec<S>, ModelError> {
     load_at_depth(path, &mut Vec::new())
 }
 
 /// Resolves `extends` and `generators` of a parsed specification read from `path`.
-pub fn resolve_spec(spec: ModelSpec, path: &Path) -> Result<ModelSpec, ModelError> {
+pub fn resolve_spec<S: Sections>(spec: ModelSpec<S>, path: &Path) -> Result<ModelSpec<S>, ModelError> {
     resolve(spec, path, &mut vec![canonical(path)])
 }
 
@@ -133,7 +134,7 @@ fn canonical(path: &Path) -> PathBuf {
     std::fs::canonicalize(path).unwrap_or_else(|_| path.to_path_buf())
 }
 
-fn load_at_depth(path: &Path, stack: &mut Vec<PathBuf>) -> Result<ModelSpec, ModelError> {
+fn load_at_depth<S: Sections>(path: &Path, stack: &mut Vec<PathBuf>) -> Result<ModelSpec<S>, ModelError> {
     let key = canonical(path);
     if stack.contains(&key) {
         let chain: Vec<String> = stack.iter().chain(std::iter::once(&key)).map(|p| p.display().to_string()).collect();
@@ -142,7 +143,7 @@ fn load_at_depth(path: &Path, stack: &mut Vec<PathBuf>) -> Result<ModelSpec, Mod
     if stack.len() >= MAX_DEPTH {
         return Err(invalid(path, "extends".into(), format!("models nest more than {MAX_DEPTH} deep")));
     }
-    let spec: ModelSpec = parse_ron(&read_file(path)?, &path.display().to_string())?;
+    let spec: ModelSpec<S> = parse_ron(&read_file(path)?, &path.display().to_string())?;
     stack.push(key);
     let out = resolve(spec, path, stack);
     stack.pop();
@@ -153,7 +154,11 @@ fn relative(path: &Path, file: &str) -> PathBuf {
     path.parent().unwrap_or(Path::new(".")).join(file)
 }
 
-fn resolve(mut spec: ModelSpec, path: &Path, stack: &mut Vec<PathBuf>) -> Result<ModelSpec, ModelError> {
+fn resolve<S: Sections>(
+    mut spec: ModelSpec<S>,
+    path: &Path,
+    stack: &mut Vec<PathBuf>,
+) -> Result<ModelSpec<S>, ModelError> {
     if let Some(base_file) = spec.extends.take() {
         let base = load_at_depth(&relative(path, &base_file), stack)?;
         spec = merge(base, spec, path)?;
@@ -177,7 +182,7 @@ fn resolve(mut spec: ModelSpec, path: &Path, stack: &mut Vec<PathBuf>) -> Result
 }
 
 /// Replaces entries of `base` by name with those of `variant`, appends new ones, applies removals.
-fn merge(mut base: ModelSpec, variant: ModelSpec, path: &Path) -> Result<ModelSpec, ModelError> {
+fn merge<S: Sections>(mut base: ModelSpec<S>, variant: ModelSpec<S>, path: &Path) -> Result<ModelSpec<S>, ModelError> {
     if variant.schema_version != base.schema_version {
         return Err(invalid(
             path,
@@ -257,7 +262,7 @@ fn merge(mut base: ModelSpec, variant: ModelSpec, path: &Path) -> Result<ModelSp
         base.description = variant.description;
     }
     base.penalty = variant.penalty.or(base.penalty);
-    base.follicle = variant.follicle.or(base.follicle);
+    base.sections.extend(variant.sections);
     base.dynamics = variant.dynamics.or(base.dynamics);
     base.generators = variant.generators;
     Ok(base)
@@ -269,7 +274,7 @@ fn constraint_key(c: &ConstraintSpec) -> (String, DofKind) {
     }
 }
 
-fn node_x(spec: &ModelSpec, name: &str, path: &Path, field: &str) -> Result<String, ModelError> {
+fn node_x<S>(spec: &ModelSpec<S>, name: &str, path: &Path, field: &str) -> Result<String, ModelError> {
     spec.nodes.iter().find(|n| n.name == name).map(|n| format!("({})", n.x.text())).ok_or_else(|| {
         invalid(path, format!("field {field}"), format!("unknown node \"{name}\"; define it before the generator"))
     })
@@ -279,7 +284,12 @@ fn text(v: &ValueSpec) -> String {
     format!("({})", v.text())
 }
 
-fn expand(spec: &mut ModelSpec, g: &GeneratorSpec, path: &Path, stack: &mut Vec<PathBuf>) -> Result<(), ModelError> {
+fn expand<S: Sections>(
+    spec: &mut ModelSpec<S>,
+    g: &GeneratorSpec,
+    path: &Path,
+    stack: &mut Vec<PathBuf>,
+) -> Result<(), ModelError> {
     match g {
         GeneratorSpec::BeamChain { name, from, to, count, youngs_modulus, section, density } => {
             if *count == 0 {
@@ -361,7 +371,7 @@ fn expand(spec: &mut ModelSpec, g: &GeneratorSpec, path: &Path, stack: &mut Vec<
             Ok(())
         }
         GeneratorSpec::Include { file, prefix, constraints, loads } => {
-            let mut other = load_at_depth(&relative(path, file), stack)?;
+            let mut other: ModelSpec<S> = load_at_depth(&relative(path, file), stack)?;
             prefix_names(&mut other, prefix);
             for p in other.parameters {
                 if !spec.parameters.iter().any(|q| q.name == p.name) {
@@ -387,7 +397,7 @@ fn expand(spec: &mut ModelSpec, g: &GeneratorSpec, path: &Path, stack: &mut Vec<
 }
 
 /// The nodes of a generated chain `name`, first to last, recovered from the generated elements.
-fn chain_nodes(spec: &ModelSpec, name: &str) -> Option<Vec<String>> {
+fn chain_nodes<S>(spec: &ModelSpec<S>, name: &str) -> Option<Vec<String>> {
     let prefix = format!("{name}_e");
     let mut nodes = Vec::new();
     for e in &spec.elements {
@@ -408,7 +418,7 @@ fn chain_nodes(spec: &ModelSpec, name: &str) -> Option<Vec<String>> {
 }
 
 /// Puts `prefix` in front of every node and element name (and every reference to them).
-fn prefix_names(spec: &mut ModelSpec, prefix: &str) {
+fn prefix_names<S: Sections>(spec: &mut ModelSpec<S>, prefix: &str) {
     let p = |s: &mut String| *s = format!("{prefix}{s}");
     for n in &mut spec.nodes {
         p(&mut n.name);
@@ -439,15 +449,18 @@ fn prefix_names(spec: &mut ModelSpec, prefix: &str) {
         let LoadSpec::Force { node, .. } = l;
         p(node);
     }
-    // An included model's cases and follicles belong to it, not to the including model.
+    // An included model's cases and plugin sections belong to it, not to the including model.
     spec.load_cases.clear();
-    spec.follicle = None;
-    spec.follicles.clear();
+    if spec.sections.keep_when_included() {
+        spec.sections.rename_nodes(&|n| format!("{prefix}{n}"));
+    } else {
+        spec.sections = S::default();
+    }
 }
 
 /// Applies the load case `name` of a resolved specification: its loads are added and its
 /// constraints replace the model's on the same (node, DOF). The cases are then dropped.
-pub fn apply_load_case(mut spec: ModelSpec, name: &str, path: &Path) -> Result<ModelSpec, ModelError> {
+pub fn apply_load_case<S>(mut spec: ModelSpec<S>, name: &str, path: &Path) -> Result<ModelSpec<S>, ModelError> {
     let Some(case) = spec.load_cases.iter().find(|c| c.name == name).cloned() else {
         let known: Vec<&str> = spec.load_cases.iter().map(|c| c.name.as_str()).collect();
         return Err(invalid(

@@ -4,12 +4,12 @@
 //! K, M and C are assembled on the model's one sparsity pattern; Rayleigh damping from the
 //! model's `dynamics` section adds α M + β K to the dashpots' C. Constraints are eliminated
 //! exactly. Prescribed DOFs follow u_p(t) = ū·h(t), with ū the constraint's `value` (what
-//! `follicle solve` uses: the held value of a ramp) and h its `time` history; their velocity and
+//! `solve` uses: the held value of a ramp) and h its `time` history; their velocity and
 //! acceleration are the analytic derivatives of h (see [`fem_core::TimeFunction`]). Transient
 //! runs start from rest, u = v = 0, which is the equilibrium when all histories start at 0.
 //!
 //! ```
-//! use follicle_model::{Model, dynamics};
+//! use fem_model::{Model, dynamics};
 //! let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../models/examples/cantilever.ron");
 //! let model = Model::from_file(path).unwrap();
 //! let values = model.evaluate(&[]).unwrap();
@@ -17,11 +17,10 @@
 //! assert!(modes.frequencies_hz[0] > 0.0 && modes.frequencies_hz[1] > modes.frequencies_hz[0]);
 //! ```
 
-use fem_core::{Dof, DofKind, Excitation, Integrator, MatrixKind, Modes, TransientSolver, try_modes};
+use fem_core::{Dof, Excitation, Integrator, MatrixKind, Modes, TransientSolver, try_modes};
 
 use crate::error::ModelError;
 use crate::model::{DynamicData, Instance, Model};
-use crate::profile::Chain;
 
 /// The assembled matrices of one parameter point, as value arrays on the model's pattern.
 #[derive(Debug, Clone, PartialEq)]
@@ -189,86 +188,4 @@ impl<'m> Transient<'m> {
 /// Runs a transient analysis at parameter `values` (see [`Transient`]).
 pub fn transient(model: &Model, values: &[f64], settings: TransientSettings) -> Result<TransientResult, ModelError> {
     Transient::try_new(model, values, settings)?.run()
-}
-
-/// Evaluates r(x) = u(x) − f(x) of a follicle model for any displacement vector, by the same
-/// cubic Hermite interpolation as [`crate::profile::FollicleResult`].
-#[derive(Debug, Clone, PartialEq)]
-pub struct FollicleProbe {
-    whisker: ChainDofs,
-    wall: ChainDofs,
-    /// Depth of the ring sinus, in m.
-    pub x_rs: f64,
-    /// Landmarks (name, depth in m).
-    pub landmarks: Vec<(String, f64)>,
-}
-
-/// A beam chain's node positions (m) and the equation indices of its Uy and Rz DOFs.
-#[derive(Debug, Clone, PartialEq)]
-struct ChainDofs {
-    x: Vec<f64>,
-    uy: Vec<usize>,
-    rz: Vec<usize>,
-}
-
-impl ChainDofs {
-    fn deflection(&self, u: &[f64], x: f64) -> Option<f64> {
-        Chain {
-            x: self.x.clone(),
-            u: self.uy.iter().map(|&i| u[i]).collect(),
-            theta: self.rz.iter().map(|&i| u[i]).collect(),
-        }
-        .deflection(x)
-    }
-}
-
-impl FollicleProbe {
-    /// The probe of `model` at `instance` (needs a `follicle` section).
-    pub fn try_new(model: &Model, instance: &Instance) -> Result<Self, ModelError> {
-        let def = model.follicle().ok_or_else(|| ModelError::Invalid {
-            path: model.path().into(),
-            location: "follicle".into(),
-            message: "the model has no `follicle` section, so r(x, t) is not defined; add one naming the whisker \
-                      and wall nodes"
-                .into(),
-        })?;
-        let map = model.dof_map();
-        let chain = |nodes: &[fem_core::NodeId], what: &str| -> Result<ChainDofs, ModelError> {
-            let index = |n: fem_core::NodeId, kind| {
-                map.index(Dof::new(n, kind)).ok_or_else(|| ModelError::Invalid {
-                    path: model.path().into(),
-                    location: format!("follicle field {what}"),
-                    message: format!(
-                        "node \"{}\" has no {kind} DOF (no beam connects it); list only nodes of a beam chain",
-                        model.node_names()[n.0]
-                    ),
-                })
-            };
-            let x: Vec<f64> = nodes.iter().map(|n| instance.node_x[n.0]).collect();
-            if x.windows(2).any(|w| w[1] <= w[0]) {
-                return Err(ModelError::Invalid {
-                    path: model.path().into(),
-                    location: format!("follicle field {what}"),
-                    message: "the nodes must be listed base first, with strictly increasing x".into(),
-                });
-            }
-            Ok(ChainDofs {
-                x,
-                uy: nodes.iter().map(|&n| index(n, DofKind::Uy)).collect::<Result<_, _>>()?,
-                rz: nodes.iter().map(|&n| index(n, DofKind::Rz)).collect::<Result<_, _>>()?,
-            })
-        };
-        let (x_rs, landmarks) = model.follicle_depths(&instance.parameters).expect("follicle present");
-        Ok(Self { whisker: chain(&def.whisker, "whisker")?, wall: chain(&def.wall, "wall")?, x_rs, landmarks })
-    }
-
-    /// Depth range [base, entrance] of the whisker chain, in m.
-    pub fn span(&self) -> (f64, f64) {
-        (self.whisker.x[0], *self.whisker.x.last().expect("two nodes"))
-    }
-
-    /// r(x) in m for displacements `u` (full numbering); `None` outside both chains.
-    pub fn r(&self, u: &[f64], x: f64) -> Option<f64> {
-        Some(self.whisker.deflection(u, x)? - self.wall.deflection(u, x)?)
-    }
 }

@@ -73,3 +73,21 @@ pub enum ModelError {
         source: fem_core::CoreError,
     },
 }
+
+impl ModelError {
+    /// This error of a file that `referrer`'s field `field` names: a file that cannot be read
+    /// is reported at the referring field (the other errors already name their own file).
+    pub fn referred_from(self, referrer: &str, field: &str) -> Self {
+        match self {
+            ModelError::Io { path, source } => ModelError::Invalid {
+                path: referrer.to_string(),
+                location: format!("field {field}"),
+                message: format!(
+                    "cannot read `{}`: {source}; check the path (relative to this file's folder)",
+                    path.display()
+                ),
+            },
+            other => other,
+        }
+    }
+}

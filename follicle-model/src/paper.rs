@@ -8,15 +8,26 @@ use std::path::{Path, PathBuf};
 
 use serde::Serialize;
 
-use super::{Study, StudyResults};
-use crate::error::ModelError;
+use fem_model::ModelError;
+
+use crate::{Study, StudyResults};
 
 /// The study files `follicle reproduce` runs, in `models/studies/`.
 pub const STUDY_FILES: [&str; 5] = ["fig5.ron", "fig6.ron", "fig7e.ron", "fig7f.ron", "fig8.ron"];
 
-/// The shipped studies folder of this source tree.
-pub fn default_studies_dir() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("..").join("models").join("studies")
+/// The repository's `models/` folder, found at run time: the first `models` folder holding
+/// `studies/fig5.ron` in the current directory or one of its parents, or beside one of the
+/// running program's parent folders (`target/release/follicle` in a clone).
+pub fn find_models_dir() -> Option<PathBuf> {
+    let holds = |d: &Path| d.join("studies").join(STUDY_FILES[0]).is_file();
+    let mut starts = Vec::new();
+    if let Ok(cwd) = std::env::current_dir() {
+        starts.push(cwd);
+    }
+    if let Ok(exe) = std::env::current_exe() {
+        starts.push(exe);
+    }
+    starts.iter().flat_map(|s| s.ancestors()).map(|a| a.join("models")).find(|d| holds(d))
 }
 
 /// One paper-vs-ours comparison.

@@ -192,3 +192,69 @@ pub fn encode_png(rgb: &[u8], size: (u32, u32)) -> Result<Vec<u8>, image::ImageE
     image::write_buffer_with_format(&mut out, rgb, size.0, size.1, image::ColorType::Rgb8, image::ImageFormat::Png)?;
     Ok(out.into_inner())
 }
+
+/// The deflected shape of any model: the transverse displacement along x of every beam (cubic
+/// Hermite between its nodes, exact without distributed load) and the nodes of the other
+/// elements, over the undeformed axis. Lengths with SI prefixes chosen from the values.
+pub fn deflected_shape(model: &crate::Model, solution: &crate::Solution) -> LineFigure {
+    use fem_core::{Dof, DofKind};
+    let map = model.dof_map();
+    let d = &solution.solution.displacements;
+    let xs = &solution.instance.node_x;
+    let value = |n: fem_core::NodeId, k: DofKind| map.index(Dof::new(n, k)).map_or(0.0, |i| d[i]);
+    let mut pieces: Vec<Vec<(f64, f64)>> = Vec::new();
+    for e in &solution.instance.elements {
+        let dofs = fem_core::Element::dofs(e);
+        let nodes: Vec<_> = dofs.iter().map(|d| d.node).collect();
+        let beam =
+            matches!(e, crate::AnyElement::Beam(_) | crate::AnyElement::Rigid(_) | crate::AnyElement::Tapered(_));
+        if beam && nodes.len() == 4 {
+            let (a, b) = (nodes[0], nodes[2]);
+            let l = xs[b.0] - xs[a.0];
+            let nodal = [value(a, DofKind::Uy), value(a, DofKind::Rz), value(b, DofKind::Uy), value(b, DofKind::Rz)];
+            pieces.push(
+                (0..=20)
+                    .map(|k| {
+                        let xi = k as f64 / 20.0;
+                        (xs[a.0] + xi * l, fem_elements::hermite_deflection(xi, l, nodal))
+                    })
+                    .collect(),
+            );
+        }
+    }
+    let (xf, x_unit) = crate::units::scale_for_all(xs.iter().copied(), "m");
+    let (yf, y_unit) = crate::units::scale_for_all(pieces.iter().flatten().map(|p| p.1).chain(d.iter().copied()), "m");
+    let mut series: Vec<Series> = pieces
+        .iter()
+        .enumerate()
+        .map(|(i, p)| Series {
+            label: if i == 0 { "deflected (beams)".into() } else { String::new() },
+            x: p.iter().map(|q| q.0 / xf).collect(),
+            y: p.iter().map(|q| q.1 / yf).collect(),
+            color: PALETTE[0],
+            width: 3,
+        })
+        .collect();
+    // Nodes with a transverse DOF, as short horizontal ticks at their displacement.
+    let marks: Vec<(f64, f64)> = (0..model.node_names().len())
+        .filter_map(|n| map.index(Dof::new(fem_core::NodeId(n), DofKind::Uy)).map(|i| (xs[n] / xf, d[i] / yf)))
+        .collect();
+    let span = xs.iter().fold(0.0_f64, |m, x| m.max(x.abs())) / xf * 0.01;
+    for (i, (x, y)) in marks.iter().enumerate() {
+        series.push(Series {
+            label: if i == 0 { "nodes (Uy)".into() } else { String::new() },
+            x: vec![x - span.max(1e-9), x + span.max(1e-9)],
+            y: vec![*y, *y],
+            color: PALETTE[3],
+            width: 4,
+        });
+    }
+    LineFigure {
+        title: format!("{}: deflected shape", model.name),
+        x_label: format!("x ({x_unit})"),
+        y_label: format!("transverse displacement Uy ({y_unit})"),
+        series,
+        markers: Vec::new(),
+        zero_line: true,
+    }
+}

@@ -5,10 +5,11 @@ use std::path::{Path, PathBuf};
 
 use serde::Serialize;
 
-use super::study::write_outputs;
-use crate::error::ModelError;
-use crate::study::paper::{Row, STUDY_FILES, default_studies_dir, load_studies, rows, table};
-use crate::study::{Study, StudyResults};
+use fem_model::ModelError;
+use fem_model::cli::study::write_outputs;
+
+use crate::paper::{Row, STUDY_FILES, find_models_dir, load_studies, rows, table};
+use crate::{Study, StudyResults};
 
 /// Arguments of `follicle reproduce`.
 #[derive(Debug, Clone, clap::Args)]
@@ -19,7 +20,11 @@ pub struct ReproduceArgs {
     /// Print `{"rows": [{"id", "quantity", "paper", "ours", "rel_diff", ...}]}` instead of the table.
     #[arg(long)]
     pub json: bool,
-    /// The folder holding fig5.ron ... fig8.ron (default: this source tree's models/studies).
+    /// The models folder, holding `studies/fig5.ron` ... `studies/fig8.ron` (default: the
+    /// repository's `models/`, searched from the current folder and the program's location).
+    #[arg(long, value_name = "DIR")]
+    pub models: Option<PathBuf>,
+    /// The studies folder itself (default: `<models>/studies`).
     #[arg(long, value_name = "DIR")]
     pub studies: Option<PathBuf>,
 }
@@ -48,7 +53,7 @@ pub fn reproduce(studies_dir: &Path, out: &Path) -> Result<Vec<Row>, ModelError>
     // Figures render in parallel: they are independent and dominate the run time.
     let written: Vec<Result<(), ModelError>> = {
         use rayon::prelude::*;
-        results.par_iter().map(|r| write_outputs(r, &out.join(&r.study.name))).collect()
+        results.par_iter().map(|r| write_outputs(r, &out.join(&r.study.name)).map(|_| ())).collect()
     };
     written.into_iter().collect::<Result<(), _>>()?;
     Ok(rows)
@@ -56,14 +61,27 @@ pub fn reproduce(studies_dir: &Path, out: &Path) -> Result<Vec<Row>, ModelError>
 
 /// Runs `follicle reproduce`.
 pub fn run(args: &ReproduceArgs) -> Result<(), ModelError> {
-    let dir = args.studies.clone().unwrap_or_else(default_studies_dir);
+    let dir = match (&args.studies, &args.models) {
+        (Some(d), _) => d.clone(),
+        (None, Some(m)) => m.join("studies"),
+        (None, None) => find_models_dir().map(|m| m.join("studies")).ok_or_else(|| ModelError::Invalid {
+            path: "follicle reproduce".into(),
+            location: "option --models".into(),
+            message: "cannot find the repository's models/ folder (with studies/fig5.ron) from the current folder \
+                      or the program's location; pass --models DIR"
+                .into(),
+        })?,
+    };
     let out = args.out.clone().unwrap_or_else(|| PathBuf::from("reproduce"));
     let rows = reproduce(&dir, &out)?;
     if args.json {
-        println!("{}", json(&rows));
+        fem_model::cli::print(&format!("{}\n", json(&rows)))
     } else {
-        print!("{}", table(&rows));
-        println!("\nwrote figures and results.csv for {} studies under {}", STUDY_FILES.len(), out.display());
+        fem_model::cli::print(&format!(
+            "{}\nwrote figures and results.csv for {} studies under {}\n",
+            table(&rows),
+            STUDY_FILES.len(),
+            out.display()
+        ))
     }
-    Ok(())
 }

@@ -5,8 +5,10 @@
 //! concrete elements and prescribed values, which a [`ModelSolver`] solves reusing the pattern
 //! and the symbolic factorization.
 
+use std::any::Any;
 use std::collections::HashMap;
 use std::path::Path;
+use std::sync::Arc;
 
 use fem_core::{
     Assembler, ConstraintMethod, CoreError, Dof, DofKind, DofMap, Element, MassLumping, MatrixKind, NodeId,
@@ -19,6 +21,7 @@ use fem_elements::{
 use crate::error::ModelError;
 use crate::expr::Expr;
 use crate::params::{Parameters, compile_value};
+use crate::plugin::{NoPlugin, Plugin};
 use crate::spec::{ConstraintSpec, ElementSpec, LoadSpec, ModelSpec, SCHEMA_VERSION, SectionSpec, TimeSpec, ValueSpec};
 
 /// How Dirichlet constraints are imposed.
@@ -172,7 +175,7 @@ impl ElementDef {
     }
 
     /// The nodes whose positions the element's matrices use (the ends of a beam).
-    fn positioned_nodes(&self) -> Option<[NodeId; 2]> {
+    pub fn positioned_nodes(&self) -> Option<[NodeId; 2]> {
         match &self.kind {
             ElementKindDef::Beam { a, b, .. }
             | ElementKindDef::Rigid { a, b, .. }
@@ -189,19 +192,6 @@ pub struct ConstraintDef {
     pub dof: Dof,
     value: Expr,
     time: TimeDef,
-}
-
-/// The follicle post-processing description, resolved.
-#[derive(Debug, Clone, PartialEq)]
-pub struct FollicleDef {
-    /// Name in reports ("" for the model's main `follicle`).
-    pub name: String,
-    /// Whisker nodes from base to entrance.
-    pub whisker: Vec<NodeId>,
-    /// Wall nodes from base to apex.
-    pub wall: Vec<NodeId>,
-    rs: Expr,
-    landmarks: Vec<(String, Expr)>,
 }
 
 /// Dynamic-analysis settings, resolved.
@@ -226,7 +216,7 @@ pub struct DynamicData {
 }
 
 /// A validated model.
-#[derive(Debug, Clone)]
+#[derive(Clone)]
 pub struct Model {
     /// Model name.
     pub name: String,
@@ -240,10 +230,12 @@ pub struct Model {
     constraints: Vec<ConstraintDef>,
     loads: Vec<(Dof, Expr, TimeDef)>,
     penalty: Option<Expr>,
-    follicles: Vec<FollicleDef>,
     dynamics: DynamicsDef,
     map: DofMap,
     assembler: Assembler,
+    node_index: HashMap<String, NodeId>,
+    /// The plugin's data of this model ([`crate::plugin::Plugin::attach`]).
+    extension: Option<Arc<dyn Any + Send + Sync>>,
 }
 
 /// The model at one parameter point: concrete elements and values, SI units.
@@ -319,31 +311,52 @@ pub fn read_file(path: &Path) -> Result<String, ModelError> {
     std::fs::read_to_string(path).map_err(|source| ModelError::Io { path: path.to_path_buf(), source })
 }
 
+impl std::fmt::Debug for Model {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Model").field("name", &self.name).field("path", &self.path).finish_non_exhaustive()
+    }
+}
+
 impl Model {
-    /// Loads and validates a model file.
-    /// Loads and validates a model file, resolving `extends` and `generators` (relative paths
-    /// are taken from the file's folder).
+    /// Loads and validates a plain model file (no plugin sections), resolving `extends` and
+    /// `generators` (relative paths are taken from the file's folder).
     pub fn from_file(path: impl AsRef<Path>) -> Result<Self, ModelError> {
-        let path = path.as_ref();
-        Self::from_spec(crate::compose::load_spec(path)?, &path.display().to_string())
+        Self::load::<NoPlugin>(path, None)
     }
 
-    /// Loads a model file with its load case `case` applied (see [`crate::spec::LoadCaseSpec`]).
-    pub fn from_file_with_case(path: impl AsRef<Path>, case: &str) -> Result<Self, ModelError> {
+    /// Loads and validates a model file with the sections of plugin `P`, and its load case
+    /// `case` applied if given (see [`crate::spec::LoadCaseSpec`]).
+    pub fn load<P: Plugin>(path: impl AsRef<Path>, case: Option<&str>) -> Result<Self, ModelError> {
         let path = path.as_ref();
-        let spec = crate::compose::apply_load_case(crate::compose::load_spec(path)?, case, path)?;
-        Self::from_spec(spec, &path.display().to_string())
+        let mut spec = crate::compose::load_spec::<P::Sections>(path)?;
+        if let Some(case) = case {
+            spec = crate::compose::apply_load_case(spec, case, path)?;
+        }
+        Self::from_spec_with::<P>(spec, &path.display().to_string())
     }
 
-    /// Loads and validates model text; `path` labels error messages and is the base for the
-    /// relative paths of `extends` and `Include`.
+    /// Loads and validates plain model text; `path` labels error messages and is the base for
+    /// the relative paths of `extends` and `Include`.
     pub fn from_ron(text: &str, path: &str) -> Result<Self, ModelError> {
-        let spec = crate::compose::resolve_spec(parse_ron(text, path)?, Path::new(path))?;
-        Self::from_spec(spec, path)
+        Self::from_ron_with::<NoPlugin>(text, path)
+    }
+
+    /// As [`Model::from_ron`], with the sections of plugin `P`.
+    pub fn from_ron_with<P: Plugin>(text: &str, path: &str) -> Result<Self, ModelError> {
+        let spec = crate::compose::resolve_spec(parse_ron::<ModelSpec<P::Sections>>(text, path)?, Path::new(path))?;
+        Self::from_spec_with::<P>(spec, path)
+    }
+
+    /// Validates a parsed specification and attaches plugin `P`'s sections.
+    pub fn from_spec_with<P: Plugin>(mut spec: ModelSpec<P::Sections>, path: &str) -> Result<Self, ModelError> {
+        let sections = std::mem::take(&mut spec.sections);
+        let mut model = Self::from_spec(spec, path)?;
+        P::attach(sections, &mut model)?;
+        Ok(model)
     }
 
     /// Validates a parsed specification.
-    pub fn from_spec(spec: ModelSpec, path: &str) -> Result<Self, ModelError> {
+    pub fn from_spec<S>(spec: ModelSpec<S>, path: &str) -> Result<Self, ModelError> {
         let invalid =
             |location: String, message: String| ModelError::Invalid { path: path.to_string(), location, message };
         if spec.schema_version != SCHEMA_VERSION {
@@ -502,43 +515,7 @@ impl Model {
                 time(t, format!("{loc} field time"))?,
             ));
         }
-        let penalty = match &spec.penalty {
-            Some(v) => Some(value(v, "penalty".into())?),
-            None => params
-                .index("E")
-                .map(|e| Expr::Binary(crate::expr::Op::Mul, Box::new(Expr::Number(1e7)), Box::new(Expr::Index(e)))),
-        };
-        let resolve_follicle = |f: &crate::spec::FollicleSpec, at: &str| -> Result<FollicleDef, ModelError> {
-            let chain = |names: &[String], what: &str| -> Result<Vec<NodeId>, ModelError> {
-                if names.len() < 2 {
-                    return Err(invalid(format!("{at} field {what}"), "list at least two nodes, base first".into()));
-                }
-                names.iter().map(|n| node(n, &format!("{at} field {what}"))).collect()
-            };
-            Ok(FollicleDef {
-                name: f.name.clone().unwrap_or_default(),
-                whisker: chain(&f.whisker, "whisker")?,
-                wall: chain(&f.wall, "wall")?,
-                rs: value(&f.rs, format!("{at} field rs"))?,
-                landmarks: f
-                    .landmarks
-                    .iter()
-                    .map(|(name, v)| Ok((name.clone(), value(v, format!("{at} landmark \"{name}\""))?)))
-                    .collect::<Result<_, ModelError>>()?,
-            })
-        };
-        let mut follicles = Vec::new();
-        if let Some(f) = &spec.follicle {
-            follicles.push(resolve_follicle(f, "follicle")?);
-        }
-        for (i, f) in spec.follicles.iter().enumerate() {
-            let at = format!("follicles #{}", i + 1);
-            if f.name.as_deref().is_none_or(str::is_empty) {
-                return Err(invalid(at, "give each entry of `follicles` a `name`".into()));
-            }
-            follicles.push(resolve_follicle(f, &at)?);
-        }
-
+        let penalty = spec.penalty.as_ref().map(|v| value(v, "penalty".into())).transpose()?;
         let dynamics = match &spec.dynamics {
             None => DynamicsDef::default(),
             Some(d) => DynamicsDef {
@@ -570,8 +547,9 @@ impl Model {
             constraints,
             loads,
             penalty,
-            follicles,
             dynamics,
+            node_index: HashMap::new(),
+            extension: None,
             assembler: Assembler::try_new::<AnyElement>(&empty, &[])
                 .map_err(|e| invalid("model".into(), e.to_string()))?,
             map: empty,
@@ -619,6 +597,7 @@ impl Model {
         let assembler = Assembler::try_new(&map, &elements).map_err(|e| model.core_error(e))?;
         model.map = map;
         model.assembler = assembler;
+        model.node_index = node_index;
         model.instance(&base)?;
         model.dynamic_data(&base)?;
         Ok(model)
@@ -649,14 +628,39 @@ impl Model {
         &self.constraints
     }
 
-    /// The follicle description, if the model has one.
-    pub fn follicle(&self) -> Option<&FollicleDef> {
-        self.follicles.first()
+    /// The plugin data attached to this model, if it is of type `T`.
+    pub fn extension<T: Any + Send + Sync>(&self) -> Option<&T> {
+        self.extension.as_deref()?.downcast_ref()
     }
 
-    /// Every follicle to post-process: the main `follicle` first, then `follicles`.
-    pub fn follicles(&self) -> &[FollicleDef] {
-        &self.follicles
+    /// Attaches a plugin's data (see [`crate::plugin::Plugin::attach`]).
+    pub fn set_extension<T: Any + Send + Sync>(&mut self, data: T) {
+        self.extension = Some(Arc::new(data));
+    }
+
+    /// The node called `name`, or an error at `location` listing the known nodes.
+    pub fn node(&self, name: &str, location: &str) -> Result<NodeId, ModelError> {
+        self.node_index.get(name).copied().ok_or_else(|| {
+            self.invalid(
+                location.to_string(),
+                format!("unknown node \"{name}\"; known nodes: {}", self.node_names.join(", ")),
+            )
+        })
+    }
+
+    /// Compiles a value of a plugin section against the model's parameters; errors name
+    /// `location`.
+    pub fn compile(&self, v: &ValueSpec, location: &str) -> Result<Expr, ModelError> {
+        let lookup = |n: &str| self.params.index(n);
+        let known = || self.params.names();
+        compile_value(v, &lookup, &known).map_err(|m| self.invalid(location.to_string(), m))
+    }
+
+    /// The node positions (x, in m) at parameter `values`.
+    pub fn node_positions(&self, values: &[f64]) -> Result<Vec<f64>, ModelError> {
+        let mut xs = Vec::new();
+        self.node_positions_into(values, &mut xs)?;
+        Ok(xs)
     }
 
     /// The global DOF numbering.
@@ -713,7 +717,8 @@ impl Model {
         })
     }
 
-    fn invalid(&self, location: String, message: String) -> ModelError {
+    /// A validation error of this model at `location`.
+    pub fn invalid(&self, location: String, message: String) -> ModelError {
         ModelError::Invalid { path: self.path.clone(), location, message }
     }
 
@@ -992,22 +997,6 @@ impl Model {
         })
     }
 
-    /// Evaluates the follicle's RS depth and landmarks at `values`, in m.
-    pub fn follicle_depths(&self, values: &[f64]) -> Option<(f64, Vec<(String, f64)>)> {
-        self.follicle_depths_of(0, values)
-    }
-
-    /// The main follicle's RS depth at `values`, in m (no landmarks: a study's inner loop).
-    pub fn follicle_rs_depth(&self, values: &[f64]) -> Option<f64> {
-        Some(self.follicles.first()?.rs.eval(values))
-    }
-
-    /// As [`Model::follicle_depths`] for follicle `index` of [`Model::follicles`].
-    pub fn follicle_depths_of(&self, index: usize, values: &[f64]) -> Option<(f64, Vec<(String, f64)>)> {
-        let f = self.follicles.get(index)?;
-        Some((f.rs.eval(values), f.landmarks.iter().map(|(n, e)| (n.clone(), e.eval(values))).collect()))
-    }
-
     /// A solver for this model with constraints imposed by `method`.
     pub fn solver(&self, method: BcMethod) -> Result<ModelSolver<'_>, ModelError> {
         Ok(ModelSolver {
@@ -1121,6 +1110,19 @@ impl Model {
     }
 }
 
+/// The default penalty stiffness β is this factor times the largest diagonal entry of the
+/// assembled stiffness (N/m or N·m/rad, as that entry): large enough that a constrained DOF
+/// departs from its value by about 1e-8 relative, small enough to leave about 8 significant
+/// digits in the solve. A model file's `penalty` overrides it (the paper's β = 1e7·E).
+pub const DEFAULT_PENALTY_FACTOR: f64 = 1e8;
+
+/// [`DEFAULT_PENALTY_FACTOR`] × the largest diagonal entry of `k` (1 N/m for an all-zero
+/// diagonal, which the solve then reports as a mechanism).
+fn default_penalty(pattern: &fem_core::SparsePattern, k: &[f64]) -> f64 {
+    let largest = pattern.diagonal_positions().iter().map(|&p| k[p].abs()).fold(0.0, f64::max);
+    DEFAULT_PENALTY_FACTOR * if largest > 0.0 && largest.is_finite() { largest } else { 1.0 }
+}
+
 /// Solves a model at many parameter points, reusing pattern, symbolic factorization and buffers.
 #[derive(Debug, Clone)]
 pub struct ModelSolver<'m> {
@@ -1204,14 +1206,10 @@ impl ModelSolver<'_> {
         let method = match self.method {
             BcMethod::Elimination => ConstraintMethod::Elimination,
             BcMethod::Penalty => ConstraintMethod::Penalty {
-                beta: instance.penalty.ok_or_else(|| {
-                    model.invalid(
-                        "penalty".into(),
-                        "the penalty method needs a `penalty: \"...\"` stiffness (or a parameter E for the default 1e7·E); \
-                         add one or use --bc elimination"
-                            .into(),
-                    )
-                })?,
+                beta: match instance.penalty {
+                    Some(beta) => beta,
+                    None => default_penalty(model.assembler.pattern(), &self.k),
+                },
             },
         };
         let beta = match method {

@@ -1,10 +1,11 @@
-//! `follicle study FILE.ron [--out DIR] [--threads N]`
+//! `study FILE.ron [--out DIR] [--threads N] [--shard I/N]`
 
 use std::path::PathBuf;
 use std::time::Instant;
 
 use crate::error::ModelError;
 use crate::output::{ensure_dir, write_atomic};
+use crate::plugin::{Plugin, StudyExtension};
 use crate::study::{Study, StudyResults, figures};
 
 /// Arguments of `follicle study`.
@@ -53,19 +54,25 @@ pub struct ShardInfo {
 }
 
 /// Writes a study's tables and figures into `dir`.
-pub fn write_outputs(results: &StudyResults<'_>, dir: &std::path::Path) -> Result<(), ModelError> {
+pub fn write_outputs<P: Plugin>(
+    results: &StudyResults<'_, P>,
+    dir: &std::path::Path,
+) -> Result<Vec<PathBuf>, ModelError> {
     ensure_dir(dir)?;
     write_atomic(&dir.join("results.csv"), &results.csv())?;
-    if let Some(p) = results.profiles_csv() {
-        write_atomic(&dir.join("profiles.csv"), &p)?;
+    let ext = results.study.ext();
+    for (name, bytes) in ext.files(results) {
+        write_atomic(&dir.join(name), &bytes)?;
     }
-    figures::write_all(results, dir)
+    let mut files = figures::draw_all(results, dir)?;
+    files.extend(ext.draw(results, dir)?);
+    Ok(files)
 }
 
 /// Runs `follicle study`.
-pub fn run(args: &StudyArgs) -> Result<(), ModelError> {
+pub fn run<P: Plugin>(args: &StudyArgs) -> Result<(), ModelError> {
     let reading = Instant::now();
-    let study = Study::from_file(&args.study)?;
+    let study = Study::<P>::from_file(&args.study)?;
     let grid = reading.elapsed();
     if let Some((index, count)) = args.shard {
         let range = study.shard_range(index, count);
@@ -83,33 +90,38 @@ pub fn run(args: &StudyArgs) -> Result<(), ModelError> {
         };
         write_atomic(&dir.join("results.csv"), &results.csv())?;
         write_atomic(&dir.join("shard.json"), &serde_json::to_vec_pretty(&info).expect("serializable"))?;
-        println!("study      {} ({}), shard {index}/{count}", study.name, study.path);
-        println!("points     {} of {} (grid points {}..{})", range.len(), info.total, range.start, range.end);
-        println!("wrote      {}/results.csv, shard.json", dir.display());
-        return Ok(());
+        return super::print(&format!(
+            "study      {} ({}), shard {index}/{count}\npoints     {} of {} (grid points {}..{})\nwrote      {}/results.csv, shard.json\n",
+            study.name,
+            study.path,
+            range.len(),
+            info.total,
+            range.start,
+            range.end,
+            dir.display()
+        ));
     }
     let solving = Instant::now();
     let results = study.run(args.threads.map(usize::from), true)?;
     let solved = solving.elapsed();
     let dir = args.out.clone().unwrap_or_else(|| PathBuf::from(format!("study-{}", study.name)));
     let writing = Instant::now();
-    write_outputs(&results, &dir)?;
+    let files = write_outputs(&results, &dir)?;
     let written = writing.elapsed();
     let feasible = results.points.iter().filter(|p| p.feasible).count();
-    println!("study      {} ({})", study.name, study.path);
-    println!("points     {}", results.points.len());
-    println!(
-        "time       read and grid {:.2} s, solve {:.2} s, write {:.2} s",
+    let mut text = format!("study      {} ({})\npoints     {}\n", study.name, study.path, results.points.len());
+    text += &format!(
+        "time       read and grid {:.2} s, solve {:.2} s, write {:.2} s\n",
         grid.as_secs_f64(),
         solved.as_secs_f64(),
         written.as_secs_f64()
     );
-    if !study.rules.is_empty() {
-        println!("feasible   {feasible}");
+    if !study.bounds.is_empty() || study.ext().has_rules() {
+        text += &format!("feasible   {feasible}\n");
     }
-    println!("wrote      {}/results.csv", dir.display());
-    for f in &study.figures {
-        println!("           {}/{}.{{svg,png}}", dir.display(), figures::file_stem(f));
+    text += &format!("wrote      {}/results.csv\n", dir.display());
+    for f in files.iter().filter(|f| f.extension().is_some_and(|e| e == "svg")) {
+        text += &format!("           {}\n", f.with_extension("{svg,png}").display());
     }
-    Ok(())
+    super::print(&text)
 }

@@ -7,7 +7,7 @@ use serde::Serialize;
 
 use crate::error::ModelError;
 use crate::model::{BcMethod, Model, Solution};
-use crate::profile::{FollicleResult, Reaction, SpringForce, reactions, spring_forces};
+use crate::results::{EndForces, Reaction, SpringForce, all_end_forces, reactions, spring_forces};
 
 fn io_error(path: &Path) -> impl FnOnce(std::io::Error) -> ModelError + '_ {
     move |source| ModelError::Io { path: path.to_path_buf(), source }
@@ -48,12 +48,6 @@ pub fn csv_bytes(header: &[&str], rows: impl IntoIterator<Item = Vec<f64>>) -> V
     w.into_inner().expect("in-memory flush")
 }
 
-/// The profile table: x, u, f, r in SI with units in the header.
-pub fn profile_csv(result: &FollicleResult) -> Vec<u8> {
-    let p = &result.profile;
-    csv_bytes(&["x_m", "u_m", "f_m", "r_m"], (0..p.x.len()).map(|i| vec![p.x[i], p.u[i], p.f[i], p.r[i]]))
-}
-
 /// One numbered DOF in the report.
 #[derive(Debug, Clone, Serialize)]
 pub struct DofValue {
@@ -67,7 +61,7 @@ pub struct DofValue {
     pub unit: &'static str,
 }
 
-/// The machine-readable report of `follicle solve --json` (SI units throughout).
+/// The machine-readable report of `solve --json` (SI units throughout).
 #[derive(Debug, Clone, Serialize)]
 pub struct SolveReport {
     /// Model name.
@@ -90,20 +84,16 @@ pub struct SolveReport {
     pub spring_forces: Vec<SpringForce>,
     /// Constraint reactions.
     pub reactions: Vec<Reaction>,
-    /// r at the RS, in m (follicle models only).
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub r_rs: Option<f64>,
-    /// Follicle post-processing (flattened: x_rs, shape, sign_changes, landmarks, profile).
-    #[serde(flatten, skip_serializing_if = "Option::is_none")]
-    pub follicle: Option<FollicleResult>,
-    /// The model's further follicles (`follicles` in the file), each with its name.
-    #[serde(skip_serializing_if = "Vec::is_empty")]
-    pub follicles: Vec<FollicleResult>,
+    /// End forces of every element in its local frame (N, N·m; see [`crate::results`]).
+    pub end_forces: Vec<EndForces>,
+    /// What the model's plugin adds (e.g. a follicle's r at the RS, shape and profile).
+    #[serde(flatten)]
+    pub extras: serde_json::Map<String, serde_json::Value>,
 }
 
 impl SolveReport {
     /// Collects the report of a solved model.
-    pub fn new(model: &Model, solution: &Solution, bc: BcMethod, follicle: Option<FollicleResult>) -> Self {
+    pub fn new(model: &Model, solution: &Solution, bc: BcMethod) -> Self {
         let map = model.dof_map();
         let d = &solution.solution.displacements;
         Self {
@@ -131,9 +121,8 @@ impl SolveReport {
                 .collect(),
             spring_forces: spring_forces(model, solution),
             reactions: reactions(model, solution),
-            r_rs: follicle.as_ref().map(|f| f.r_rs),
-            follicle,
-            follicles: Vec::new(),
+            end_forces: all_end_forces(model, solution),
+            extras: serde_json::Map::new(),
         }
     }
 }

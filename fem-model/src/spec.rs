@@ -8,6 +8,8 @@
 use fem_core::{DofKind, MassLumping};
 use serde::{Deserialize, Serialize};
 
+pub use crate::plugin::{NoSections, Sections};
+
 /// The current model-file schema version.
 pub const SCHEMA_VERSION: u32 = 1;
 
@@ -31,66 +33,131 @@ impl ValueSpec {
     }
 }
 
-/// A whole model file.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, rename = "Model")]
-pub struct ModelSpec {
+/// A whole model file, with the sections `S` of a plugin (none for plain models; the
+/// follicle plugin adds `follicle` and `follicles`).
+///
+/// Deserialized field by field (see [`crate::plugin::Sections`]), so that an unknown field is
+/// an error at its line and column, whichever of the generic or plugin fields it misspells.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct ModelSpec<S = NoSections> {
     /// Must equal [`SCHEMA_VERSION`].
     pub schema_version: u32,
     /// Short identifier of the model.
     pub name: String,
     /// Free text: what the model is and where it comes from.
-    #[serde(default)]
     pub description: String,
     /// Another model file (relative to this one) that this one starts from; see
     /// [`crate::compose`]. Entries below with an inherited name replace the inherited ones.
-    #[serde(default)]
     pub extends: Option<String>,
     /// Names of inherited parameters, nodes or elements to delete (needs `extends`).
-    #[serde(default)]
     pub remove: Vec<String>,
     /// Named parameters, referred to by name from everything below.
-    #[serde(default)]
     pub parameters: Vec<ParameterSpec>,
     /// Nodes, each with a position along the x axis.
-    #[serde(default)]
     pub nodes: Vec<NodeSpec>,
     /// Optional explicit global DOF order; by default DOFs are numbered node by node in the order
     /// of `nodes`, and within a node in the order Ux, Uy, Rz.
-    #[serde(default)]
     pub dof_order: Option<Vec<(String, DofKind)>>,
     /// The elements.
-    #[serde(default)]
     pub elements: Vec<ElementSpec>,
     /// Named load cases: extra loads and constraints applied only when the case is selected
-    /// (`follicle solve --case NAME`). A case's constraint replaces the model's on the same DOF.
-    #[serde(default)]
+    /// (`--case NAME`). A case's constraint replaces the model's on the same DOF.
     pub load_cases: Vec<LoadCaseSpec>,
     /// Generators of nodes and elements (beam chains, springs along a chain, included models),
     /// expanded in order after `extends`; see [`crate::compose`].
-    #[serde(default)]
     pub generators: Vec<crate::compose::GeneratorSpec>,
     /// Dirichlet constraints (fixed or prescribed DOFs).
-    #[serde(default)]
     pub constraints: Vec<ConstraintSpec>,
     /// Nodal loads.
-    #[serde(default)]
     pub loads: Vec<LoadSpec>,
-    /// Penalty stiffness β used by the penalty method, in N/m (the paper: β = 1e7·E, with E's
-    /// number; Eqs. 5–6). Default: `"1e7 * E"` if a parameter `E` exists.
-    #[serde(default)]
+    /// Penalty stiffness β used by the penalty method, in N/m (for rotations N·m/rad). Default:
+    /// [`crate::model::DEFAULT_PENALTY_FACTOR`] times the largest diagonal entry of the
+    /// assembled stiffness.
     pub penalty: Option<ValueSpec>,
-    /// Follicle post-processing: which nodes are the whisker and the wall, and where the
-    /// anatomical landmarks are.
-    #[serde(default)]
-    pub follicle: Option<FollicleSpec>,
-    /// More follicles to post-process (e.g. the neighbours in a whisker row), each with a `name`.
-    #[serde(default)]
-    pub follicles: Vec<FollicleSpec>,
     /// Settings of dynamic analyses (mass lumping, Rayleigh damping). Optional: without it the
     /// mass matrix is consistent and there is no Rayleigh damping.
-    #[serde(default)]
     pub dynamics: Option<DynamicsSpec>,
+    /// The plugin's sections.
+    pub sections: S,
+}
+
+/// The generic top-level fields of a model file, in the order of [`ModelSpec`].
+pub const MODEL_FIELDS: &[&str] = &[
+    "schema_version",
+    "name",
+    "description",
+    "extends",
+    "remove",
+    "parameters",
+    "nodes",
+    "dof_order",
+    "elements",
+    "load_cases",
+    "generators",
+    "constraints",
+    "loads",
+    "penalty",
+    "dynamics",
+];
+
+impl<'de, S: Sections> Deserialize<'de> for ModelSpec<S> {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        d.deserialize_struct("Model", MODEL_FIELDS, ModelVisitor(std::marker::PhantomData))
+    }
+}
+
+struct ModelVisitor<S>(std::marker::PhantomData<S>);
+
+impl<'de, S: Sections> serde::de::Visitor<'de> for ModelVisitor<S> {
+    type Value = ModelSpec<S>;
+
+    fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+        f.write_str("a Model(...)")
+    }
+
+    fn visit_map<A: serde::de::MapAccess<'de>>(self, mut map: A) -> Result<Self::Value, A::Error> {
+        use serde::de::Error;
+        let mut spec = ModelSpec::<S>::default();
+        let (mut version, mut name) = (None, None);
+        let mut seen: Vec<String> = Vec::new();
+        while let Some(key) = map.next_key::<String>()? {
+            if seen.contains(&key) {
+                return Err(A::Error::custom(format!("field `{key}` is given twice; keep one")));
+            }
+            match key.as_str() {
+                "schema_version" => version = Some(map.next_value()?),
+                "name" => name = Some(map.next_value()?),
+                "description" => spec.description = map.next_value()?,
+                "extends" => spec.extends = map.next_value()?,
+                "remove" => spec.remove = map.next_value()?,
+                "parameters" => spec.parameters = map.next_value()?,
+                "nodes" => spec.nodes = map.next_value()?,
+                "dof_order" => spec.dof_order = map.next_value()?,
+                "elements" => spec.elements = map.next_value()?,
+                "load_cases" => spec.load_cases = map.next_value()?,
+                "generators" => spec.generators = map.next_value()?,
+                "constraints" => spec.constraints = map.next_value()?,
+                "loads" => spec.loads = map.next_value()?,
+                "penalty" => spec.penalty = map.next_value()?,
+                "dynamics" => spec.dynamics = map.next_value()?,
+                other if S::FIELDS.contains(&other) => spec.sections.deserialize_field(other, &mut map)?,
+                other => return Err(unknown_model_field::<A::Error>(other, S::FIELDS)),
+            }
+            seen.push(key);
+        }
+        spec.schema_version = version.ok_or_else(|| A::Error::missing_field("schema_version"))?;
+        spec.name = name.ok_or_else(|| A::Error::missing_field("name"))?;
+        Ok(spec)
+    }
+}
+
+fn unknown_model_field<E: serde::de::Error>(field: &str, plugin: &[&str]) -> E {
+    let known: Vec<&str> = MODEL_FIELDS.iter().chain(plugin).copied().collect();
+    E::custom(format!(
+        "unknown field `{field}` of Model; the fields are {} (a plugin's section, such as `follicle`, is read by \
+         that plugin's command, e.g. `follicle solve`)",
+        known.join(", ")
+    ))
 }
 
 /// Model-level settings of modal and transient analyses.
@@ -330,24 +397,6 @@ pub enum LoadSpec {
         #[serde(default)]
         time: TimeSpec,
     },
-}
-
-/// Post-processing description of a follicle: two beam chains and the landmarks.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, rename = "Follicle")]
-pub struct FollicleSpec {
-    /// A name for the report (needed for the entries of `follicles`).
-    #[serde(default)]
-    pub name: Option<String>,
-    /// Whisker nodes inside the follicle, from the base (smallest x) to the entrance.
-    pub whisker: Vec<String>,
-    /// Follicle-wall nodes, from the base to the apex, covering the whisker's span.
-    pub wall: Vec<String>,
-    /// Depth at which r is reported (the ring sinus), in m.
-    pub rs: ValueSpec,
-    /// Named depths drawn on figures, e.g. ("HB", "x_hb"), in m.
-    #[serde(default)]
-    pub landmarks: Vec<(String, ValueSpec)>,
 }
 
 /// A named load case: loads and prescribed motions added to the model when selected.

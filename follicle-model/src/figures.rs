@@ -14,11 +14,16 @@ use plotters::prelude::*;
 use plotters::style::RGBColor;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 
-use super::spec::{ColoringSpec, FigureSpec};
-use super::{Output, Study, StudyResults};
-use crate::error::ModelError;
-use crate::plot::{FONT, Figure, PALETTE};
+use fem_model::ModelError;
+use fem_model::plot::{FONT, Figure, PALETTE};
+use fem_model::study::OutputKind;
+
 use crate::profile::Shape;
+use crate::study::FollicleStudy;
+use crate::study_spec::{ColoringSpec, FigureSpec};
+use crate::{Study, StudyResults};
+
+type PointResult = fem_model::study::PointResult<crate::Follicle>;
 
 const GRAY: RGBColor = RGBColor(175, 175, 175);
 const LABEL_GRAY: RGBColor = RGBColor(80, 80, 80);
@@ -30,7 +35,7 @@ fn shape_color(s: Shape) -> RGBColor {
 }
 
 /// Checks a figure's references against the study; the message says how to fix it.
-pub fn validate(study: &Study, fig: &FigureSpec) -> Result<(), String> {
+pub fn validate(study: &Study, ext: &FollicleStudy, fig: &FigureSpec) -> Result<(), String> {
     let var = |name: &str| -> Result<(), String> {
         study.variable(name).map(|_| ()).ok_or_else(|| {
             let known: Vec<_> = study.variables.iter().map(|v| v.name.as_str()).collect();
@@ -52,7 +57,7 @@ pub fn validate(study: &Study, fig: &FigureSpec) -> Result<(), String> {
         }
         FigureSpec::Profiles { coloring: ColoringSpec::ShapeExamples, .. } => Ok(()),
         FigureSpec::Profiles { coloring: ColoringSpec::FeasibleByShape, .. } => {
-            if study.rules.is_empty() {
+            if ext.rules.is_empty() && study.bounds.is_empty() {
                 Err("colouring by feasibility needs `feasible` rules in the study".into())
             } else {
                 Ok(())
@@ -64,12 +69,11 @@ pub fn validate(study: &Study, fig: &FigureSpec) -> Result<(), String> {
         }
         FigureSpec::Response { x, r, force, .. } => {
             var(x)?;
-            match study.output(r).map(|j| &study.outputs[j]) {
-                Some(Output::R { .. }) => {}
-                _ => return Err(format!("`{r}` is not an `R` output of the study")),
+            if ext.r_output(r).is_none() {
+                return Err(format!("`{r}` is not an `R` output of the study"));
             }
-            match study.output(force).map(|j| &study.outputs[j]) {
-                Some(Output::SpringForce { .. }) => Ok(()),
+            match study.output(force).map(|j| &study.outputs[j].kind) {
+                Some(OutputKind::SpringForce(_)) => Ok(()),
                 _ => Err(format!("`{force}` is not a `SpringForce` output of the study")),
             }
         }
@@ -393,19 +397,19 @@ fn draw_colorbar<DB: DrawingBackend>(
 
 /// Profiles for plotting, thinned to every `stride`-th sample (r(x) is a smooth cubic between
 /// nodes, so 101 samples draw it faithfully and keep large figures fast).
-fn curve_points(p: &super::PointResult, stride: usize) -> Vec<(f64, f64)> {
-    let n = p.x.len();
+fn curve_points(p: &PointResult, stride: usize) -> Vec<(f64, f64)> {
+    let n = p.ext.x.len();
     let mut idx: Vec<usize> = (0..n).step_by(stride).collect();
     if idx.last() != Some(&(n - 1)) {
         idx.push(n - 1);
     }
-    idx.into_iter().map(|i| (p.x[i] * 1e3, p.r[i] * 1e6)).collect()
+    idx.into_iter().map(|i| (p.ext.x[i] * 1e3, p.ext.r[i] * 1e6)).collect()
 }
 
 fn force_label(study: &Study, output: usize) -> String {
-    match &study.outputs[output] {
-        Output::SpringForce { element, .. } => study.model.elements()[*element].name.clone(),
-        Output::R { name, .. } => name.clone(),
+    match &study.outputs[output].kind {
+        OutputKind::SpringForce(element) => study.model.elements()[*element].name.clone(),
+        _ => study.outputs[output].name.clone(),
     }
 }
 
@@ -418,11 +422,11 @@ fn var_label(study: &Study, var: usize) -> String {
 pub fn typical_points(results: &StudyResults<'_>) -> Vec<(Shape, usize)> {
     let mut out = Vec::new();
     for (shape, _) in SHAPE_COLORS {
-        let mut idx: Vec<usize> = (0..results.points.len()).filter(|&i| results.points[i].shape == shape).collect();
+        let mut idx: Vec<usize> = (0..results.points.len()).filter(|&i| results.points[i].ext.shape == shape).collect();
         if idx.is_empty() {
             continue;
         }
-        idx.sort_by(|&a, &b| results.points[a].r_rs.total_cmp(&results.points[b].r_rs));
+        idx.sort_by(|&a, &b| results.points[a].ext.r_rs.total_cmp(&results.points[b].ext.r_rs));
         out.push((shape, idx[idx.len() / 2]));
     }
     out
@@ -453,8 +457,11 @@ impl Figure for Drawing<'_, '_> {
         let r = self.results;
         let study = r.study;
         let frame = Frame {
-            landmarks: &r.landmarks.iter().map(|(n, x)| (n.clone(), x * 1e3)).collect::<Vec<_>>(),
-            x_range: padded(min_max(r.points.iter().flat_map(|p| [p.x[0] * 1e3, p.x[p.x.len() - 1] * 1e3])), 0.0),
+            landmarks: &study.ext().landmarks.iter().map(|(n, x)| (n.clone(), x * 1e3)).collect::<Vec<_>>(),
+            x_range: padded(
+                min_max(r.points.iter().flat_map(|p| [p.ext.x[0] * 1e3, p.ext.x[p.ext.x.len() - 1] * 1e3])),
+                0.0,
+            ),
         };
         let title =
             |t: &str| if t.is_empty() { study.description.clone() } else { format!("{}: {t}", study.description) };
@@ -500,9 +507,9 @@ impl Figure for Drawing<'_, '_> {
                         let members: Vec<_> =
                             r.points.iter().filter(|p| p.vars[vp] == pv && p.vars[vc] == cv).collect();
                         let Some(first) = members.first() else { continue };
-                        let n = first.x.len();
-                        let x: Vec<f64> = (0..n).step_by(5).map(|i| first.x[i] * 1e3).collect();
-                        let fold = |i: usize| min_max(members.iter().map(|p| p.r[i] * 1e6));
+                        let n = first.ext.x.len();
+                        let x: Vec<f64> = (0..n).step_by(5).map(|i| first.ext.x[i] * 1e3).collect();
+                        let fold = |i: usize| min_max(members.iter().map(|p| p.ext.r[i] * 1e6));
                         let ext: Vec<(f64, f64)> = (0..n).step_by(5).map(fold).collect();
                         bands.push(Band {
                             x,
@@ -551,9 +558,9 @@ impl Figure for Drawing<'_, '_> {
                     ColoringSpec::Balance(v) => {
                         let j = study.variable(v).expect("validated");
                         // Imbalance max(ρ, 1/ρ) ≥ 1: ρ and 1/ρ get one colour, like the paper's Fig 7F.
-                        let imbalance = |p: &super::PointResult| p.vars[j].max(1.0 / p.vars[j]);
+                        let imbalance = |p: &PointResult| p.vars[j].max(1.0 / p.vars[j]);
                         let hi = r.points.iter().map(imbalance).fold(1.0, f64::max);
-                        let mut order: Vec<&super::PointResult> = r.points.iter().collect();
+                        let mut order: Vec<&PointResult> = r.points.iter().collect();
                         // Most unbalanced first, so that the balanced profiles stay on top.
                         order.sort_by(|a, b| imbalance(b).total_cmp(&imbalance(a)));
                         for p in order {
@@ -597,7 +604,8 @@ impl Figure for Drawing<'_, '_> {
                         }
                         legend.push((format!("infeasible ({infeasible})"), GRAY));
                         for (shape, color) in SHAPE_COLORS {
-                            let members: Vec<_> = r.points.iter().filter(|p| p.feasible && p.shape == shape).collect();
+                            let members: Vec<_> =
+                                r.points.iter().filter(|p| p.feasible && p.ext.shape == shape).collect();
                             for p in &members {
                                 curves.push(Curve { points: curve_points(p, stride), color, width: 1, alpha: 0.9 });
                             }
@@ -616,7 +624,7 @@ impl Figure for Drawing<'_, '_> {
                 let (yl, yh) = min_max(r.points.iter().map(|p| p.vars[jy]));
                 let f = 1.25;
                 let count = |feasible: bool, shape: Option<Shape>| {
-                    r.points.iter().filter(|p| p.feasible == feasible && shape.is_none_or(|s| p.shape == s)).count()
+                    r.points.iter().filter(|p| p.feasible == feasible && shape.is_none_or(|s| p.ext.shape == s)).count()
                 };
                 let mut legend = vec![(format!("× infeasible ({})", count(false, None)), GRAY)];
                 for (shape, color) in SHAPE_COLORS {
@@ -657,7 +665,7 @@ impl Figure for Drawing<'_, '_> {
                     chart.draw_series(
                         r.points
                             .iter()
-                            .filter(|p| p.feasible && p.shape == shape)
+                            .filter(|p| p.feasible && p.ext.shape == shape)
                             .map(|p| Circle::new((p.vars[jx], p.vars[jy]), 4, color.filled())),
                     )?;
                 }
@@ -697,10 +705,7 @@ impl Figure for Drawing<'_, '_> {
                     .right_y_label_area_size(90)
                     .build_cartesian_2d((xl..xh).log_scale(), yr.0..yr.1)?
                     .set_secondary_coord((xl..xh).log_scale(), yf.0..yf.1);
-                let force_name = match &study.outputs[jf] {
-                    Output::SpringForce { element, .. } => study.model.elements()[*element].name.clone(),
-                    Output::R { .. } => unreachable!("validated"),
-                };
+                let force_name = force_label(study, jf);
                 chart
                     .configure_mesh()
                     .x_desc(var_label(study, jx))
@@ -739,10 +744,18 @@ pub fn write(results: &StudyResults<'_>, fig: &FigureSpec, dir: &Path) -> Result
     d.write(&dir.join(file_stem(fig)), d.size())
 }
 
-/// Renders every figure of a study into `dir`.
-pub fn write_all(results: &StudyResults<'_>, dir: &Path) -> Result<(), ModelError> {
-    for fig in &results.study.figures {
+/// Renders every follicle figure of a study into `dir`; returns the files written.
+pub fn write_all(
+    results: &StudyResults<'_>,
+    ext: &FollicleStudy,
+    dir: &Path,
+) -> Result<Vec<std::path::PathBuf>, ModelError> {
+    let mut files = Vec::new();
+    for fig in &ext.figures {
         write(results, fig, dir)?;
+        let stem = dir.join(file_stem(fig));
+        files.push(stem.with_extension("svg"));
+        files.push(stem.with_extension("png"));
     }
-    Ok(())
+    Ok(files)
 }

@@ -1,91 +1,11 @@
-//! The RON study format: the types mirror the file exactly (`deny_unknown_fields`).
-//!
-//! A study names a base model, the parameters to vary (the grid is the Cartesian product of the
-//! axes, the first axis varying slowest), what to record at each point, the feasibility rules
-//! and the figures. Values are SI (m, N/m) like the model file.
+//! The follicle plugin's study items: r-based outputs, rules and figures (RON variants that a
+//! study file names next to the generic ones of [`fem_model::study::spec`]).
 
 use serde::Deserialize;
 
-/// A whole study file.
-#[derive(Debug, Clone, Deserialize)]
-#[serde(rename = "Study", deny_unknown_fields)]
-pub struct StudySpec {
-    /// Format version; must be 1.
-    pub schema_version: u32,
-    /// Short identifier, used in messages and as the default output folder name.
-    pub name: String,
-    /// One-line description (figure titles start with it).
-    #[serde(default)]
-    pub description: String,
-    /// The base model file, relative to the study file.
-    pub model: String,
-    /// Parameters held at a value other than the model's for the whole study (SI).
-    #[serde(default)]
-    pub fixed: Vec<(String, f64)>,
-    /// The grid axes; the grid is their Cartesian product, the first axis varying slowest.
-    pub vary: Vec<AxisSpec>,
-    /// What to record at each grid point (besides the varied values).
-    pub outputs: Vec<OutputSpec>,
-    /// Feasibility rules; a point is feasible when it satisfies all of them.
-    #[serde(default)]
-    pub feasible: Vec<RuleSpec>,
-    /// Figures to draw from the results.
-    #[serde(default)]
-    pub figures: Vec<FigureSpec>,
-}
-
-/// A set of values along one axis.
-#[derive(Debug, Clone, Deserialize)]
-pub enum ValuesSpec {
-    /// Explicit values.
-    List(Vec<f64>),
-    /// `points` values evenly spaced from `from` to `to` (inclusive).
-    Linear {
-        /// First value.
-        from: f64,
-        /// Last value.
-        to: f64,
-        /// Number of values (≥ 1; 1 gives `from`).
-        points: usize,
-    },
-    /// `points` values evenly spaced in log10 from `from` to `to` (both > 0, inclusive).
-    Log {
-        /// First value (> 0).
-        from: f64,
-        /// Last value (> 0).
-        to: f64,
-        /// Number of values (≥ 1; 1 gives `from`).
-        points: usize,
-    },
-}
-
-/// One axis of the grid.
-#[derive(Debug, Clone, Deserialize)]
-pub enum AxisSpec {
-    /// One model parameter takes the given values.
-    Param {
-        /// Parameter name in the model.
-        name: String,
-        /// Its values, in the parameter's unit.
-        values: ValuesSpec,
-    },
-    /// Two parameters coupled by their sum and ratio: `a + b = sum`, `a / b = ratio`, i.e.
-    /// a = sum·ratio/(1 + ratio), b = sum/(1 + ratio). The axis runs over every (sum, ratio)
-    /// pair, sum varying slowest. Its variables are named `a+b` and `a/b` (e.g. `k5+k6`).
-    SumRatio {
-        /// First parameter (e.g. "k5").
-        a: String,
-        /// Second parameter (e.g. "k6").
-        b: String,
-        /// Values of a + b, in the parameters' unit.
-        sum: ValuesSpec,
-        /// Values of a / b (dimensionless, > 0).
-        ratio: ValuesSpec,
-    },
-}
-
 /// A depth along the follicle.
 #[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub enum DepthSpec {
     /// The value of a model parameter (e.g. `Param("x_rs")`), in m.
     Param(String),
@@ -97,6 +17,7 @@ pub enum DepthSpec {
 
 /// One recorded quantity.
 #[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub enum OutputSpec {
     /// r(x) at a depth; CSV column `<name>_m`.
     R {
@@ -104,14 +25,6 @@ pub enum OutputSpec {
         name: String,
         /// Where.
         at: DepthSpec,
-    },
-    /// The force k·r of a spring joining whisker and wall (positive when the whisker presses
-    /// against the tissue on the side opposite to the deflection); CSV column `<name>_N`.
-    SpringForce {
-        /// Column stem (e.g. "f_k3").
-        name: String,
-        /// The spring element's name in the model.
-        spring: String,
     },
     /// The shape class C / S1 / S2 and the number of sign changes (columns `shape`, `sign_changes`).
     Shape,
@@ -134,6 +47,7 @@ pub enum SideSpec {
 
 /// A feasibility rule.
 #[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub enum RuleSpec {
     /// |r(at)| < `below` (m).
     MaxAbsR {
@@ -156,6 +70,7 @@ pub enum RuleSpec {
 
 /// How profiles are coloured in a profile figure.
 #[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub enum ColoringSpec {
     /// By a grid variable, on a log colour scale with a colour bar.
     LogScale(String),
@@ -171,6 +86,7 @@ pub enum ColoringSpec {
 
 /// A figure of a study (written as `<file>.svg` and `<file>.png`).
 #[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub enum FigureSpec {
     /// Shaded bands of r(x): one band per value of `color_by`, spanning all values of `band_over`,
     /// one panel per value of `panel_by` (the paper's Fig 5).
@@ -216,3 +132,7 @@ pub enum FigureSpec {
         force: String,
     },
 }
+
+fem_model::derived_variants!(OutputSpec, ["R", "Shape", "Profiles"]);
+fem_model::derived_variants!(RuleSpec, ["MaxAbsR", "OneSign"]);
+fem_model::derived_variants!(FigureSpec, ["Bands", "Profiles", "ShapeMap", "Response"]);

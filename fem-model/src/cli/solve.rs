@@ -1,0 +1,131 @@
+//! `solve MODEL.ron [--set NAME=VALUE ...] [--bc penalty|elimination] [--case NAME] [--json] [--out DIR]`
+
+use std::fmt::Write as _;
+use std::path::PathBuf;
+
+use fem_core::DofKind;
+
+use super::{OutputArgs, parse_override};
+use crate::error::ModelError;
+use crate::model::{BcMethod, Model, Solution};
+use crate::output::{SolveReport, ensure_dir, write_atomic};
+use crate::plot::Figure;
+use crate::plugin::{Plugin, SolveExtras};
+use crate::units::{format_si, scale_for_all};
+
+/// Arguments of `solve`.
+#[derive(Debug, Clone, clap::Args)]
+pub struct SolveArgs {
+    /// The model file (RON).
+    pub model: PathBuf,
+    /// Override a parameter, e.g. `--set k3=1e6` (value in the parameter's unit; repeatable).
+    #[arg(long = "set", value_name = "NAME=VALUE")]
+    pub set: Vec<String>,
+    /// How the constraints are imposed.
+    #[arg(long, value_enum, default_value_t = BcMethod::Penalty)]
+    pub bc: BcMethod,
+    /// Apply the model's named load case (its `load_cases` entry) on top of the model.
+    #[arg(long, value_name = "NAME")]
+    pub case: Option<String>,
+    /// Output options.
+    #[command(flatten)]
+    pub output: OutputArgs,
+}
+
+/// Loads and solves a model (with plugin `P`'s sections) with the overrides given as
+/// `NAME=VALUE` texts.
+pub fn solve_model<P: Plugin>(
+    path: &std::path::Path,
+    set: &[String],
+    bc: BcMethod,
+    case: Option<&str>,
+) -> Result<(Model, Solution), ModelError> {
+    let model = Model::load::<P>(path, case)?;
+    let pairs = set.iter().map(|s| parse_override(s)).collect::<Result<Vec<_>, _>>()?;
+    let overrides = model.overrides(&pairs)?;
+    let solution = model.solve(&overrides, bc)?;
+    Ok((model, solution))
+}
+
+/// Runs `solve`.
+pub fn run<P: Plugin>(args: &SolveArgs) -> Result<(), ModelError> {
+    let (model, solution) = solve_model::<P>(&args.model, &args.set, args.bc, args.case.as_deref())?;
+    let extras = P::solve_extras(&model, &solution)?;
+    let mut report = SolveReport::new(&model, &solution, args.bc);
+    report.extras = extras.json.clone();
+    if let Some(dir) = &args.output.out {
+        ensure_dir(dir)?;
+        let json = serde_json::to_vec_pretty(&report).expect("serializable report");
+        write_atomic(&dir.join("solution.json"), &json)?;
+        for (name, bytes) in &extras.files {
+            write_atomic(&dir.join(name), bytes)?;
+        }
+        for (stem, figure) in &extras.figures {
+            figure.write(&dir.join(stem), (960, 600))?;
+        }
+        if extras.figures.is_empty() {
+            crate::plot::deflected_shape(&model, &solution).write(&dir.join("deflected_shape"), (960, 600))?;
+        }
+    }
+    let text = if args.output.json {
+        format!("{}\n", serde_json::to_string(&report).expect("serializable report"))
+    } else {
+        summary(&model, &solution, &report, &extras, args)
+    };
+    super::print(&text)
+}
+
+fn summary(model: &Model, solution: &Solution, report: &SolveReport, extras: &SolveExtras, args: &SolveArgs) -> String {
+    let mut s = String::new();
+    let _ = writeln!(s, "model      {} ({})", model.name, model.path());
+    let bc = match (args.bc, report.penalty_beta) {
+        (BcMethod::Penalty, Some(beta)) => format!("penalty, β = {beta:.3e} (N/m, N·m/rad)"),
+        _ => "exact elimination".into(),
+    };
+    let _ = writeln!(s, "constraints {bc}");
+    if let Some(case) = &args.case {
+        let _ = writeln!(s, "load case  {case}");
+    }
+    if !args.set.is_empty() {
+        let _ = writeln!(s, "overrides  {}", args.set.join(", "));
+    }
+    let d = &solution.solution.displacements;
+    let map = model.dof_map();
+    let translations = map.dofs().iter().zip(d).filter(|(k, _)| !k.kind.is_rotation()).map(|(_, v)| *v);
+    let (uf, u_unit) = scale_for_all(translations, "m");
+    let (xf, x_unit) = scale_for_all(solution.instance.node_x.iter().copied(), "m");
+    let _ = writeln!(s, "\nnodal values (translations in {u_unit}, rotations in degrees)");
+    let _ = writeln!(s, "  {:>5}  {:<6} {:>9}  {:>16}", "DOF", "node", format!("x ({x_unit})"), "value");
+    for (i, dof) in map.dofs().iter().enumerate() {
+        let value = match dof.kind {
+            DofKind::Rz => format!("{:+.5} deg", d[i].to_degrees()),
+            _ => format!("{:+.4} {u_unit}", d[i] / uf),
+        };
+        let x = solution.instance.node_x[dof.node.0] / xf;
+        let node = &model.node_names()[dof.node.0];
+        let _ = writeln!(s, "  {:>5}  {:<6} {:>9.4}  {:>16}", model.dof_label(i), node, x, value);
+    }
+    if !report.spring_forces.is_empty() {
+        let _ = writeln!(s, "\nspring forces (tension positive)");
+        for f in &report.spring_forces {
+            let _ = writeln!(
+                s,
+                "  {:<8} k = {:>10.3e} N/m   force = {:>14}",
+                f.name,
+                f.stiffness,
+                format_si(f.force, "N", 6)
+            );
+        }
+    }
+    if !report.reactions.is_empty() {
+        let _ = writeln!(s, "\nreactions at constrained DOFs");
+        for r in &report.reactions {
+            let _ = writeln!(s, "  {:<8} {}", r.dof, format_si(r.value, r.unit, 5));
+        }
+    }
+    s.push_str(&extras.text);
+    if let Some(dir) = &args.output.out {
+        let _ = writeln!(s, "\nwrote {}", dir.display());
+    }
+    s
+}

@@ -1,0 +1,197 @@
+//! Generic results of a solved model: DOF values, spring forces, reactions and element end
+//! forces, SI units.
+//!
+//! Sign conventions (one everywhere: `solve`, `--json`, studies):
+//! - a spring's force is k·(u_to − u_from): **tension positive**, i.e. positive when the
+//!   spring is stretched (its `to` node moved further along the DOF than its `from` node);
+//! - a reaction is the force (N) or moment (N·m) the constraint applies to the model;
+//! - element end forces are the forces and moments the nodes apply to the element, in the
+//!   element's local frame (for the straight x-axis beams of a `Line` model: shear along y,
+//!   moment about z), K_e·u_e.
+
+use fem_core::{Dof, DofKind, Element};
+use serde::Serialize;
+
+use crate::error::ModelError;
+use crate::model::{AnyElement, Model, Solution};
+
+/// The force in one spring.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct SpringForce {
+    /// Element name.
+    pub name: String,
+    /// Stiffness, in N/m.
+    pub stiffness: f64,
+    /// Elongation u_to − u_from, in m.
+    pub elongation: f64,
+    /// Force k·(u_to − u_from), in N, tension positive.
+    pub force: f64,
+}
+
+/// The reaction at one constrained DOF.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Reaction {
+    /// The DOF, as "node kind".
+    pub dof: String,
+    /// Prescribed value, in m or rad.
+    pub prescribed: f64,
+    /// Reaction force (N) or moment (N·m) applied by the constraint.
+    pub value: f64,
+    /// "N" or "N m".
+    pub unit: &'static str,
+}
+
+/// The end forces of one element, in its local frame (see the module doc for signs).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct EndForces {
+    /// Element name.
+    pub name: String,
+    /// Axial force at the `from` and `to` ends, in N (0 for elements without an axial DOF).
+    pub axial: [f64; 2],
+    /// Shear force at the two ends, in N.
+    pub shear: [f64; 2],
+    /// Moment at the two ends, in N·m.
+    pub moment: [f64; 2],
+}
+
+/// Which end of an element.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Deserialize, Serialize)]
+pub enum End {
+    /// The `from` node (or the single node).
+    From,
+    /// The `to` node.
+    To,
+}
+
+/// A component of an element's end forces.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Deserialize, Serialize)]
+pub enum Component {
+    /// Axial force, N.
+    Axial,
+    /// Shear force, N.
+    Shear,
+    /// Moment, N·m.
+    Moment,
+}
+
+impl Component {
+    /// The SI unit.
+    pub fn unit(self) -> &'static str {
+        match self {
+            Component::Axial | Component::Shear => "N",
+            Component::Moment => "N m",
+        }
+    }
+}
+
+impl EndForces {
+    /// One component at one end.
+    pub fn get(&self, end: End, component: Component) -> f64 {
+        let i = match end {
+            End::From => 0,
+            End::To => 1,
+        };
+        match component {
+            Component::Axial => self.axial[i],
+            Component::Shear => self.shear[i],
+            Component::Moment => self.moment[i],
+        }
+    }
+}
+
+/// Spring forces of a solved instance, in element order.
+pub fn spring_forces(model: &Model, solution: &Solution) -> Vec<SpringForce> {
+    let map = model.dof_map();
+    let d = &solution.solution.displacements;
+    model
+        .elements()
+        .iter()
+        .zip(&solution.instance.elements)
+        .filter_map(|(def, e)| match e {
+            AnyElement::Spring(s) => {
+                let dofs = s.dofs();
+                let ua = d[map.index(dofs[0]).expect("numbered")];
+                let ub = d[map.index(dofs[1]).expect("numbered")];
+                Some(SpringForce {
+                    name: def.name.clone(),
+                    stiffness: s.stiffness,
+                    elongation: ub - ua,
+                    force: s.force(ua, ub),
+                })
+            }
+            _ => None,
+        })
+        .collect()
+}
+
+/// Reactions of a solved instance, in constraint order.
+pub fn reactions(model: &Model, solution: &Solution) -> Vec<Reaction> {
+    model
+        .constraints()
+        .iter()
+        .zip(&solution.solution.reactions)
+        .zip(&solution.instance.prescribed)
+        .map(|((c, &value), &prescribed)| Reaction {
+            dof: model.dof_name(c.dof),
+            prescribed,
+            value,
+            unit: if c.dof.kind.is_rotation() { "N m" } else { "N" },
+        })
+        .collect()
+}
+
+/// The value of `dof` in a solution (m or rad), if the model numbers it.
+pub fn dof_value(model: &Model, solution: &Solution, dof: Dof) -> Option<f64> {
+    model.dof_map().index(dof).map(|i| solution.solution.displacements[i])
+}
+
+/// The reaction at `dof` (N or N·m): the sum over the constraints on it; None if unconstrained.
+pub fn reaction_at(model: &Model, solution: &Solution, dof: Dof) -> Option<f64> {
+    let mut found = None;
+    for (c, r) in model.constraints().iter().zip(&solution.solution.reactions) {
+        if c.dof == dof {
+            *found.get_or_insert(0.0) += r;
+        }
+    }
+    found
+}
+
+/// End forces of element `index` (K_e·u_e, local frame; see the module doc).
+pub fn end_forces(model: &Model, solution: &Solution, index: usize) -> EndForces {
+    let element = &solution.instance.elements[index];
+    let dofs = element.dofs();
+    let n = dofs.len();
+    let map = model.dof_map();
+    let d = &solution.solution.displacements;
+    let u: Vec<f64> = dofs.iter().map(|&dof| map.index(dof).map_or(0.0, |i| d[i])).collect();
+    let mut k = vec![0.0; n * n];
+    element.stiffness_into(&mut k);
+    let f: Vec<f64> = (0..n).map(|i| (0..n).map(|j| k[i * n + j] * u[j]).sum()).collect();
+    let mut out =
+        EndForces { name: model.elements()[index].name.clone(), axial: [0.0; 2], shear: [0.0; 2], moment: [0.0; 2] };
+    // The first half of an element's DOFs belongs to its first node (all two-node elements
+    // list their DOFs node by node); a one-node element has only a `from` end.
+    let first = dofs.first().map(|d| d.node);
+    for (dof, value) in dofs.iter().zip(f) {
+        let end = usize::from(Some(dof.node) != first);
+        match dof.kind {
+            DofKind::Ux => out.axial[end] += value,
+            DofKind::Uy => out.shear[end] += value,
+            DofKind::Rz => out.moment[end] += value,
+        }
+    }
+    out
+}
+
+/// End forces of every element, in element order.
+pub fn all_end_forces(model: &Model, solution: &Solution) -> Vec<EndForces> {
+    (0..model.elements().len()).map(|i| end_forces(model, solution, i)).collect()
+}
+
+/// The error for a DOF a model does not number.
+pub fn no_such_dof(model: &Model, dof: Dof, location: &str) -> ModelError {
+    model.invalid(
+        location.to_string(),
+        format!("{} has no such DOF: no element uses it; name a DOF an element connects", model.dof_name(dof)),
+    )
+}

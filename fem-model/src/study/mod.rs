@@ -1,0 +1,577 @@
+//! Parameter studies declared as data: a base model, a grid over its parameters, the outputs
+//! to record, feasibility rules and figures. Generic outputs (DOF values, reactions, spring
+//! forces, element end forces, parameters), rules (bounds on any output) and figures (curves,
+//! heat maps) work for any model; a [`Plugin`] adds its own (the follicle plugin: r(x), shape
+//! classes and the paper's figures).
+//!
+//! - [`spec`]: the RON format.
+//! - [`Study`]: a validated study (names resolved, grid expanded).
+//! - [`run`]: the parallel run and the `results.csv` table.
+//! - [`figures`]: the generic study figures.
+//!
+//! SI units throughout.
+//!
+//! ```
+//! use fem_model::{NoPlugin, study::Study};
+//! let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../models/studies");
+//! let study = Study::<NoPlugin>::from_file(format!("{dir}/cantilever.ron")).unwrap();
+//! let results = study.run(Some(1), false).unwrap();
+//! let tip = results.column("tip").unwrap();
+//! assert!(tip.iter().all(|v| *v > 0.0)); // an upward tip load deflects the tip up
+//! ```
+
+pub mod figures;
+pub mod run;
+pub mod spec;
+
+use std::path::{Path, PathBuf};
+
+use fem_core::{Dof, DofKind};
+pub use run::{PointResult, StudyResults};
+pub use spec::StudySpec;
+
+use crate::error::ModelError;
+use crate::model::{Model, parse_ron, read_file};
+use crate::plugin::{Item, Plugin};
+use crate::results::{Component, End};
+use spec::{AxisSpec, FigureSpec, OutputSpec, RuleSpec, ValuesSpec};
+
+/// Largest grid a study may declare (a typo such as `points: 100000` should fail fast, not hang).
+pub const MAX_POINTS: usize = 1_000_000;
+
+/// A grid variable: a column of the results.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Variable {
+    /// Name as used in figure references ("k3", "k5+k6", "k5/k6").
+    pub name: String,
+    /// Unit as written in the model ("N/m", "-").
+    pub unit: String,
+}
+
+/// One point of the grid.
+#[derive(Debug, Clone, PartialEq)]
+pub struct GridPoint {
+    /// The variables' values, in [`Study::variables`] order (SI).
+    pub vars: Vec<f64>,
+    /// Parameter overrides (index, SI value), the study's fixed values first.
+    pub overrides: Vec<(usize, f64)>,
+}
+
+/// What a generic output column reads.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum OutputKind {
+    /// A DOF's value.
+    Dof(Dof),
+    /// The reaction at a DOF.
+    Reaction(Dof),
+    /// The tension of spring element #i.
+    SpringForce(usize),
+    /// An end-force component of element #i.
+    EndForce(usize, End, Component),
+    /// Parameter #i.
+    Parameter(usize),
+    /// Computed by the plugin.
+    Plugin,
+}
+
+/// A recorded quantity: a column of `results.csv`, `<name>_<unit>`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Output {
+    /// Column stem.
+    pub name: String,
+    /// SI unit.
+    pub unit: String,
+    /// What it reads.
+    pub kind: OutputKind,
+}
+
+/// A generic feasibility rule, resolved: output #`output` within [min, max].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Bounds {
+    /// Index into [`Study::outputs`].
+    pub output: usize,
+    /// Lower bound, SI.
+    pub min: f64,
+    /// Upper bound, SI.
+    pub max: f64,
+}
+
+/// One point along one axis: its variables' values and the parameter overrides they imply.
+type AxisPoint = (Vec<f64>, Vec<(usize, f64)>);
+
+/// A validated study.
+#[derive(Debug, Clone)]
+pub struct Study<P: Plugin> {
+    /// Identifier.
+    pub name: String,
+    /// Description.
+    pub description: String,
+    /// The study file.
+    pub path: String,
+    /// The base model.
+    pub model: Model,
+    /// Grid variables, axis by axis.
+    pub variables: Vec<Variable>,
+    /// Parameters that the axes set: the CSV records their values.
+    pub varied_params: Vec<usize>,
+    /// The grid, first axis slowest.
+    pub points: Vec<GridPoint>,
+    /// Recorded quantities, generic and the plugin's, in file order.
+    pub outputs: Vec<Output>,
+    /// Generic feasibility rules.
+    pub bounds: Vec<Bounds>,
+    /// Generic figures.
+    pub figures: Vec<FigureSpec>,
+    /// The plugin's part (its outputs, rules, figures); set once the generic part is valid.
+    pub ext: Option<P::Study>,
+}
+
+fn values(
+    spec: &ValuesSpec,
+    what: &str,
+    invalid: &dyn Fn(String, String) -> ModelError,
+) -> Result<Vec<f64>, ModelError> {
+    let check_points = |points: usize| {
+        if points == 0 {
+            Err(invalid(what.into(), "a grid needs at least 1 point; set `points` to 1 or more".into()))
+        } else {
+            Ok(())
+        }
+    };
+    let finite = |v: f64, field: &str| {
+        if v.is_finite() {
+            Ok(())
+        } else {
+            Err(invalid(what.into(), format!("`{field}` is {v}; give a finite number")))
+        }
+    };
+    let out = match *spec {
+        ValuesSpec::List(ref v) => {
+            if v.is_empty() {
+                return Err(invalid(what.into(), "the list is empty; give at least one value".into()));
+            }
+            for &x in v {
+                finite(x, "List")?;
+            }
+            v.clone()
+        }
+        ValuesSpec::Linear { from, to, points } => {
+            check_points(points)?;
+            finite(from, "from")?;
+            finite(to, "to")?;
+            (0..points)
+                .map(|i| if points == 1 { from } else { from + (to - from) * i as f64 / (points - 1) as f64 })
+                .collect()
+        }
+        ValuesSpec::Log { from, to, points } => {
+            check_points(points)?;
+            finite(from, "from")?;
+            finite(to, "to")?;
+            if from <= 0.0 || to <= 0.0 {
+                return Err(invalid(
+                    what.into(),
+                    format!(
+                        "log spacing needs positive bounds, got from: {from}, to: {to}; use Linear for ranges through 0"
+                    ),
+                ));
+            }
+            let (a, b) = (from.log10(), to.log10());
+            (0..points)
+                .map(|i| match i {
+                    // The end points exactly as written, not 10^log10(x).
+                    0 => from,
+                    i if i == points - 1 => to,
+                    i => 10f64.powf(a + (b - a) * i as f64 / (points - 1) as f64),
+                })
+                .collect()
+        }
+    };
+    if out.len() > MAX_POINTS {
+        return Err(invalid(what.into(), format!("{} values exceed the limit of {MAX_POINTS}", out.len())));
+    }
+    Ok(out)
+}
+
+impl<P: Plugin> Study<P> {
+    /// Loads and validates a study file; its `model` path is relative to the study file.
+    pub fn from_file(path: impl AsRef<Path>) -> Result<Self, ModelError> {
+        let path = path.as_ref();
+        Self::from_ron(&read_file(path)?, path)
+    }
+
+    /// Loads and validates study text; `path` labels errors and anchors the model path.
+    pub fn from_ron(text: &str, path: &Path) -> Result<Self, ModelError> {
+        let label = path.display().to_string();
+        let spec: StudySpec<P::Output, P::Rule, P::Figure> = parse_ron(text, &label)?;
+        let dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
+        Self::try_from_spec(spec, &label, &dir)
+    }
+
+    /// Validates a parsed study; `dir` is the folder the model path is relative to.
+    pub fn try_from_spec(
+        spec: StudySpec<P::Output, P::Rule, P::Figure>,
+        path: &str,
+        dir: &Path,
+    ) -> Result<Self, ModelError> {
+        let invalid =
+            |location: String, message: String| ModelError::Invalid { path: path.to_string(), location, message };
+        if spec.schema_version != 1 {
+            return Err(invalid(
+                "schema_version".into(),
+                format!("version {} is not supported; this program reads version 1", spec.schema_version),
+            ));
+        }
+        check_file_name(&spec.name).map_err(|m| invalid("name".into(), m))?;
+        let model_path: PathBuf = dir.join(&spec.model);
+        let model = Model::load::<P>(&model_path, None).map_err(|e| e.referred_from(path, "model"))?;
+        let (variables, varied_params, points) = grid(&spec, &model, &invalid)?;
+        let mut study = Study {
+            name: spec.name,
+            description: spec.description,
+            path: path.to_string(),
+            model,
+            variables,
+            varied_params,
+            points,
+            outputs: Vec::new(),
+            bounds: Vec::new(),
+            figures: Vec::new(),
+            ext: None,
+        };
+        let mut plugin_outputs = Vec::new();
+        for (k, o) in spec.outputs.into_iter().enumerate() {
+            let loc = format!("outputs[{k}]");
+            match o {
+                Item::Generic(o) => {
+                    let out = study.resolve_output(&o, &loc)?;
+                    study.claim(&out.name, &loc)?;
+                    study.outputs.push(out);
+                }
+                Item::Plugin(o) => match P::output_column(&o) {
+                    Some((name, unit)) => {
+                        check_column_name(&name).map_err(|m| invalid(format!("{loc} field name"), m))?;
+                        study.claim(&name, &loc)?;
+                        plugin_outputs.push((study.outputs.len(), o));
+                        study.outputs.push(Output { name, unit, kind: OutputKind::Plugin });
+                    }
+                    None => plugin_outputs.push((usize::MAX, o)),
+                },
+            }
+        }
+        let mut plugin_rules = Vec::new();
+        let mut generic_rules = Vec::new();
+        for (k, r) in spec.feasible.into_iter().enumerate() {
+            match r {
+                Item::Generic(r) => generic_rules.push((k, r)),
+                Item::Plugin(r) => plugin_rules.push(r),
+            }
+        }
+        let mut plugin_figures = Vec::new();
+        for (k, f) in spec.figures.into_iter().enumerate() {
+            match f {
+                Item::Generic(f) => {
+                    check_file_name(f.file()).map_err(|m| invalid(format!("figures[{k}] field file"), m))?;
+                    study.figures.push(f);
+                }
+                Item::Plugin(f) => plugin_figures.push(f),
+            }
+        }
+        let ext = P::study(&study, plugin_outputs, plugin_rules, plugin_figures)?;
+        for (k, r) in generic_rules {
+            let RuleSpec::Bounds(b) = r;
+            let loc = format!("feasible[{k}]");
+            let output = study.output(&b.output).ok_or_else(|| {
+                invalid(
+                    format!("{loc} field output"),
+                    format!("no output named `{}`; {}", b.output, study.output_list()),
+                )
+            })?;
+            let (min, max) = (b.min.unwrap_or(f64::NEG_INFINITY), b.max.unwrap_or(f64::INFINITY));
+            if min.is_nan() || max.is_nan() || min > max {
+                return Err(invalid(loc, format!("the bounds [{min}, {max}] are empty; give min ≤ max")));
+            }
+            study.bounds.push(Bounds { output, min, max });
+        }
+        for (k, f) in study.figures.iter().enumerate() {
+            figures::validate(&study, f).map_err(|m| invalid(format!("figures[{k}]"), m))?;
+        }
+        study.ext = Some(ext);
+        Ok(study)
+    }
+
+    /// The plugin's part of the study.
+    pub fn ext(&self) -> &P::Study {
+        self.ext.as_ref().expect("set by try_from_spec")
+    }
+
+    fn claim(&self, name: &str, loc: &str) -> Result<(), ModelError> {
+        if self.outputs.iter().any(|o| o.name == name) || self.variable(name).is_some() {
+            return Err(ModelError::Invalid {
+                path: self.path.clone(),
+                location: loc.to_string(),
+                message: format!("the name `{name}` is used twice; give each output its own"),
+            });
+        }
+        Ok(())
+    }
+
+    fn output_list(&self) -> String {
+        let names: Vec<&str> = self.outputs.iter().map(|o| o.name.as_str()).filter(|n| !n.is_empty()).collect();
+        if names.is_empty() { "the study records no outputs".into() } else { format!("outputs: {}", names.join(", ")) }
+    }
+
+    fn resolve_output(&self, o: &OutputSpec, loc: &str) -> Result<Output, ModelError> {
+        let model = &self.model;
+        let dof = |node: &str, kind: DofKind| -> Result<Dof, ModelError> {
+            let d = Dof::new(model.node(node, &format!("{loc} field node")).map_err(|e| self.relabel(e))?, kind);
+            model
+                .dof_map()
+                .index(d)
+                .map(|_| d)
+                .ok_or_else(|| self.relabel(crate::results::no_such_dof(model, d, &format!("{loc} field dof"))))
+        };
+        let element = |name: &str, what: &str, ok: &dyn Fn(&crate::model::ElementDef) -> bool| {
+            model.elements().iter().position(|e| e.name == name && ok(e)).ok_or_else(|| {
+                let known: Vec<_> = model.elements().iter().filter(|e| ok(e)).map(|e| e.name.clone()).collect();
+                ModelError::Invalid {
+                    path: self.path.clone(),
+                    location: format!("{loc} field {what}"),
+                    message: format!("no such element `{name}`; the model's: {}", known.join(", ")),
+                }
+            })
+        };
+        let (name, unit, kind) = match o {
+            OutputSpec::Dof(d) => (&d.name, d.dof.unit().to_string(), OutputKind::Dof(dof(&d.node, d.dof)?)),
+            OutputSpec::Reaction(d) => {
+                let at = dof(&d.node, d.dof)?;
+                if !model.constraints().iter().any(|c| c.dof == at) {
+                    return Err(ModelError::Invalid {
+                        path: self.path.clone(),
+                        location: format!("{loc} field node"),
+                        message: format!("{} is not constrained, so it has no reaction", model.dof_name(at)),
+                    });
+                }
+                let unit = if d.dof.is_rotation() { "N m" } else { "N" };
+                (&d.name, unit.to_string(), OutputKind::Reaction(at))
+            }
+            OutputSpec::SpringForce(s) => {
+                (&s.name, "N".to_string(), OutputKind::SpringForce(element(&s.spring, "spring", &|e| e.is_spring())?))
+            }
+            OutputSpec::EndForce(f) => {
+                let i = element(&f.element, "element", &|_| true)?;
+                (&f.name, f.component.unit().to_string(), OutputKind::EndForce(i, f.end, f.component))
+            }
+            OutputSpec::Parameter(p) => {
+                let i = model.parameters().index(&p.param).ok_or_else(|| ModelError::Invalid {
+                    path: self.path.clone(),
+                    location: format!("{loc} field param"),
+                    message: format!(
+                        "unknown parameter `{}`; the model defines: {}",
+                        p.param,
+                        model.parameters().names().join(", ")
+                    ),
+                })?;
+                (&p.name, model.parameters().list()[i].unit.clone(), OutputKind::Parameter(i))
+            }
+        };
+        check_column_name(name).map_err(|m| ModelError::Invalid {
+            path: self.path.clone(),
+            location: format!("{loc} field name"),
+            message: m,
+        })?;
+        Ok(Output { name: name.clone(), unit, kind })
+    }
+
+    /// A model error re-labelled as this study file's.
+    fn relabel(&self, e: ModelError) -> ModelError {
+        match e {
+            ModelError::Invalid { location, message, .. } => {
+                ModelError::Invalid { path: self.path.clone(), location, message }
+            }
+            other => other,
+        }
+    }
+
+    /// Index of a grid variable by name.
+    pub fn variable(&self, name: &str) -> Option<usize> {
+        self.variables.iter().position(|v| v.name == name)
+    }
+
+    /// Index of an output by name.
+    pub fn output(&self, name: &str) -> Option<usize> {
+        self.outputs.iter().position(|o| o.name == name)
+    }
+}
+
+/// A name used as a file stem: plain, so that it cannot leave the output folder.
+pub fn check_file_name(name: &str) -> Result<(), String> {
+    let ok = !name.is_empty()
+        && name.len() <= 100
+        && name != "."
+        && name != ".."
+        && name.chars().all(|c| c.is_ascii_alphanumeric() || matches!(c, '-' | '_' | '.'));
+    if ok {
+        Ok(())
+    } else {
+        Err(format!(
+            "`{name}` is not a plain file name; use 1 to 100 letters, digits, `-`, `_` or `.` (no `/`, no `..`)"
+        ))
+    }
+}
+
+/// A column stem: non-empty, without commas, quotes or line breaks (CSV-safe).
+fn check_column_name(name: &str) -> Result<(), String> {
+    if name.is_empty() || name.chars().any(|c| matches!(c, ',' | '"' | '\n' | '\r')) {
+        Err(format!("`{name}` is not a valid column name; use letters, digits and `_`"))
+    } else {
+        Ok(())
+    }
+}
+
+/// A study grid: its variables, the parameters they set and the points.
+type Grid = (Vec<Variable>, Vec<usize>, Vec<GridPoint>);
+
+/// The grid of a study: its variables, the parameters they set and the points.
+fn grid<O, R, F>(
+    spec: &StudySpec<O, R, F>,
+    model: &Model,
+    invalid: &dyn Fn(String, String) -> ModelError,
+) -> Result<Grid, ModelError> {
+    let params = model.parameters();
+    let param = |name: &str, location: String| -> Result<usize, ModelError> {
+        params.index(name).ok_or_else(|| {
+            invalid(location, format!("unknown parameter `{name}`; the model defines: {}", params.names().join(", ")))
+        })
+    };
+    let unit_of = |i: usize| params.list()[i].unit.clone();
+    let mut fixed = Vec::new();
+    for (name, v) in &spec.fixed {
+        let i = param(name, format!("fixed \"{name}\""))?;
+        if !v.is_finite() {
+            return Err(invalid(format!("fixed \"{name}\""), format!("{v} is not a finite number")));
+        }
+        fixed.push((i, *v));
+    }
+
+    if spec.vary.is_empty() {
+        return Err(invalid(
+            "vary".into(),
+            "no axes; list at least one, e.g. Param(name: \"k3\", values: Log(from: 1e5, to: 1e6, points: 11))".into(),
+        ));
+    }
+    let mut variables = Vec::new();
+    let mut varied_params: Vec<usize> = Vec::new();
+    // Each axis: its points as (variable values, overrides).
+    let mut axes: Vec<Vec<AxisPoint>> = Vec::new();
+    for (k, axis) in spec.vary.iter().enumerate() {
+        match axis {
+            AxisSpec::Param { name, values: v } => {
+                let loc = format!("vary[{k}] (parameter \"{name}\")");
+                let i = param(name, loc.clone())?;
+                let vals = values(v, &loc, invalid)?;
+                variables.push(Variable { name: name.clone(), unit: unit_of(i) });
+                varied_params.push(i);
+                axes.push(vals.into_iter().map(|x| (vec![x], vec![(i, x)])).collect());
+            }
+            AxisSpec::SumRatio { a, b, sum, ratio } => {
+                let loc = format!("vary[{k}] (SumRatio of \"{a}\" and \"{b}\")");
+                let ia = param(a, loc.clone())?;
+                let ib = param(b, loc.clone())?;
+                if ia == ib {
+                    return Err(invalid(loc, "`a` and `b` must be different parameters".into()));
+                }
+                let sums = values(sum, &format!("{loc} field sum"), invalid)?;
+                let ratios = values(ratio, &format!("{loc} field ratio"), invalid)?;
+                if let Some(r) = ratios.iter().find(|r| **r <= 0.0) {
+                    return Err(invalid(
+                        format!("{loc} field ratio"),
+                        format!("the ratio {r} is not positive; a/b must be > 0"),
+                    ));
+                }
+                variables.push(Variable { name: format!("{a}+{b}"), unit: unit_of(ia) });
+                variables.push(Variable { name: format!("{a}/{b}"), unit: "-".into() });
+                varied_params.extend([ia, ib]);
+                let mut pts = Vec::new();
+                for &s in &sums {
+                    for &r in &ratios {
+                        pts.push((vec![s, r], vec![(ia, s * r / (1.0 + r)), (ib, s / (1.0 + r))]));
+                    }
+                }
+                axes.push(pts);
+            }
+        }
+    }
+    if let Some(dup) = varied_params.iter().enumerate().find(|(n, i)| varied_params[..*n].contains(i)) {
+        return Err(invalid(
+            "vary".into(),
+            format!("parameter `{}` is set by two axes; vary each parameter once", params.list()[*dup.1].name),
+        ));
+    }
+    let total = axes.iter().try_fold(1usize, |acc, a| acc.checked_mul(a.len()));
+    match total {
+        Some(n) if n <= MAX_POINTS => {}
+        _ => return Err(invalid("vary".into(), format!("the grid exceeds {MAX_POINTS} points; use fewer values"))),
+    }
+    let mut points = vec![GridPoint { vars: Vec::new(), overrides: fixed.clone() }];
+    for axis in &axes {
+        points = points
+            .iter()
+            .flat_map(|p| {
+                axis.iter().map(move |(v, o)| {
+                    let mut q = p.clone();
+                    q.vars.extend(v);
+                    // An axis value replaces a fixed value of the same parameter.
+                    q.overrides.retain(|(i, _)| !o.iter().any(|(j, _)| j == i));
+                    q.overrides.extend(o);
+                    q
+                })
+            })
+            .collect();
+    }
+
+    Ok((variables, varied_params, points))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn vals(spec: ValuesSpec) -> Result<Vec<f64>, String> {
+        let invalid = |l: String, m: String| ModelError::Invalid { path: "t".into(), location: l, message: m };
+        values(&spec, "v", &invalid).map_err(|e| e.to_string())
+    }
+
+    #[test]
+    fn log_grid_hits_its_ends_exactly_and_is_geometric() {
+        let v = vals(ValuesSpec::Log { from: 1e3, to: 1e6, points: 4 }).unwrap();
+        assert_eq!((v[0], v[3]), (1e3, 1e6));
+        // Geometric: consecutive ratios equal 10 to within rounding of powf.
+        for w in v.windows(2) {
+            assert!((w[1] / w[0] - 10.0).abs() < 1e-12);
+        }
+        let sym = vals(ValuesSpec::Log { from: 0.05, to: 20.0, points: 21 }).unwrap();
+        assert_eq!(sym[10], 1.0, "a log grid symmetric about 1 has 1 exactly in the middle");
+    }
+
+    #[test]
+    fn linear_grid_and_single_points() {
+        assert_eq!(vals(ValuesSpec::Linear { from: 0.0, to: 1.0, points: 3 }).unwrap(), [0.0, 0.5, 1.0]);
+        assert_eq!(vals(ValuesSpec::Log { from: 2.0, to: 5.0, points: 1 }).unwrap(), [2.0]);
+    }
+
+    #[test]
+    fn bad_grids_are_errors() {
+        assert!(vals(ValuesSpec::Log { from: -1.0, to: 5.0, points: 3 }).unwrap_err().contains("positive bounds"));
+        assert!(vals(ValuesSpec::Linear { from: 0.0, to: 1.0, points: 0 }).unwrap_err().contains("at least 1"));
+        assert!(vals(ValuesSpec::List(vec![])).unwrap_err().contains("empty"));
+        assert!(vals(ValuesSpec::List(vec![f64::NAN])).unwrap_err().contains("finite"));
+    }
+
+    #[test]
+    fn file_names_cannot_leave_the_folder() {
+        for bad in ["", "..", "../x", "/abs", "a/b", "a\\b", "x\0"] {
+            assert!(check_file_name(bad).is_err(), "{bad:?}");
+        }
+        assert!(check_file_name("fig6_profiles-2.v1").is_ok());
+    }
+}

@@ -1,0 +1,116 @@
+//! [`Follicle`]: the follicle as a plugin of the generic layer.
+
+use std::fmt::Write as _;
+
+use fem_model::plugin::{ModalView, Plugin, Probe, SolveExtras};
+use fem_model::study::Study;
+use fem_model::{Instance, Model, ModelError, Solution};
+
+use crate::probe::FollicleProbe;
+use crate::profile::{FollicleResult, profile_csv, profile_figure};
+use crate::sections::{FollicleSections, follicle, follicle_depths, follicles};
+use crate::study::FollicleStudy;
+use crate::study_spec::{FigureSpec, OutputSpec, RuleSpec};
+
+/// The follicle plugin: `follicle`/`follicles` sections, r-based outputs, rules and figures.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Follicle;
+
+impl Plugin for Follicle {
+    const COMMAND: &'static str = "follicle";
+    type Sections = FollicleSections;
+    type Output = OutputSpec;
+    type Rule = RuleSpec;
+    type Figure = FigureSpec;
+    type Study = FollicleStudy;
+
+    fn attach(sections: FollicleSections, model: &mut Model) -> Result<(), ModelError> {
+        crate::sections::attach(sections, model)
+    }
+
+    fn solve_extras(model: &Model, solution: &Solution) -> Result<SolveExtras, ModelError> {
+        let mut extras = SolveExtras::default();
+        let all = follicles(model);
+        if all.is_empty() {
+            return Ok(extras);
+        }
+        let results =
+            (0..all.len()).map(|i| FollicleResult::try_new_for(model, solution, i)).collect::<Result<Vec<_>, _>>()?;
+        let main = &results[0];
+        let json = serde_json::to_value(main).expect("serializable");
+        if let serde_json::Value::Object(map) = json {
+            extras.json.extend(map);
+        }
+        extras.json.insert("r_rs".into(), serde_json::json!(main.r_rs));
+        if results.len() > 1 {
+            extras.json.insert("follicles".into(), serde_json::to_value(&results[1..]).expect("serializable"));
+        }
+        extras.files.push(("profile.csv".into(), profile_csv(main)));
+        extras.figures.push(("r_profile".into(), profile_figure(model, main)));
+        for f in &results[1..] {
+            extras.files.push((format!("profile_{}.csv", f.name), profile_csv(f)));
+            extras.figures.push((format!("r_profile_{}", f.name), profile_figure(model, f)));
+        }
+        extras.text = summary(&results);
+        Ok(extras)
+    }
+
+    fn probe(model: &Model, instance: &Instance) -> Result<Option<Box<dyn Probe>>, ModelError> {
+        match follicle(model) {
+            Some(_) => Ok(Some(Box::new(FollicleProbe::try_new(model, instance)?))),
+            None => Ok(None),
+        }
+    }
+
+    fn modal_view(model: &Model, instance: &Instance) -> Option<ModalView> {
+        let f = follicle(model)?;
+        let markers = follicle_depths(model, 0, &instance.parameters).map(|(_, l)| l).unwrap_or_default();
+        Some(ModalView { nodes: f.whisker.clone(), markers, x_label: "depth from follicle base x (mm)".into() })
+    }
+
+    fn output_column(output: &OutputSpec) -> Option<(String, String)> {
+        match output {
+            OutputSpec::R { name, .. } => Some((name.clone(), "m".into())),
+            OutputSpec::Shape | OutputSpec::Profiles { .. } => None,
+        }
+    }
+
+    fn study(
+        study: &Study<Self>,
+        outputs: Vec<(usize, OutputSpec)>,
+        rules: Vec<RuleSpec>,
+        figures: Vec<FigureSpec>,
+    ) -> Result<FollicleStudy, ModelError> {
+        FollicleStudy::try_new(study, outputs, rules, figures)
+    }
+}
+
+fn summary(results: &[FollicleResult]) -> String {
+    let mut s = String::new();
+    let f = &results[0];
+    let _ = writeln!(s, "\nrelative displacement at the RS (x = {:.3} mm): r = {:+.3} µm", f.x_rs * 1e3, f.r_rs * 1e6);
+    let _ = writeln!(s, "  (positive: the whisker moves opposite to the deflection)");
+    let _ = writeln!(
+        s,
+        "shape of r(x): {} ({} sign change{} on [0, 0.95 L))",
+        f.shape,
+        f.sign_changes,
+        if f.sign_changes == 1 { "" } else { "s" }
+    );
+    if results.len() > 1 {
+        let _ = writeln!(s, "\nfurther follicles (µm; wall f at the base and the apex)");
+    }
+    for f in &results[1..] {
+        let (f0, f1) = (f.profile.f[0], f.profile.f[f.profile.f.len() - 1]);
+        let _ = writeln!(
+            s,
+            "  {:<6} r(RS) = {:+.6} µm   f(base) = {:+.4} µm   f(apex) = {:+.4} µm   shape {}",
+            f.name,
+            f.r_rs * 1e6,
+            f0 * 1e6,
+            f1 * 1e6,
+            f.shape
+        );
+    }
+    s
+}

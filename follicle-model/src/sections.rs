@@ -1,0 +1,196 @@
+//! The follicle's model-file sections, `follicle` and `follicles`, and what they resolve to.
+//!
+//! A follicle is two beam chains, the whisker and the wall, and named depths. The sections
+//! merge under `extends` like every other section (a child's `follicle` replaces the parent's;
+//! `follicles` entries replace inherited ones of the same name and add new ones) and are
+//! dropped from included models.
+
+use fem_core::NodeId;
+use fem_model::expr::Expr;
+use fem_model::plugin::Sections;
+use fem_model::spec::ValueSpec;
+use fem_model::{Model, ModelError};
+use serde::Deserialize;
+use serde::de::MapAccess;
+
+/// Post-processing description of a follicle: two beam chains and the landmarks.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, rename = "Follicle")]
+pub struct FollicleSpec {
+    /// A name for the report (needed for the entries of `follicles`).
+    #[serde(default)]
+    pub name: Option<String>,
+    /// Whisker nodes inside the follicle, from the base (smallest x) to the entrance.
+    pub whisker: Vec<String>,
+    /// Follicle-wall nodes, from the base to the apex, covering the whisker's span.
+    pub wall: Vec<String>,
+    /// Depth at which r is reported (the ring sinus), in m.
+    pub rs: ValueSpec,
+    /// Named depths drawn on figures, e.g. ("HB", "x_hb"), in m.
+    #[serde(default)]
+    pub landmarks: Vec<(String, ValueSpec)>,
+}
+
+/// The follicle plugin's sections of a model file.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct FollicleSections {
+    /// The model's main follicle.
+    pub follicle: Option<FollicleSpec>,
+    /// More follicles to post-process (e.g. the neighbours in a whisker row), each named.
+    pub follicles: Vec<FollicleSpec>,
+}
+
+impl Sections for FollicleSections {
+    const FIELDS: &'static [&'static str] = &["follicle", "follicles"];
+
+    fn deserialize_field<'de, A: MapAccess<'de>>(&mut self, field: &str, map: &mut A) -> Result<(), A::Error> {
+        match field {
+            "follicle" => self.follicle = map.next_value()?,
+            _ => self.follicles = map.next_value()?,
+        }
+        Ok(())
+    }
+
+    fn extend(&mut self, child: Self) {
+        if child.follicle.is_some() {
+            self.follicle = child.follicle;
+        }
+        for f in child.follicles {
+            match self.follicles.iter_mut().find(|g| g.name == f.name) {
+                Some(g) => *g = f,
+                None => self.follicles.push(f),
+            }
+        }
+    }
+
+    fn rename_nodes(&mut self, rename: &dyn Fn(&str) -> String) {
+        for f in self.follicle.iter_mut().chain(&mut self.follicles) {
+            for n in f.whisker.iter_mut().chain(&mut f.wall) {
+                *n = rename(n);
+            }
+        }
+    }
+}
+
+/// A follicle, resolved against its model.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FollicleDef {
+    /// Name in reports ("" for the model's main `follicle`).
+    pub name: String,
+    /// Whisker nodes from base to entrance.
+    pub whisker: Vec<NodeId>,
+    /// Wall nodes from base to apex.
+    pub wall: Vec<NodeId>,
+    /// Depth of the ring sinus (m), as an expression over the parameters.
+    pub rs: Expr,
+    /// Landmarks (name, depth in m as an expression).
+    pub landmarks: Vec<(String, Expr)>,
+}
+
+/// The follicles of a model: the data the plugin attaches to it.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Follicles(pub Vec<FollicleDef>);
+
+/// The follicles of `model` (empty for a model without the sections).
+pub fn follicles(model: &Model) -> &[FollicleDef] {
+    model.extension::<Follicles>().map_or(&[], |f| f.0.as_slice())
+}
+
+/// The main follicle of `model`, if it has one.
+pub fn follicle(model: &Model) -> Option<&FollicleDef> {
+    follicles(model).first()
+}
+
+/// The RS depth and the landmarks of follicle `index` at parameter `values`, in m.
+pub fn follicle_depths(model: &Model, index: usize, values: &[f64]) -> Option<(f64, Vec<(String, f64)>)> {
+    let f = follicles(model).get(index)?;
+    Some((f.rs.eval(values), f.landmarks.iter().map(|(n, e)| (n.clone(), e.eval(values))).collect()))
+}
+
+/// Resolves the sections against `model` and attaches them.
+pub fn attach(sections: FollicleSections, model: &mut Model) -> Result<(), ModelError> {
+    let mut out = Vec::new();
+    if let Some(f) = &sections.follicle {
+        out.push(resolve(model, f, "follicle")?);
+    }
+    for (i, f) in sections.follicles.iter().enumerate() {
+        let at = format!("follicles #{}", i + 1);
+        if f.name.as_deref().is_none_or(str::is_empty) {
+            return Err(model.invalid(at, "give each entry of `follicles` a `name`".into()));
+        }
+        out.push(resolve(model, f, &at)?);
+    }
+    if !out.is_empty() {
+        model.set_extension(Follicles(out));
+    }
+    Ok(())
+}
+
+fn resolve(model: &Model, f: &FollicleSpec, at: &str) -> Result<FollicleDef, ModelError> {
+    let base = model.evaluate(&[])?;
+    let xs = model.node_positions(&base)?;
+    let chain = |names: &[String], what: &str| -> Result<Vec<NodeId>, ModelError> {
+        let loc = format!("{at} field {what}");
+        if names.len() < 2 {
+            return Err(model.invalid(loc, "list at least two nodes, base first".into()));
+        }
+        let nodes = names.iter().map(|n| model.node(n, &loc)).collect::<Result<Vec<_>, _>>()?;
+        check_chain(model, &nodes, &xs, &loc)?;
+        Ok(nodes)
+    };
+    let depth = |v: &ValueSpec, loc: String| -> Result<Expr, ModelError> {
+        let e = model.compile(v, &loc)?;
+        let x = e.eval(&base);
+        if !x.is_finite() {
+            return Err(model.invalid(loc, format!("evaluates to {x} m; give a finite depth")));
+        }
+        Ok(e)
+    };
+    Ok(FollicleDef {
+        name: f.name.clone().unwrap_or_default(),
+        whisker: chain(&f.whisker, "whisker")?,
+        wall: chain(&f.wall, "wall")?,
+        rs: depth(&f.rs, format!("{at} field rs"))?,
+        landmarks: f
+            .landmarks
+            .iter()
+            .map(|(name, v)| Ok((name.clone(), depth(v, format!("{at} landmark \"{name}\""))?)))
+            .collect::<Result<_, ModelError>>()?,
+    })
+}
+
+/// Each consecutive pair of a chain must be joined by one beam: a node between them (a beam
+/// from one of them to a node in between) would make the interpolation of r(x) across it
+/// wrong, so it is reported by name.
+fn check_chain(model: &Model, nodes: &[NodeId], xs: &[f64], loc: &str) -> Result<(), ModelError> {
+    let beams: Vec<[NodeId; 2]> = model.elements().iter().filter_map(|e| e.positioned_nodes()).collect();
+    let joined = |a: NodeId, b: NodeId| beams.iter().any(|&[p, q]| (p, q) == (a, b) || (p, q) == (b, a));
+    let name = |n: NodeId| &model.node_names()[n.0];
+    for w in nodes.windows(2) {
+        let (a, b) = (w[0], w[1]);
+        if joined(a, b) {
+            continue;
+        }
+        let (lo, hi) = (xs[a.0].min(xs[b.0]), xs[a.0].max(xs[b.0]));
+        let between = beams
+            .iter()
+            .flat_map(|&[p, q]| [(p, q), (q, p)])
+            .find(|&(p, q)| (p == a || p == b) && xs[q.0] > lo && xs[q.0] < hi)
+            .map(|(_, q)| q);
+        let message = match between {
+            Some(q) => format!(
+                "node \"{}\" lies on the chain between \"{}\" and \"{}\" but is not listed; insert it between them",
+                name(q),
+                name(a),
+                name(b)
+            ),
+            None => format!(
+                "no beam joins \"{}\" and \"{}\"; list the nodes of one beam chain, in order, base first",
+                name(a),
+                name(b)
+            ),
+        };
+        return Err(model.invalid(loc.to_string(), message));
+    }
+    Ok(())
+}

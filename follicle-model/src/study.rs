@@ -1,0 +1,344 @@
+//! The follicle's part of a study: r at depths, the shape class, sampled profiles, the rules on
+//! r and the paper's figures, evaluated at every point by the generic study engine.
+
+use std::io::Write as _;
+
+use fem_model::plugin::StudyExtension;
+use fem_model::study::{OutputKind, Study, StudyResults};
+use fem_model::{ModelError, Solution};
+
+use crate::Follicle;
+use crate::profile::{
+    Chain, PROFILE_POINTS, Relative, Shape, follicle_chains_into, profile_depths_into, r_scale, shape_sign_changes,
+};
+use crate::sections::{follicle, follicle_depths};
+use crate::study_spec::{DepthSpec, FigureSpec, OutputSpec, RuleSpec, SideSpec};
+
+/// A depth, resolved against the model.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Depth {
+    /// The value of parameter #i, in m.
+    Param(usize),
+    /// A depth in m.
+    Metres(f64),
+    /// A fraction of the whisker chain from the base.
+    Fraction(f64),
+}
+
+/// A follicle feasibility rule, resolved.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Rule {
+    /// |r(at)| < below (m).
+    MaxAbsR {
+        /// Where.
+        at: Depth,
+        /// Bound, in m.
+        below: f64,
+    },
+    /// r stays strictly on `side` over [from, to].
+    OneSign {
+        /// Window start.
+        from: Depth,
+        /// Window end.
+        to: Depth,
+        /// Required side.
+        side: SideSpec,
+    },
+}
+
+/// The follicle's study state.
+#[derive(Debug, Clone)]
+pub struct FollicleStudy {
+    /// Whether the model has a follicle (otherwise the plugin records nothing).
+    pub active: bool,
+    /// r outputs: (column index among all outputs, name, depth).
+    pub r_outputs: Vec<(usize, String, Depth)>,
+    /// Whether the shape class is recorded.
+    pub record_shape: bool,
+    /// Samples per profile in `profiles.csv` (None: not written).
+    pub profile_samples: Option<usize>,
+    /// Rules on r.
+    pub rules: Vec<Rule>,
+    /// The paper's figures.
+    pub figures: Vec<FigureSpec>,
+    /// Landmarks of the base model (name, depth in m), for figures.
+    pub landmarks: Vec<(String, f64)>,
+}
+
+/// What the follicle records at a point.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct FolliclePoint {
+    /// r at the model's RS depth, in m.
+    pub r_rs: f64,
+    /// Shape class.
+    pub shape: Shape,
+    /// Sign changes of r on [0, 0.95 L).
+    pub sign_changes: usize,
+    /// Profile depths, in m ([`PROFILE_POINTS`] samples; empty unless profiles are kept).
+    pub x: Vec<f64>,
+    /// r(x), in m.
+    pub r: Vec<f64>,
+}
+
+/// One thread's buffers.
+#[derive(Debug, Clone, Default)]
+pub struct FollicleWorker {
+    whisker: Chain,
+    wall: Chain,
+    /// Profile sample depths, recomputed only when the chain's ends move.
+    xs: Vec<f64>,
+}
+
+/// The follicle results of a study (its points' [`FolliclePoint`]s with the generic ones).
+pub type Results<'s> = StudyResults<'s, Follicle>;
+
+impl FollicleStudy {
+    /// Resolves the follicle items of `study`.
+    pub fn try_new(
+        study: &Study<Follicle>,
+        outputs: Vec<(usize, OutputSpec)>,
+        rules: Vec<RuleSpec>,
+        figures: Vec<FigureSpec>,
+    ) -> Result<Self, ModelError> {
+        let invalid =
+            |location: String, message: String| ModelError::Invalid { path: study.path.clone(), location, message };
+        let model = &study.model;
+        let active = follicle(model).is_some();
+        let uses_follicle = !outputs.is_empty() || !rules.is_empty() || !figures.is_empty();
+        if uses_follicle && !active {
+            return Err(invalid(
+                "outputs".into(),
+                format!(
+                    "{} has no `follicle` section, so r(x) and its shape are undefined; use the generic outputs \
+                     (Dof, Reaction, SpringForce, EndForce, Parameter) or a follicle model",
+                    model.path()
+                ),
+            ));
+        }
+        let params = model.parameters();
+        let depth = |d: &DepthSpec, location: String| -> Result<Depth, ModelError> {
+            match *d {
+                DepthSpec::Param(ref name) => params.index(name).map(Depth::Param).ok_or_else(|| {
+                    invalid(
+                        location,
+                        format!("unknown parameter `{name}`; the model defines: {}", params.names().join(", ")),
+                    )
+                }),
+                DepthSpec::Metres(x) if x.is_finite() => Ok(Depth::Metres(x)),
+                DepthSpec::Fraction(f) if (0.0..=1.0).contains(&f) => Ok(Depth::Fraction(f)),
+                DepthSpec::Metres(x) => Err(invalid(location, format!("depth {x} m is not finite"))),
+                DepthSpec::Fraction(f) => {
+                    Err(invalid(location, format!("fraction {f} is outside [0, 1] (0 = follicle base, 1 = entrance)")))
+                }
+            }
+        };
+        let mut s = FollicleStudy {
+            active,
+            r_outputs: Vec::new(),
+            record_shape: false,
+            profile_samples: None,
+            rules: Vec::new(),
+            figures: Vec::new(),
+            landmarks: Vec::new(),
+        };
+        for (index, o) in outputs {
+            let loc = format!("outputs[{index}]");
+            match o {
+                OutputSpec::R { name, at } => {
+                    let at = depth(&at, format!("{loc} field at"))?;
+                    s.r_outputs.push((index, name, at));
+                }
+                OutputSpec::Shape => s.record_shape = true,
+                OutputSpec::Profiles { samples } => {
+                    let n = PROFILE_POINTS - 1;
+                    if samples < 2 || !n.is_multiple_of(samples - 1) {
+                        return Err(invalid(
+                            format!("{loc} field samples"),
+                            format!(
+                                "{samples} samples do not subdivide the {n} profile intervals; use 51, 101, 126, 251 or 501"
+                            ),
+                        ));
+                    }
+                    s.profile_samples = Some(samples);
+                }
+            }
+        }
+        for (k, r) in rules.into_iter().enumerate() {
+            let loc = format!("feasible[{k}]");
+            s.rules.push(match r {
+                RuleSpec::MaxAbsR { at, below } => {
+                    if !(below > 0.0 && below.is_finite()) {
+                        return Err(invalid(
+                            format!("{loc} field below"),
+                            format!("{below} m must be positive and finite"),
+                        ));
+                    }
+                    Rule::MaxAbsR { at: depth(&at, format!("{loc} field at"))?, below }
+                }
+                RuleSpec::OneSign { from, to, side } => {
+                    let (a, b) = (depth(&from, format!("{loc} field from"))?, depth(&to, format!("{loc} field to"))?);
+                    check_window(a, b).map_err(|m| invalid(loc.clone(), m))?;
+                    Rule::OneSign { from: a, to: b, side }
+                }
+            });
+        }
+        if active {
+            let base = model.evaluate(&[])?;
+            s.landmarks = follicle_depths(model, 0, &base).map(|(_, l)| l).unwrap_or_default();
+        }
+        for (k, f) in figures.iter().enumerate() {
+            fem_model::study::check_file_name(crate::figures::file_stem(f))
+                .map_err(|m| invalid(format!("figures[{k}] field file"), m))?;
+            crate::figures::validate(study, &s, f).map_err(|m| invalid(format!("figures[{k}]"), m))?;
+        }
+        s.figures = figures;
+        Ok(s)
+    }
+
+    /// Whether the study needs each point's r(x): for `Profiles` and `Bands` figures or
+    /// `profiles.csv`.
+    pub fn keeps_profiles(&self) -> bool {
+        self.profile_samples.is_some()
+            || self.figures.iter().any(|f| matches!(f, FigureSpec::Profiles { .. } | FigureSpec::Bands { .. }))
+    }
+
+    /// The `profiles.csv` table (long form: point, x_m, r_m), if the study asks for profiles.
+    pub fn profiles_csv(&self, results: &Results<'_>) -> Option<Vec<u8>> {
+        let samples = self.profile_samples?;
+        let stride = (PROFILE_POINTS - 1) / (samples - 1);
+        let mut out = b"point,x_m,r_m\n".to_vec();
+        for (k, p) in results.points.iter().enumerate() {
+            for i in (0..PROFILE_POINTS).step_by(stride) {
+                writeln!(out, "{k},{:e},{:e}", p.ext.x[i], p.ext.r[i]).expect("in-memory write");
+            }
+        }
+        Some(out)
+    }
+
+    /// Index into the study outputs of the r output called `name`.
+    pub fn r_output(&self, name: &str) -> Option<usize> {
+        self.r_outputs.iter().find(|(_, n, _)| n == name).map(|(i, _, _)| *i)
+    }
+}
+
+/// Constant depths of a `OneSign` window must be in order (depths from parameters are ordered
+/// at each point instead, since they can move).
+fn check_window(a: Depth, b: Depth) -> Result<(), String> {
+    let ordered = match (a, b) {
+        (Depth::Metres(x), Depth::Metres(y)) | (Depth::Fraction(x), Depth::Fraction(y)) => x <= y,
+        _ => true,
+    };
+    if ordered { Ok(()) } else { Err("`from` lies deeper than `to`; give the window base first (from ≤ to)".into()) }
+}
+
+fn depth_at(d: Depth, values: &[f64], x0: f64, x1: f64) -> f64 {
+    match d {
+        Depth::Param(i) => values[i],
+        Depth::Metres(m) => m,
+        Depth::Fraction(f) => x0 + f * (x1 - x0),
+    }
+}
+
+impl StudyExtension<Follicle> for FollicleStudy {
+    type Point = FolliclePoint;
+    type Worker = FollicleWorker;
+
+    fn worker(&self) -> FollicleWorker {
+        FollicleWorker::default()
+    }
+
+    fn evaluate(
+        &self,
+        w: &mut FollicleWorker,
+        study: &Study<Follicle>,
+        values: &[f64],
+        solution: &Solution,
+        outputs: &mut [f64],
+    ) -> Result<(FolliclePoint, bool), ModelError> {
+        if !self.active {
+            return Ok((FolliclePoint::default(), true));
+        }
+        let model = &study.model;
+        follicle_chains_into(model, solution, 0, &mut w.whisker, &mut w.wall)?;
+        let (x0, x1) = (w.whisker.x[0], w.whisker.x[w.whisker.x.len() - 1]);
+        if w.xs.first() != Some(&x0) || w.xs.last() != Some(&x1) {
+            profile_depths_into(x0, x1, &mut w.xs);
+        }
+        let (whisker, wall, xs) = (&w.whisker, &w.wall, &w.xs);
+        let relative = Relative { whisker, wall };
+        let r_at = |depth: f64, what: &str| -> Result<f64, ModelError> {
+            match (whisker.deflection(depth), wall.deflection(depth)) {
+                (Some(u), Some(f)) => Ok(u - f),
+                _ => Err(ModelError::Invalid {
+                    path: study.path.clone(),
+                    location: what.to_string(),
+                    message: format!(
+                        "depth {depth} m lies outside the whisker chain [{x0} m, {x1} m]; give a depth inside the follicle"
+                    ),
+                }),
+            }
+        };
+        let x_rs = follicle(model).expect("active").rs.eval(values);
+        let r_rs = r_at(x_rs, "follicle field rs")?;
+        for (index, name, at) in &self.r_outputs {
+            outputs[*index] = r_at(depth_at(*at, values, x0, x1), &format!("output {name}"))?;
+        }
+        let scale = r_scale(whisker, wall);
+        let n_changes = if self.record_shape || self.keeps_profiles() || !self.figures.is_empty() {
+            shape_sign_changes(whisker, wall, xs, scale)
+        } else {
+            0
+        };
+        let mut feasible = true;
+        for rule in &self.rules {
+            feasible &= match *rule {
+                Rule::MaxAbsR { at, below } => r_at(depth_at(at, values, x0, x1), "feasible")?.abs() < below,
+                Rule::OneSign { from, to, side } => {
+                    let (a, b) = (depth_at(from, values, x0, x1), depth_at(to, values, x0, x1));
+                    let (a, b) = (a.min(b), a.max(b));
+                    r_at(a, "feasible")?;
+                    r_at(b, "feasible")?;
+                    relative.one_sign(a, b, xs, matches!(side, SideSpec::OppositeToDeflection), scale)
+                }
+            };
+        }
+        // A profile per point is kept only for what draws or writes profiles: a 1e6-point map
+        // would otherwise hold 8 GB of them.
+        let (x, r) = if self.keeps_profiles() {
+            let x = xs.clone();
+            let r = whisker.sample(&x).iter().zip(wall.sample(&x)).map(|(u, f)| u - f).collect();
+            (x, r)
+        } else {
+            (Vec::new(), Vec::new())
+        };
+        let point = FolliclePoint { r_rs, shape: Shape::from_sign_changes(n_changes), sign_changes: n_changes, x, r };
+        Ok((point, feasible))
+    }
+
+    fn csv_header(&self) -> Vec<String> {
+        if self.record_shape { vec!["shape".into(), "sign_changes".into()] } else { Vec::new() }
+    }
+
+    fn csv_fields(&self, p: &FolliclePoint, out: &mut Vec<u8>) {
+        if self.record_shape {
+            write!(out, ",{},{}", p.shape, p.sign_changes).expect("in-memory write");
+        }
+    }
+
+    fn files(&self, results: &Results<'_>) -> Vec<(String, Vec<u8>)> {
+        self.profiles_csv(results).map(|p| ("profiles.csv".to_string(), p)).into_iter().collect()
+    }
+
+    fn draw(&self, results: &Results<'_>, dir: &std::path::Path) -> Result<Vec<std::path::PathBuf>, ModelError> {
+        crate::figures::write_all(results, self, dir)
+    }
+
+    fn has_rules(&self) -> bool {
+        !self.rules.is_empty()
+    }
+}
+
+/// Whether output `index` of the study is one of the follicle's r outputs.
+pub fn is_r_output(study: &Study<Follicle>, index: usize) -> bool {
+    study.outputs.get(index).is_some_and(|o| o.kind == OutputKind::Plugin && o.unit == "m")
+}
