@@ -38,6 +38,16 @@ impl PointMass {
     }
 }
 
+impl PointMass {
+    /// As [`PointMass::try_new`], but always on `[Uy, Rz]`, even with J = 0: for a model whose
+    /// rotary inertia is a parameter, so that its DOFs do not depend on the value.
+    pub fn try_with_rotation(node: NodeId, mass: f64, rotary_inertia: f64) -> Result<Self, ElementError> {
+        let mut p = Self::try_new(node, mass, rotary_inertia)?;
+        p.n_dofs = 2;
+        Ok(p)
+    }
+}
+
 impl Element for PointMass {
     fn dofs(&self) -> &[Dof] {
         &self.dofs[..self.n_dofs]

@@ -18,10 +18,15 @@ use std::path::{Path, PathBuf};
 use fem_core::DofKind;
 use serde::{Deserialize, Serialize};
 
+use crate::elements::{BeamSpec, SpringSpec, TaperedBeamSpec};
 use crate::error::ModelError;
 use crate::model::{parse_ron, read_file};
 use crate::plugin::Sections;
 use crate::spec::{ConstraintSpec, ElementSpec, LoadSpec, ModelSpec, SectionSpec, ValueSpec};
+
+/// Most elements one generator may create (a typo such as `count: 1000000000` must fail at
+/// once, not exhaust memory).
+pub const MAX_GENERATED: usize = 1_000_000;
 
 /// How deep `extends` and `Include` may nest (a guard against cycles the path check misses).
 const MAX_DEPTH: usize = 16;
@@ -143,7 +148,7 @@ fn load_at_depth<S: Sections>(path: &Path, stack: &mut Vec<PathBuf>) -> Result<M
     if stack.len() >= MAX_DEPTH {
         return Err(invalid(path, "extends".into(), format!("models nest more than {MAX_DEPTH} deep")));
     }
-    let spec: ModelSpec<S> = parse_ron(&read_file(path)?, &path.display().to_string())?;
+    let spec: ModelSpec<S> = parse_ron(&read_file(path)?, &path.display().to_string(), "Model")?;
     stack.push(key);
     let out = resolve(spec, path, stack);
     stack.pop();
@@ -160,7 +165,8 @@ fn resolve<S: Sections>(
     stack: &mut Vec<PathBuf>,
 ) -> Result<ModelSpec<S>, ModelError> {
     if let Some(base_file) = spec.extends.take() {
-        let base = load_at_depth(&relative(path, &base_file), stack)?;
+        let base = load_at_depth(&relative(path, &base_file), stack)
+            .map_err(|e| e.referred_from(&path.display().to_string(), "extends"))?;
         spec = merge(base, spec, path)?;
     } else if !spec.remove.is_empty() {
         return Err(invalid(
@@ -292,8 +298,12 @@ fn expand<S: Sections>(
 ) -> Result<(), ModelError> {
     match g {
         GeneratorSpec::BeamChain { name, from, to, count, youngs_modulus, section, density } => {
-            if *count == 0 {
-                return Err(invalid(path, format!("BeamChain \"{name}\" field count"), "must be at least 1".into()));
+            if *count == 0 || *count > MAX_GENERATED {
+                return Err(invalid(
+                    path,
+                    format!("BeamChain \"{name}\" field count"),
+                    format!("{count} elements: give at least 1 and at most {MAX_GENERATED}"),
+                ));
             }
             let (xa, xb) = (node_x(spec, from, path, "from")?, node_x(spec, to, path, "to")?);
             let n = *count;
@@ -314,15 +324,15 @@ fn expand<S: Sections>(
                 let (a, b) = (node_name(i), node_name(i + 1));
                 let element_name = format!("{name}_e{}", i + 1);
                 spec.elements.push(match section {
-                    ChainSection::Circular { radius } => ElementSpec::Beam {
+                    ChainSection::Circular { radius } => ElementSpec::Beam(BeamSpec {
                         name: element_name,
                         from: a,
                         to: b,
                         youngs_modulus: youngs_modulus.clone(),
                         section: SectionSpec::Circular { radius: radius.clone() },
                         density: density.clone(),
-                    },
-                    ChainSection::General { second_moment_of_area } => ElementSpec::Beam {
+                    }),
+                    ChainSection::General { second_moment_of_area } => ElementSpec::Beam(BeamSpec {
                         name: element_name,
                         from: a,
                         to: b,
@@ -332,11 +342,11 @@ fn expand<S: Sections>(
                             area: None,
                         },
                         density: density.clone(),
-                    },
+                    }),
                     ChainSection::Tapered { radius_from, radius_to } => {
                         let (ra, rb) = (text(radius_from), text(radius_to));
                         let r = |k: usize| ValueSpec::Text(format!("{ra} + ({rb} - {ra}) * {k} / {n}"));
-                        ElementSpec::TaperedBeam {
+                        ElementSpec::TaperedBeam(TaperedBeamSpec {
                             name: element_name,
                             from: a,
                             to: b,
@@ -344,7 +354,7 @@ fn expand<S: Sections>(
                             radius_from: r(i),
                             radius_to: r(i + 1),
                             density: density.clone(),
-                        }
+                        })
                     }
                 });
             }
@@ -360,18 +370,19 @@ fn expand<S: Sections>(
             })?;
             let range = if *ends { 0..chain_nodes.len() } else { 1..chain_nodes.len().saturating_sub(1) };
             for i in range {
-                spec.elements.push(ElementSpec::Spring {
+                spec.elements.push(ElementSpec::Spring(SpringSpec {
                     name: format!("{name}{i}"),
                     from: chain_nodes[i].clone(),
                     to: to.clone(),
                     stiffness: stiffness.clone(),
                     dof: *dof,
-                });
+                }));
             }
             Ok(())
         }
         GeneratorSpec::Include { file, prefix, constraints, loads } => {
-            let mut other: ModelSpec<S> = load_at_depth(&relative(path, file), stack)?;
+            let mut other: ModelSpec<S> = load_at_depth(&relative(path, file), stack)
+                .map_err(|e| e.referred_from(&path.display().to_string(), "file"))?;
             prefix_names(&mut other, prefix);
             for p in other.parameters {
                 if !spec.parameters.iter().any(|q| q.name == p.name) {
@@ -402,9 +413,8 @@ fn chain_nodes<S>(spec: &ModelSpec<S>, name: &str) -> Option<Vec<String>> {
     let mut nodes = Vec::new();
     for e in &spec.elements {
         let (n, from, to) = match e {
-            ElementSpec::Beam { name: n, from, to, .. } | ElementSpec::TaperedBeam { name: n, from, to, .. } => {
-                (n, from, to)
-            }
+            ElementSpec::Beam(b) => (&b.name, &b.from, &b.to),
+            ElementSpec::TaperedBeam(b) => (&b.name, &b.from, &b.to),
             _ => continue,
         };
         if n.strip_prefix(&prefix).is_some_and(|k| k.parse::<usize>().is_ok()) {
@@ -424,21 +434,7 @@ fn prefix_names<S: Sections>(spec: &mut ModelSpec<S>, prefix: &str) {
         p(&mut n.name);
     }
     for e in &mut spec.elements {
-        match e {
-            ElementSpec::Beam { name, from, to, .. }
-            | ElementSpec::RigidBeam { name, from, to, .. }
-            | ElementSpec::TaperedBeam { name, from, to, .. }
-            | ElementSpec::Spring { name, from, to, .. }
-            | ElementSpec::Dashpot { name, from, to, .. } => {
-                p(name);
-                p(from);
-                p(to);
-            }
-            ElementSpec::PointMass { name, node, .. } => {
-                p(name);
-                p(node);
-            }
-        }
+        e.rename(&mut |s| p(s));
     }
     for c in &mut spec.constraints {
         match c {

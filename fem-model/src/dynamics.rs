@@ -90,6 +90,14 @@ pub struct TransientSettings {
     pub integrator: Integrator,
 }
 
+/// Most time steps of one transient run (10⁸: about a minute of integration for the 20-DOF
+/// follicle; the number is checked before anything is allocated).
+pub const MAX_STEPS: usize = 100_000_000;
+
+/// Most stored state values of one run (steps × DOFs; 5·10⁷ values = 400 MB): every step's
+/// state is kept for the output tables and figures.
+pub const MAX_STORED_VALUES: usize = 50_000_000;
+
 impl TransientSettings {
     /// Checks Δt and t_end, naming the command-line option to fix.
     pub fn validate(&self, model: &Model) -> Result<(), ModelError> {
@@ -107,6 +115,29 @@ impl TransientSettings {
                 format!(
                     "the end time must be finite and at least one time step (dt = {} s), got {} s",
                     self.dt, self.t_end
+                ),
+            ));
+        }
+        let steps = self.t_end / self.dt;
+        if steps > MAX_STEPS as f64 {
+            return Err(invalid_option(
+                model,
+                "--dt",
+                format!(
+                    "t_end / dt = {steps:.3e} steps exceed the limit of {MAX_STEPS}; use a larger --dt or a smaller --t-end"
+                ),
+            ));
+        }
+        let stored = (steps + 1.0) * model.dof_map().len() as f64;
+        if stored > MAX_STORED_VALUES as f64 {
+            return Err(invalid_option(
+                model,
+                "--t-end",
+                format!(
+                    "{steps:.3e} steps × {} DOFs = {stored:.3e} stored values exceed the limit of {MAX_STORED_VALUES} \
+                     ({} MB); use fewer steps",
+                    model.dof_map().len(),
+                    MAX_STORED_VALUES * 8 / 1_000_000
                 ),
             ));
         }

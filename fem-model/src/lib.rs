@@ -31,9 +31,11 @@
 pub mod cli;
 pub mod compose;
 pub mod dynamics;
+pub mod elements;
 pub mod error;
 pub mod expr;
 pub mod heatmap;
+pub mod io;
 pub mod model;
 pub mod output;
 pub mod params;

@@ -10,19 +10,18 @@ use std::collections::HashMap;
 use std::path::Path;
 use std::sync::Arc;
 
+pub use crate::elements::AnyElement;
+use crate::elements::{Compiled, Compiler, Inputs, KindDef};
 use fem_core::{
     Assembler, ConstraintMethod, CoreError, Dof, DofKind, DofMap, Element, MassLumping, MatrixKind, NodeId,
     StaticSolution, StaticSolver, TimeFunction,
-};
-use fem_elements::{
-    Dashpot, ElementError, EulerBernoulliBeam, PointMass, RigidBeam, Spring, TaperedBeam, circular_second_moment,
 };
 
 use crate::error::ModelError;
 use crate::expr::Expr;
 use crate::params::{Parameters, compile_value};
 use crate::plugin::{NoPlugin, Plugin};
-use crate::spec::{ConstraintSpec, ElementSpec, LoadSpec, ModelSpec, SCHEMA_VERSION, SectionSpec, TimeSpec, ValueSpec};
+use crate::spec::{ConstraintSpec, LoadSpec, ModelSpec, SCHEMA_VERSION, TimeSpec, ValueSpec};
 
 /// How Dirichlet constraints are imposed.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum, serde::Serialize)]
@@ -35,72 +34,6 @@ pub enum BcMethod {
     Elimination,
 }
 
-/// Any element a model file can declare (static dispatch for assembly).
-#[derive(Debug, Clone, PartialEq)]
-pub enum AnyElement {
-    /// Euler–Bernoulli beam.
-    Beam(EulerBernoulliBeam),
-    /// Stiff beam for a rigid body.
-    Rigid(RigidBeam),
-    /// Conical (tapered) beam.
-    Tapered(TaperedBeam),
-    /// Linear spring.
-    Spring(Spring),
-    /// Viscous dashpot (damping only).
-    Dashpot(Dashpot),
-    /// Point mass (mass only).
-    PointMass(PointMass),
-}
-
-impl Element for AnyElement {
-    fn dofs(&self) -> &[Dof] {
-        match self {
-            AnyElement::Beam(e) => e.dofs(),
-            AnyElement::Rigid(e) => e.dofs(),
-            AnyElement::Tapered(e) => e.dofs(),
-            AnyElement::Spring(e) => e.dofs(),
-            AnyElement::Dashpot(e) => e.dofs(),
-            AnyElement::PointMass(e) => e.dofs(),
-        }
-    }
-    fn stiffness_into(&self, k: &mut [f64]) {
-        match self {
-            AnyElement::Beam(e) => e.stiffness_into(k),
-            AnyElement::Rigid(e) => e.stiffness_into(k),
-            AnyElement::Tapered(e) => e.stiffness_into(k),
-            AnyElement::Spring(e) => e.stiffness_into(k),
-            AnyElement::Dashpot(e) => e.stiffness_into(k),
-            AnyElement::PointMass(e) => e.stiffness_into(k),
-        }
-    }
-    fn mass_into(&self, m: &mut [f64], lumping: MassLumping) {
-        match self {
-            AnyElement::Beam(e) => e.mass_into(m, lumping),
-            AnyElement::Rigid(e) => e.mass_into(m, lumping),
-            AnyElement::Tapered(e) => e.mass_into(m, lumping),
-            AnyElement::Spring(e) => e.mass_into(m, lumping),
-            AnyElement::Dashpot(e) => e.mass_into(m, lumping),
-            AnyElement::PointMass(e) => e.mass_into(m, lumping),
-        }
-    }
-    fn damping_into(&self, c: &mut [f64]) {
-        match self {
-            AnyElement::Beam(e) => e.damping_into(c),
-            AnyElement::Rigid(e) => e.damping_into(c),
-            AnyElement::Tapered(e) => e.damping_into(c),
-            AnyElement::Spring(e) => e.damping_into(c),
-            AnyElement::Dashpot(e) => e.damping_into(c),
-            AnyElement::PointMass(e) => e.damping_into(c),
-        }
-    }
-}
-
-#[derive(Debug, Clone, PartialEq)]
-enum SectionDef {
-    Circular(Expr),
-    General(Expr, Option<Expr>),
-}
-
 /// A time history as declared, its parameters still expressions.
 #[derive(Debug, Clone, PartialEq, Default)]
 enum TimeDef {
@@ -110,76 +43,32 @@ enum TimeDef {
     Sine(Expr, Option<Expr>),
 }
 
-#[derive(Debug, Clone, PartialEq)]
-enum ElementKindDef {
-    Beam { a: NodeId, b: NodeId, e: Expr, section: SectionDef, density: Option<Expr> },
-    Rigid { a: NodeId, b: NodeId, e: Expr, section: SectionDef, factor: Expr },
-    Tapered { a: NodeId, b: NodeId, e: Expr, ra: Expr, rb: Expr, density: Option<Expr> },
-    Spring { a: Dof, b: Dof, k: Expr },
-    Dashpot { a: Dof, b: Dof, c: Expr },
-    PointMass { node: NodeId, m: Expr, j: Option<Expr> },
-}
-
-/// An element as declared: name, topology and value expressions.
+/// An element as declared: its name, its compiled fields and its kind's data.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ElementDef {
     /// Element name from the file.
     pub name: String,
-    kind: ElementKindDef,
+    /// Its nodes and value expressions ([`crate::elements::Compiler`]).
+    pub compiled: Compiled,
+    /// Its kind.
+    pub kind: KindDef,
 }
 
 impl ElementDef {
     /// Whether this is a spring (its force is reported).
     pub fn is_spring(&self) -> bool {
-        matches!(self.kind, ElementKindDef::Spring { .. })
+        matches!(self.kind, KindDef::Spring(_))
     }
 
     /// Calls `f` with every value expression of the element.
     fn expressions(&self, f: &mut impl FnMut(&Expr)) {
-        let section = |s: &SectionDef, f: &mut dyn FnMut(&Expr)| match s {
-            SectionDef::Circular(r) => f(r),
-            SectionDef::General(i, a) => {
-                f(i);
-                if let Some(a) = a {
-                    f(a);
-                }
-            }
-        };
-        match &self.kind {
-            ElementKindDef::Beam { e, section: s, density, .. } => {
-                f(e);
-                section(s, f);
-                if let Some(d) = density {
-                    f(d);
-                }
-            }
-            ElementKindDef::Rigid { e, section: s, factor, .. } => {
-                f(e);
-                section(s, f);
-                f(factor);
-            }
-            ElementKindDef::Tapered { e, ra, rb, density, .. } => {
-                for x in [Some(e), Some(ra), Some(rb), density.as_ref()].into_iter().flatten() {
-                    f(x);
-                }
-            }
-            ElementKindDef::Spring { k, .. } => f(k),
-            ElementKindDef::Dashpot { c, .. } => f(c),
-            ElementKindDef::PointMass { m, j, .. } => {
-                f(m);
-                if let Some(j) = j {
-                    f(j);
-                }
-            }
-        }
+        self.compiled.fields.iter().for_each(|(_, e)| f(e));
     }
 
     /// The nodes whose positions the element's matrices use (the ends of a beam).
     pub fn positioned_nodes(&self) -> Option<[NodeId; 2]> {
-        match &self.kind {
-            ElementKindDef::Beam { a, b, .. }
-            | ElementKindDef::Rigid { a, b, .. }
-            | ElementKindDef::Tapered { a, b, .. } => Some([*a, *b]),
+        match self.compiled.nodes.as_slice() {
+            &[a, b] if self.kind.positioned() => Some([a, b]),
             _ => None,
         }
     }
@@ -234,6 +123,8 @@ pub struct Model {
     map: DofMap,
     assembler: Assembler,
     node_index: HashMap<String, NodeId>,
+    /// Each element's DOFs (fixed by the topology).
+    element_dofs: Vec<Vec<Dof>>,
     /// The plugin's data of this model ([`crate::plugin::Plugin::attach`]).
     extension: Option<Arc<dyn Any + Send + Sync>>,
 }
@@ -296,19 +187,22 @@ fn ron_options() -> ron::Options {
     ron::Options::default().with_default_extension(ron::extensions::Extensions::IMPLICIT_SOME)
 }
 
-/// Parses RON text into `T`, reporting errors as `path:line:col: message`.
-pub fn parse_ron<T: serde::de::DeserializeOwned>(text: &str, path: &str) -> Result<T, ModelError> {
+/// Parses RON text of a `expected` file (`Model`, `Study`) into `T`, reporting errors as
+/// `path:line:col: message`. A text that does not start with `expected(` is refused without
+/// quoting it ([`crate::io::check_start`]).
+pub fn parse_ron<T: serde::de::DeserializeOwned>(text: &str, path: &str, expected: &str) -> Result<T, ModelError> {
+    crate::io::check_start(text, expected, path)?;
     ron_options().from_str(text).map_err(|e| ModelError::Parse {
         path: path.to_string(),
         line: e.span.start.line,
         column: e.span.start.col,
-        message: e.code.to_string(),
+        message: crate::io::user_message(&e.code),
     })
 }
 
-/// Reads a file into a string.
+/// Reads a model or study file (a regular file of at most [`crate::io::MAX_MODEL_BYTES`]).
 pub fn read_file(path: &Path) -> Result<String, ModelError> {
-    std::fs::read_to_string(path).map_err(|source| ModelError::Io { path: path.to_path_buf(), source })
+    crate::io::read_text(path, crate::io::MAX_MODEL_BYTES)
 }
 
 impl std::fmt::Debug for Model {
@@ -343,7 +237,8 @@ impl Model {
 
     /// As [`Model::from_ron`], with the sections of plugin `P`.
     pub fn from_ron_with<P: Plugin>(text: &str, path: &str) -> Result<Self, ModelError> {
-        let spec = crate::compose::resolve_spec(parse_ron::<ModelSpec<P::Sections>>(text, path)?, Path::new(path))?;
+        let spec =
+            crate::compose::resolve_spec(parse_ron::<ModelSpec<P::Sections>>(text, path, "Model")?, Path::new(path))?;
         Self::from_spec_with::<P>(spec, path)
     }
 
@@ -419,72 +314,13 @@ impl Model {
                     "an element with this name exists already; give each element a unique name".into(),
                 ));
             }
-            let section = |s: &SectionSpec| -> Result<SectionDef, ModelError> {
-                Ok(match s {
-                    SectionSpec::Circular { radius } => {
-                        SectionDef::Circular(value(radius, format!("{loc} field radius"))?)
-                    }
-                    SectionSpec::General { second_moment_of_area, area } => SectionDef::General(
-                        value(second_moment_of_area, format!("{loc} field second_moment_of_area"))?,
-                        area.as_ref().map(|a| value(a, format!("{loc} field area"))).transpose()?,
-                    ),
-                })
-            };
-            let kind = match e {
-                ElementSpec::Beam { from, to, youngs_modulus, section: s, density, .. } => {
-                    let section = section(s)?;
-                    if density.is_some() && matches!(section, SectionDef::General(_, None)) {
-                        return Err(invalid(
-                            format!("{loc} field density"),
-                            "a beam with a density needs its cross-section area: use `Circular(radius: ...)` or \
-                             add `area: ...` (m^2) to the `General` section"
-                                .into(),
-                        ));
-                    }
-                    ElementKindDef::Beam {
-                        a: node(from, &format!("{loc} field from"))?,
-                        b: node(to, &format!("{loc} field to"))?,
-                        e: value(youngs_modulus, format!("{loc} field youngs_modulus"))?,
-                        section,
-                        density: density.as_ref().map(|d| value(d, format!("{loc} field density"))).transpose()?,
-                    }
-                }
-                ElementSpec::RigidBeam { from, to, youngs_modulus, section: s, rigid_factor, .. } => {
-                    ElementKindDef::Rigid {
-                        a: node(from, &format!("{loc} field from"))?,
-                        b: node(to, &format!("{loc} field to"))?,
-                        e: value(youngs_modulus, format!("{loc} field youngs_modulus"))?,
-                        section: section(s)?,
-                        factor: value(rigid_factor, format!("{loc} field rigid_factor"))?,
-                    }
-                }
-                ElementSpec::TaperedBeam { from, to, youngs_modulus, radius_from, radius_to, density, .. } => {
-                    ElementKindDef::Tapered {
-                        a: node(from, &format!("{loc} field from"))?,
-                        b: node(to, &format!("{loc} field to"))?,
-                        e: value(youngs_modulus, format!("{loc} field youngs_modulus"))?,
-                        ra: value(radius_from, format!("{loc} field radius_from"))?,
-                        rb: value(radius_to, format!("{loc} field radius_to"))?,
-                        density: density.as_ref().map(|d| value(d, format!("{loc} field density"))).transpose()?,
-                    }
-                }
-                ElementSpec::Spring { from, to, stiffness, dof, .. } => ElementKindDef::Spring {
-                    a: Dof::new(node(from, &format!("{loc} field from"))?, *dof),
-                    b: Dof::new(node(to, &format!("{loc} field to"))?, *dof),
-                    k: value(stiffness, format!("{loc} field stiffness"))?,
-                },
-                ElementSpec::Dashpot { from, to, damping, dof, .. } => ElementKindDef::Dashpot {
-                    a: Dof::new(node(from, &format!("{loc} field from"))?, *dof),
-                    b: Dof::new(node(to, &format!("{loc} field to"))?, *dof),
-                    c: value(damping, format!("{loc} field damping"))?,
-                },
-                ElementSpec::PointMass { node: n, mass, rotary_inertia, .. } => ElementKindDef::PointMass {
-                    node: node(n, &format!("{loc} field node"))?,
-                    m: value(mass, format!("{loc} field mass"))?,
-                    j: rotary_inertia.as_ref().map(|j| value(j, format!("{loc} field rotary_inertia"))).transpose()?,
-                },
-            };
-            elements.push(ElementDef { name, kind });
+            let mut compiler = Compiler::new(&node, &value, loc);
+            let kind = e.compile(&mut compiler).map_err(|e| match e {
+                ModelError::Invalid { path: p, location, message } if p.is_empty() => invalid(location, message),
+                other => other,
+            })?;
+            let compiled = compiler.finish();
+            elements.push(ElementDef { name, compiled, kind });
         }
         if elements.is_empty() {
             return Err(invalid("elements".into(), "the model has no elements; add at least one".into()));
@@ -549,6 +385,7 @@ impl Model {
             penalty,
             dynamics,
             node_index: HashMap::new(),
+            element_dofs: Vec::new(),
             extension: None,
             assembler: Assembler::try_new::<AnyElement>(&empty, &[])
                 .map_err(|e| invalid("model".into(), e.to_string()))?,
@@ -598,6 +435,7 @@ impl Model {
         model.map = map;
         model.assembler = assembler;
         model.node_index = node_index;
+        model.element_dofs = elements.iter().map(|e| e.dofs().to_vec()).collect();
         model.instance(&base)?;
         model.dynamic_data(&base)?;
         Ok(model)
@@ -744,121 +582,23 @@ impl Model {
     fn build_element(&self, i: usize, values: &[f64], xs: &[f64]) -> Result<AnyElement, ModelError> {
         let def = &self.elements[i];
         let loc = || format!("element #{} \"{}\"", i + 1, def.name);
-        let field = |expr: &Expr, f: &str| self.eval_field(expr, values, || format!("{} field {f}", loc()));
-        let element_err =
-            |e: ElementError| self.invalid(loc(), format!("{e}; change the value or the parameter it refers to"));
-        let second_moment = |s: &SectionDef| -> Result<f64, ModelError> {
-            match s {
-                SectionDef::Circular(r) => {
-                    let r = field(r, "radius")?;
-                    if r <= 0.0 {
-                        return Err(self.invalid(
-                            format!("{} field radius", loc()),
-                            format!("radius = {r} m is invalid; it must be > 0"),
-                        ));
-                    }
-                    Ok(circular_second_moment(r))
-                }
-                SectionDef::General(i, _) => field(i, "second_moment_of_area"),
-            }
+        // At most a handful of fields per element: a stack buffer, no allocation per point.
+        let mut buf = [0.0; 16];
+        let fields = &def.compiled.fields;
+        let mut heap = Vec::new();
+        let vals: &mut [f64] = if fields.len() <= buf.len() {
+            &mut buf[..fields.len()]
+        } else {
+            heap.resize(fields.len(), 0.0);
+            &mut heap
         };
-        let area = |s: &SectionDef| -> Result<f64, ModelError> {
-            match s {
-                SectionDef::Circular(r) => Ok(std::f64::consts::PI * field(r, "radius")?.powi(2)),
-                SectionDef::General(_, Some(a)) => field(a, "area"),
-                SectionDef::General(_, None) => Ok(0.0),
-            }
-        };
-        let non_negative = |expr: &Expr, f: &str, unit: &str| -> Result<f64, ModelError> {
-            let v = field(expr, f)?;
-            if v < 0.0 {
-                return Err(self
-                    .invalid(format!("{} field {f}", loc()), format!("{f} = {v} {unit} is invalid; it must be >= 0")));
-            }
-            Ok(v)
-        };
-        let length = |a: NodeId, b: NodeId| -> Result<f64, ModelError> {
-            let l = xs[b.0] - xs[a.0];
-            if l > 0.0 {
-                Ok(l)
-            } else {
-                Err(self.invalid(
-                    loc(),
-                    format!(
-                        "nodes \"{}\" (x = {} m) and \"{}\" (x = {} m) {}; a beam runs from the node with the \
-                         smaller x (`from`) to the one with the larger x (`to`)",
-                        self.node_names[a.0],
-                        xs[a.0],
-                        self.node_names[b.0],
-                        xs[b.0],
-                        if l == 0.0 { "coincide" } else { "are in reverse order" }
-                    ),
-                ))
-            }
-        };
-        Ok(match &def.kind {
-            ElementKindDef::Beam { a, b, e, section, density } => {
-                let beam = EulerBernoulliBeam::try_new(
-                    *a,
-                    *b,
-                    length(*a, *b)?,
-                    field(e, "youngs_modulus")?,
-                    second_moment(section)?,
-                )
-                .map_err(element_err)?;
-                let mu = match density {
-                    None => 0.0,
-                    Some(rho) => {
-                        let a = area(section)?;
-                        if a < 0.0 {
-                            return Err(self.invalid(
-                                format!("{} field area", loc()),
-                                format!("area = {a} m^2 is invalid; it must be >= 0"),
-                            ));
-                        }
-                        non_negative(rho, "density", "kg/m^3")? * a
-                    }
-                };
-                AnyElement::Beam(beam.try_with_mass_per_length(mu).map_err(element_err)?)
-            }
-            ElementKindDef::Rigid { a, b, e, section, factor } => {
-                let reference = field(e, "youngs_modulus")? * second_moment(section)?;
-                AnyElement::Rigid(
-                    RigidBeam::try_new(*a, *b, length(*a, *b)?, reference, field(factor, "rigid_factor")?)
-                        .map_err(element_err)?,
-                )
-            }
-            ElementKindDef::Tapered { a, b, e, ra, rb, density } => {
-                let beam = TaperedBeam::try_new(
-                    *a,
-                    *b,
-                    length(*a, *b)?,
-                    field(e, "youngs_modulus")?,
-                    field(ra, "radius_from")?,
-                    field(rb, "radius_to")?,
-                )
-                .map_err(element_err)?;
-                let rho = match density {
-                    Some(rho) => non_negative(rho, "density", "kg/m^3")?,
-                    None => 0.0,
-                };
-                AnyElement::Tapered(beam.try_with_density(rho).map_err(element_err)?)
-            }
-            ElementKindDef::Spring { a, b, k } => {
-                AnyElement::Spring(Spring::try_new(*a, *b, field(k, "stiffness")?).map_err(element_err)?)
-            }
-            ElementKindDef::Dashpot { a, b, c } => AnyElement::Dashpot(
-                Dashpot::try_new(*a, *b, non_negative(c, "damping", "N s/m")?).map_err(element_err)?,
-            ),
-            ElementKindDef::PointMass { node, m, j } => {
-                let j = match j {
-                    Some(j) => non_negative(j, "rotary_inertia", "kg m^2")?,
-                    None => 0.0,
-                };
-                AnyElement::PointMass(
-                    PointMass::try_new(*node, non_negative(m, "mass", "kg")?, j).map_err(element_err)?,
-                )
-            }
+        for (v, (field, expr)) in vals.iter_mut().zip(fields) {
+            *v = self.eval_field(expr, values, || format!("{} field {field}", loc()))?;
+        }
+        let inputs = Inputs { values: vals, fields, nodes: &def.compiled.nodes, x: xs, node_names: &self.node_names };
+        def.kind.build(&inputs).map_err(|(field, message)| match field {
+            Some(f) => self.invalid(format!("{} field {f}", loc()), message),
+            None => self.invalid(loc(), message),
         })
     }
 
@@ -1041,19 +781,8 @@ impl Model {
                 dofs.push(i);
             }
         };
-        for def in elements.iter().map(|&e| &self.elements[e]) {
-            match &def.kind {
-                ElementKindDef::Spring { a, b, .. } | ElementKindDef::Dashpot { a, b, .. } => {
-                    add(*a);
-                    add(*b);
-                }
-                ElementKindDef::PointMass { node, .. } => DofKind::ALL.iter().for_each(|&k| add(Dof::new(*node, k))),
-                _ => {
-                    for n in def.positioned_nodes().expect("a beam") {
-                        DofKind::ALL.iter().for_each(|&k| add(Dof::new(n, k)));
-                    }
-                }
-            }
+        for &e in &elements {
+            self.element_dofs[e].iter().for_each(|&d| add(d));
         }
         if self.penalty.as_ref().is_some_and(depends) {
             self.constraints.iter().for_each(|c| add(c.dof));
@@ -1091,6 +820,22 @@ impl Model {
         let mut text = e.to_string();
         for (i, name) in self.node_names.iter().enumerate() {
             text = text.replace(&format!("node #{i} "), &format!("node \"{name}\" "));
+        }
+        // The core numbers elements from 0; a user reads them from 1, by name, with the
+        // parameters they read (the likely cause of an overflow).
+        if let Some(at) = text.find("element #") {
+            let digits: String = text[at + 9..].chars().take_while(char::is_ascii_digit).collect();
+            if let Some(def) = digits.parse::<usize>().ok().and_then(|i| self.elements.get(i).map(|d| (i, d))) {
+                let (i, def) = def;
+                let mut params = Vec::new();
+                def.expressions(&mut |e| e.indices(&mut |k| params.push(self.params.list()[k].name.clone())));
+                params.sort();
+                params.dedup();
+                let reads =
+                    if params.is_empty() { String::new() } else { format!(" (it reads {})", params.join(", ")) };
+                text =
+                    text.replace(&format!("element #{digits}"), &format!("element #{} \"{}\"{reads}", i + 1, def.name));
+            }
         }
         text
     }

@@ -200,3 +200,47 @@ fn bad_overrides_are_rejected() {
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("/nonexistent/model.ron"));
 }
+
+#[test]
+fn follicle_sections_are_checked_at_load() {
+    // A landmark that evaluates to infinity (x_hb = 0) once reached the JSON as `null`.
+    assert_rejected(
+        "landmark-inf",
+        &replaced(r#"("HB", "x_hb")"#, r#"("HB", "1 / x_hb")"#),
+        &[],
+        &["landmark \"HB\"", "finite"],
+    );
+    // A whisker chain that skips a node lying on it (here W2) would interpolate r(x) across it.
+    assert_rejected(
+        "chain-skips-node",
+        &replaced(r#"whisker: ["W1", "W2", "W3", "W4"]"#, r#"whisker: ["W1", "W3", "W4"]"#),
+        &[],
+        &["follicle field whisker", "\"W2\"", "not listed"],
+    );
+    // A typo in the section is located.
+    assert_rejected("follicle-typo", &replaced("rs: \"x_rs\"", "rz: \"x_rs\""), &[], &["model.ron:", "rz"]);
+}
+
+#[test]
+fn follicles_under_extends_are_merged() {
+    // A child that extends the whisker row and renames nothing keeps the parent's three
+    // follicles; once they were dropped without a word.
+    let dir = scratch("extends-follicles");
+    let row = Path::new(env!("CARGO_MANIFEST_DIR")).join("../models/whisker-row.ron");
+    let child = dir.join("child.ron");
+    std::fs::write(
+        &child,
+        format!(r#"Model(schema_version: 1, name: "child", extends: "{}")"#, row.canonicalize().unwrap().display()),
+    )
+    .unwrap();
+    let out = follicle(&["solve", child.to_str().unwrap(), "--json"]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let further = v["follicles"].as_array().map_or(0, Vec::len);
+    let parent = follicle(&["solve", row.to_str().unwrap(), "--json"]);
+    let p: serde_json::Value = serde_json::from_slice(&parent.stdout).unwrap();
+    assert_eq!(further, p["follicles"].as_array().map_or(0, Vec::len));
+    assert!(further >= 2, "the row has neighbours");
+    assert_eq!(v["r_rs"], p["r_rs"]);
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -51,6 +51,9 @@ pub struct ShardInfo {
     pub end: usize,
     /// Points in the whole grid.
     pub total: usize,
+    /// Content hash of the study file and its model file (hex FNV-1a 64), so that shards of
+    /// different studies (or of an edited study) are not merged.
+    pub hash: String,
 }
 
 /// Writes a study's tables and figures into `dir`.
@@ -75,6 +78,17 @@ pub fn run<P: Plugin>(args: &StudyArgs) -> Result<(), ModelError> {
     let study = Study::<P>::from_file(&args.study)?;
     let grid = reading.elapsed();
     if let Some((index, count)) = args.shard {
+        if count > study.points.len() {
+            return Err(ModelError::Invalid {
+                path: study.path.clone(),
+                location: "option --shard".into(),
+                message: format!(
+                    "{count} shards for {} points; use at most {} shards",
+                    study.points.len(),
+                    study.points.len()
+                ),
+            });
+        }
         let range = study.shard_range(index, count);
         let results = study.run_range(range.clone(), args.threads.map(usize::from), true)?;
         let dir =
@@ -87,6 +101,7 @@ pub fn run<P: Plugin>(args: &StudyArgs) -> Result<(), ModelError> {
             start: range.start,
             end: range.end,
             total: study.points.len(),
+            hash: format!("{:016x}", study.source_hash),
         };
         write_atomic(&dir.join("results.csv"), &results.csv())?;
         write_atomic(&dir.join("shard.json"), &serde_json::to_vec_pretty(&info).expect("serializable"))?;

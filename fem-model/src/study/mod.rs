@@ -124,6 +124,21 @@ pub struct Study<P: Plugin> {
     pub figures: Vec<FigureSpec>,
     /// The plugin's part (its outputs, rules, figures); set once the generic part is valid.
     pub ext: Option<P::Study>,
+    /// FNV-1a 64 hash of the study text and its model file's text (recorded by shards).
+    pub source_hash: u64,
+}
+
+/// FNV-1a 64 of the byte strings, in order (a content hash, not a cryptographic one).
+pub fn fnv1a(parts: &[&[u8]]) -> u64 {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for part in parts {
+        for &b in *part {
+            h = (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3);
+        }
+        // A separator, so that ("ab", "c") and ("a", "bc") differ.
+        h = (h ^ 0xff).wrapping_mul(0x0100_0000_01b3);
+    }
+    h
 }
 
 fn values(
@@ -134,15 +149,23 @@ fn values(
     let check_points = |points: usize| {
         if points == 0 {
             Err(invalid(what.into(), "a grid needs at least 1 point; set `points` to 1 or more".into()))
+        } else if points > MAX_POINTS {
+            Err(invalid(what.into(), format!("{points} points exceed the limit of {MAX_POINTS}; use fewer points")))
         } else {
             Ok(())
         }
     };
     let finite = |v: f64, field: &str| {
-        if v.is_finite() {
-            Ok(())
-        } else {
+        if !v.is_finite() {
             Err(invalid(what.into(), format!("`{field}` is {v}; give a finite number")))
+        } else if v != 0.0 && !v.is_normal() {
+            // Subnormal numbers have no log and no well-defined axis ticks.
+            Err(invalid(
+                what.into(),
+                format!("`{field}` is {v:e}, below the smallest normal number (2.2e-308); use 0 or a larger magnitude"),
+            ))
+        } else {
+            Ok(())
         }
     };
     let out = match *spec {
@@ -202,9 +225,12 @@ impl<P: Plugin> Study<P> {
     /// Loads and validates study text; `path` labels errors and anchors the model path.
     pub fn from_ron(text: &str, path: &Path) -> Result<Self, ModelError> {
         let label = path.display().to_string();
-        let spec: StudySpec<P::Output, P::Rule, P::Figure> = parse_ron(text, &label)?;
+        let spec: StudySpec<P::Output, P::Rule, P::Figure> = parse_ron(text, &label, "Study")?;
         let dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
-        Self::try_from_spec(spec, &label, &dir)
+        let model_text = read_file(&dir.join(&spec.model)).unwrap_or_default();
+        let mut study = Self::try_from_spec(spec, &label, &dir)?;
+        study.source_hash = fnv1a(&[text.as_bytes(), model_text.as_bytes()]);
+        Ok(study)
     }
 
     /// Validates a parsed study; `dir` is the folder the model path is relative to.
@@ -237,6 +263,7 @@ impl<P: Plugin> Study<P> {
             bounds: Vec::new(),
             figures: Vec::new(),
             ext: None,
+            source_hash: 0,
         };
         let mut plugin_outputs = Vec::new();
         for (k, o) in spec.outputs.into_iter().enumerate() {
@@ -491,6 +518,16 @@ fn grid<O, R, F>(
                 variables.push(Variable { name: format!("{a}+{b}"), unit: unit_of(ia) });
                 variables.push(Variable { name: format!("{a}/{b}"), unit: "-".into() });
                 varied_params.extend([ia, ib]);
+                if sums.len().saturating_mul(ratios.len()) > MAX_POINTS {
+                    return Err(invalid(
+                        loc,
+                        format!(
+                            "{} × {} points exceed the limit of {MAX_POINTS}; use fewer values",
+                            sums.len(),
+                            ratios.len()
+                        ),
+                    ));
+                }
                 let mut pts = Vec::new();
                 for &s in &sums {
                     for &r in &ratios {

@@ -102,8 +102,9 @@ impl<P: Plugin> Study<P> {
     /// The points of shard `index` (1-based) of `count`: a contiguous block, so that shards
     /// concatenated in order are the whole grid in grid order.
     pub fn shard_range(&self, index: usize, count: usize) -> std::ops::Range<usize> {
-        let n = self.points.len();
-        (index - 1) * n / count..index * n / count
+        // In u128: (index − 1)·n overflows usize for a large `count`.
+        let (n, i, c) = (self.points.len() as u128, index as u128, count.max(1) as u128);
+        ((i - 1) * n / c) as usize..(i * n / c) as usize
     }
 
     /// As [`Study::run`] for the grid points in `range` only.
