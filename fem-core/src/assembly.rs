@@ -9,9 +9,10 @@ use std::sync::{Arc, OnceLock};
 
 use faer::sparse::SymbolicSparseColMatRef;
 
-use crate::dof::{Dof, DofMap};
+use crate::dof::Dof;
 use crate::element::{Element, MatrixKind};
 use crate::error::CoreError;
+use crate::numbering::DofMap;
 
 /// A square compressed-sparse-column pattern with sorted row indices and a stored diagonal.
 ///
@@ -332,11 +333,16 @@ impl Assembler {
         let slots = &self.scatter[self.offsets[e]..self.offsets[e + 1]];
         let buf = &mut buf[..slots.len()];
         element.matrix_into(kind, buf);
-        if buf.iter().any(|v| !v.is_finite()) {
-            return Err(CoreError::NonFinite { what: format!("the matrix of element #{e}") });
-        }
+        // One test of the sums covers both a non-finite entry and an overflow of the assembled
+        // value (two entries of 1e308 add to inf); no branch per entry.
+        let mut finite = true;
         for (&p, &v) in slots.iter().zip(buf.iter()) {
-            values[p as usize] += v;
+            let sum = values[p as usize] + v;
+            values[p as usize] = sum;
+            finite &= sum.is_finite();
+        }
+        if !finite {
+            return Err(CoreError::NonFiniteElement { element: e, matrix: kind });
         }
         Ok(())
     }
@@ -513,10 +519,23 @@ impl Topology {
             len += 1;
             position[c] = len as u32;
         }
-        let column = &mut rows[start..len];
-        if column.is_sorted() {
-            return len;
+        if !rows[start..len].is_sorted() {
+            self.sort_column(c, elements, start, &mut rows[start..len], position, scatter);
         }
+        len
+    }
+
+    /// Sorts the rows of column `c` (at `start` in the row array, touched by `elements`) and
+    /// rewrites its scatter entries for the sorted positions.
+    fn sort_column(
+        &self,
+        c: usize,
+        elements: &[u32],
+        start: usize,
+        column: &mut [u32],
+        position: &mut [u32],
+        scatter: &mut [u32],
+    ) {
         let (lo, hi) = column.iter().fold((c, c), |(lo, hi), &r| (lo.min(r as usize), hi.max(r as usize)));
         if column.len() > 64 && hi - lo < 32 * column.len() {
             // A long column over a dense range of rows (a DOF coupled to many, such as a common
@@ -534,13 +553,12 @@ impl Topology {
         for (p, &r) in (start + 1..).zip(column.iter()) {
             position[r as usize] = p as u32;
         }
-        previous = u32::MAX;
+        let mut previous = u32::MAX;
         for &e in elements {
             if std::mem::replace(&mut previous, e) != e {
                 write_scatter(self.globals(e as usize), self.offsets[e as usize], c, position, scatter);
             }
         }
-        len
     }
 }
 

@@ -14,13 +14,16 @@
 //! solve whose entries outside V×V differ (bit for bit) from the cached ones condenses afresh, so
 //! a wrong choice of V costs time, never correctness.
 //!
-//! The mechanism check is the one of [`crate::CholeskySolver`], on the whole system: one step
-//! of inverse iteration, y = A⁻¹ [0; z_V] = [−B S⁻¹ z_V; S⁻¹ z_V], then the Rayleigh quotient
-//! with the true A. Whenever the condensed path fails (a pivot, the check, a singular A_SS) the
-//! caller solves the point by the general path, which then gives the diagnosis.
+//! The mechanism check is the fast path of [`crate::CholeskySolver`]'s, on the whole system: one
+//! step of inverse iteration, y = A⁻¹ [0; z_V] = [−B S⁻¹ z_V; S⁻¹ z_V], then the Rayleigh
+//! quotient with the true A against the same threshold. Whenever the condensed path fails (a
+//! pivot, the check, an A_SS that is singular or only passes the slow path) the caller solves
+//! the point by the general path, which then refines or gives the diagnosis.
 
 use crate::assembly::SparsePattern;
-use crate::solve::{CholeskySolver, MIN_SCALED_EIGENVALUE, scaled_rayleigh_quotient, start_direction};
+use crate::linalg::CholeskySolver;
+use crate::linalg::dense::{dense_cholesky, dense_solve};
+use crate::linalg::mechanism::{scaled_rayleigh_quotient, start_direction};
 
 /// The largest varying set that is condensed: S is dense, and factored at every solve.
 pub const MAX_CONDENSED_DOFS: usize = 48;
@@ -63,6 +66,43 @@ pub(crate) struct Condensation {
     probe: Vec<f64>,
 }
 
+/// The system's entries by block: V×V and V×S positions with their block indices, and A_SS
+/// on its own pattern with the system position of each of its entries.
+struct Split {
+    vv: Vec<(u32, u32, u32)>,
+    vs: Vec<(u32, u32, u32)>,
+    ss_pattern: SparsePattern,
+    ss_gather: Vec<u32>,
+}
+
+impl Split {
+    /// `in_v[i]`: the index of row i in V, if varying; `in_s[i]`: its index in S otherwise.
+    fn new(pattern: &SparsePattern, in_v: &[Option<u32>], in_s: &[u32]) -> Self {
+        let (mut vv, mut vs, mut ss_entries, mut ss_gather_by_entry) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+        for j in 0..pattern.n() {
+            for (i, p) in pattern.column(j) {
+                let p32 = p as u32;
+                match (in_v[i], in_v[j]) {
+                    (Some(vi), Some(vj)) => vv.push((p32, vi, vj)),
+                    (Some(vi), None) => vs.push((p32, vi, in_s[j])),
+                    (None, None) => {
+                        ss_entries.push((in_s[i] as usize, in_s[j] as usize));
+                        ss_gather_by_entry.push(((in_s[i], in_s[j]), p32));
+                    }
+                    (None, Some(_)) => {} // A_SV: the transpose of A_VS, read through it
+                }
+            }
+        }
+        let ns = in_s.iter().filter(|&&k| k != u32::MAX).count();
+        let ss_pattern = SparsePattern::from_entries(ns, ss_entries);
+        let mut ss_gather = vec![0; ss_pattern.nnz()];
+        for ((i, j), p) in ss_gather_by_entry {
+            ss_gather[ss_pattern.position(i as usize, j as usize).expect("entry listed")] = p;
+        }
+        Self { vv, vs, ss_pattern, ss_gather }
+    }
+}
+
 /// Why a condensed solve did not happen; the caller then takes the general path.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub(crate) struct Declined;
@@ -88,26 +128,7 @@ impl Condensation {
         for (k, &i) in s.iter().enumerate() {
             in_s[i] = k as u32;
         }
-        let (mut vv, mut vs, mut ss_entries, mut ss_gather_by_entry) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
-        for j in 0..n {
-            for (i, p) in pattern.column(j) {
-                let p32 = p as u32;
-                match (in_v[i], in_v[j]) {
-                    (Some(vi), Some(vj)) => vv.push((p32, vi, vj)),
-                    (Some(vi), None) => vs.push((p32, vi, in_s[j])),
-                    (None, None) => {
-                        ss_entries.push((in_s[i] as usize, in_s[j] as usize));
-                        ss_gather_by_entry.push(((in_s[i], in_s[j]), p32));
-                    }
-                    (None, Some(_)) => {} // A_SV: the transpose of A_VS, read through it
-                }
-            }
-        }
-        let ss_pattern = SparsePattern::from_entries(s.len(), ss_entries);
-        let mut ss_gather = vec![0; ss_pattern.nnz()];
-        for ((i, j), p) in ss_gather_by_entry {
-            ss_gather[ss_pattern.position(i as usize, j as usize).expect("entry listed")] = p;
-        }
+        let Split { vv, vs, ss_pattern, ss_gather } = Split::new(pattern, &in_v, &in_s);
         let ss = CholeskySolver::try_new(&ss_pattern).ok()?;
         let (nv, ns) = (v.len(), s.len());
         let start = v.iter().map(|&i| start_direction(i)).collect();
@@ -149,7 +170,8 @@ impl Condensation {
         for (value, &p) in self.ss_values.iter_mut().zip(&self.ss_gather) {
             *value = a[p as usize];
         }
-        if self.ss.factor(&self.ss_values).is_err() {
+        // An A_SS accepted only after refinement would make B inaccurate: decline it too.
+        if self.ss.factor(&self.ss_values).is_err() || !self.ss.is_well_conditioned() {
             self.static_failed = true;
             return Err(Declined);
         }
@@ -174,12 +196,14 @@ impl Condensation {
         Ok(())
     }
 
-    /// Solves A x = rhs for system values `a` (pattern `pattern`, diagonal positions
-    /// `diagonal`), writing x. Declines when the system is not clearly positive definite.
+    /// Solves A x = rhs for system values `a` (pattern and diagonal positions those of `general`,
+    /// the caller's factorization of the whole system), writing x. Declines when the system is
+    /// not clearly positive definite: its scaled Rayleigh quotient is below the threshold of
+    /// `general`'s fast path.
     pub(crate) fn solve(
         &mut self,
         pattern: &SparsePattern,
-        diagonal: &[usize],
+        general: &CholeskySolver,
         a: &[f64],
         rhs: &[f64],
         x: &mut [f64],
@@ -194,27 +218,41 @@ impl Condensation {
         } else if self.static_failed {
             return Err(Declined);
         }
-        let (nv, ns) = (self.v.len(), self.s.len());
-        let rhs_same = self.rhs_valid && self.s.iter().zip(&self.rhs_s).all(|(&i, &b)| rhs[i] == b);
-        if !rhs_same {
-            for ((b, y), &i) in self.rhs_s.iter_mut().zip(self.y_s.iter_mut()).zip(&self.s) {
-                *b = rhs[i];
-                *y = rhs[i];
-            }
-            self.ss.solve_in_place(&mut self.y_s);
-            self.d.fill(0.0);
-            for &(p, vi, si) in &self.vs {
-                self.d[vi as usize] += a[p as usize] * self.y_s[si as usize];
-            }
-            self.rhs_valid = true;
-        }
+        self.update_rhs(a, rhs);
         // S = A_VV − C, factored in place (lower triangle, column-major).
+        let nv = self.v.len();
         self.schur.iter_mut().zip(&self.c).for_each(|(s, c)| *s = -c);
         for &(p, vi, vj) in &self.vv {
             self.schur[vj as usize * nv + vi as usize] += a[p as usize];
         }
-        dense_cholesky(&mut self.schur, nv)?;
-        // The mechanism check, on the whole system.
+        dense_cholesky(&mut self.schur, nv).map_err(|_| Declined)?;
+        self.check(pattern, general, a)?;
+        self.back_substitute(rhs, x);
+        Ok(())
+    }
+
+    /// Refreshes the right-hand-side cache (b_S, y_S = A_SS⁻¹ b_S, d = A_VS y_S) if b_S changed.
+    fn update_rhs(&mut self, a: &[f64], rhs: &[f64]) {
+        if self.rhs_valid && self.s.iter().zip(&self.rhs_s).all(|(&i, &b)| rhs[i] == b) {
+            return;
+        }
+        for ((b, y), &i) in self.rhs_s.iter_mut().zip(self.y_s.iter_mut()).zip(&self.s) {
+            *b = rhs[i];
+            *y = rhs[i];
+        }
+        self.ss.solve_in_place(&mut self.y_s);
+        self.d.fill(0.0);
+        for &(p, vi, si) in &self.vs {
+            self.d[vi as usize] += a[p as usize] * self.y_s[si as usize];
+        }
+        self.rhs_valid = true;
+    }
+
+    /// The mechanism check on the whole system, with the factored Schur complement: the probe
+    /// y = A⁻¹ [0; z_V] and its scaled Rayleigh quotient against `general`'s fast threshold.
+    fn check(&mut self, pattern: &SparsePattern, general: &CholeskySolver, a: &[f64]) -> Result<(), Declined> {
+        let (nv, ns) = (self.v.len(), self.s.len());
+        let diagonal = general.diagonal_positions();
         for ((z, &w), &i) in self.probe_v.iter_mut().zip(&self.start).zip(&self.v) {
             *z = w * a[diagonal[i]].sqrt();
         }
@@ -229,12 +267,14 @@ impl Condensation {
         for (&i, &y) in self.v.iter().zip(&self.probe_v) {
             self.probe[i] = y;
         }
-        let (rho, _) = scaled_rayleigh_quotient(pattern, diagonal, a, &mut self.probe);
-        let definite = rho >= MIN_SCALED_EIGENVALUE; // false for NaN too
-        if !definite {
-            return Err(Declined);
-        }
-        // x_V = S⁻¹ (b_V − d), x_S = y_S − B x_V.
+        let (rho, _, _) = scaled_rayleigh_quotient(pattern, diagonal, a, &mut self.probe);
+        // `>=` is false for NaN too.
+        if rho >= general.accept_threshold() { Ok(()) } else { Err(Declined) }
+    }
+
+    /// x_V = S⁻¹ (b_V − d), x_S = y_S − B x_V, with the factored S and the cached right-hand side.
+    fn back_substitute(&mut self, rhs: &[f64], x: &mut [f64]) {
+        let (nv, ns) = (self.v.len(), self.s.len());
         for ((xv, &i), &d) in self.x_v.iter_mut().zip(&self.v).zip(&self.d) {
             *xv = rhs[i] - d;
         }
@@ -249,67 +289,12 @@ impl Condensation {
         for (&i, &xv) in self.v.iter().zip(&self.x_v) {
             x[i] = xv;
         }
-        Ok(())
-    }
-}
-
-/// In-place Cholesky A = L Lᵀ of a dense n × n column-major matrix (lower triangle used).
-fn dense_cholesky(a: &mut [f64], n: usize) -> Result<(), Declined> {
-    for j in 0..n {
-        let mut d = a[j * n + j];
-        for k in 0..j {
-            d -= a[k * n + j] * a[k * n + j];
-        }
-        if !(d > 0.0 && d.is_finite()) {
-            return Err(Declined);
-        }
-        let d = d.sqrt();
-        a[j * n + j] = d;
-        let inv = 1.0 / d;
-        for i in j + 1..n {
-            let mut sum = a[j * n + i];
-            for k in 0..j {
-                sum -= a[k * n + i] * a[k * n + j];
-            }
-            a[j * n + i] = sum * inv;
-        }
-    }
-    Ok(())
-}
-
-/// Solves L Lᵀ x = b in place with the factor of [`dense_cholesky`].
-fn dense_solve(l: &[f64], n: usize, x: &mut [f64]) {
-    for j in 0..n {
-        let mut sum = x[j];
-        for k in 0..j {
-            sum -= l[k * n + j] * x[k];
-        }
-        x[j] = sum / l[j * n + j];
-    }
-    for j in (0..n).rev() {
-        let xj = x[j] / l[j * n + j];
-        x[j] = xj;
-        for k in 0..j {
-            x[k] -= l[k * n + j] * xj;
-        }
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn dense_cholesky_solves() {
-        // [[4, 2], [2, 3]] x = [2, 1] has x = [0.5, 0].
-        let mut a = vec![4.0, 2.0, 2.0, 3.0];
-        dense_cholesky(&mut a, 2).unwrap();
-        let mut x = vec![2.0, 1.0];
-        dense_solve(&a, 2, &mut x);
-        assert!((x[0] - 0.5).abs() < 1e-15 && x[1].abs() < 1e-15);
-        let mut indefinite = vec![1.0, 2.0, 2.0, 1.0];
-        assert!(dense_cholesky(&mut indefinite, 2).is_err());
-    }
 
     /// A free chain of springs (a rigid translation): its Schur complement on the last DOF is
     /// zero up to rounding, which a pivot test alone can pass as a tiny positive number; the
@@ -328,6 +313,7 @@ mod tests {
                 }
             }
             let mut c = Condensation::try_new(&pattern, &[n - 1]).unwrap();
+            let general = CholeskySolver::try_new(&pattern).unwrap();
             let diagonal = pattern.diagonal_positions();
             let mut x = vec![0.0; n];
             let rhs = vec![1.0; n];
@@ -335,7 +321,7 @@ mod tests {
             c.condense(&a).unwrap();
             let pivot = a[diagonal[n - 1]] - c.c[0];
             positives += usize::from(pivot > 0.0);
-            assert_eq!(c.solve(&pattern, &diagonal, &a, &rhs, &mut x), Err(Declined), "trial {trial}");
+            assert_eq!(c.solve(&pattern, &general, &a, &rhs, &mut x), Err(Declined), "trial {trial}");
         }
         assert!(positives > 0, "some pivots come out positive, so the pivot test alone would not do");
     }

@@ -16,8 +16,9 @@ use std::fmt::Debug;
 use std::sync::Arc;
 
 use crate::assembly::SparsePattern;
-use crate::dof::{Dof, DofMap};
+use crate::dof::Dof;
 use crate::error::CoreError;
+use crate::numbering::DofMap;
 
 /// A prescribed value for one DOF, in m or rad.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -183,6 +184,24 @@ impl ConstraintStrategy for Penalty {
     }
 }
 
+/// One table for both roles: `slot[i] < n_free` is the reduced index of free DOF i, `n_free + c`
+/// marks constraint c (u32: a `DofMap` numbers fewer than 2^32 − 1 DOFs); and the free DOFs.
+fn slots(n: usize, constrained: &[usize]) -> (Vec<u32>, Vec<usize>) {
+    let n_free = n - constrained.len();
+    let mut slot = vec![u32::MAX; n];
+    for (c, &i) in constrained.iter().enumerate() {
+        slot[i] = (n_free + c) as u32;
+    }
+    let mut free = Vec::with_capacity(n_free);
+    for (i, s) in slot.iter_mut().enumerate() {
+        if *s == u32::MAX {
+            *s = free.len() as u32;
+            free.push(i);
+        }
+    }
+    (slot, free)
+}
+
 /// Exact elimination of the constrained DOFs.
 #[derive(Debug, Clone)]
 pub struct Elimination {
@@ -203,21 +222,8 @@ impl Elimination {
         let constrained = constrained_indices(map, constrained)?;
         let n = pattern.n();
         assert!(pattern.nnz() < u32::MAX as usize, "more than 2^32 - 1 stored entries");
-        // One table for both roles: `slot[i] < n_free` is the reduced index of a free DOF,
-        // `n_free + c` marks constraint c. (u32: `DofMap` numbers fewer than 2^32 - 1 DOFs.)
-        let n_free = n - constrained.len();
-        let mut slot = vec![u32::MAX; n];
-        for (c, &i) in constrained.iter().enumerate() {
-            slot[i] = (n_free + c) as u32;
-        }
-        let mut free = Vec::with_capacity(n_free);
-        for (i, s) in slot.iter_mut().enumerate() {
-            if *s == u32::MAX {
-                *s = free.len() as u32;
-                free.push(i);
-            }
-        }
-        let n_free = n_free as u32;
+        let (slot, free) = slots(n, &constrained);
+        let n_free = free.len() as u32;
         // The free rows of each free column, in the full pattern's (sorted) order, are already the
         // reduced column: filter instead of rebuilding. One pass also collects K_fp and the
         // reaction rows (the entries of constrained rows, in the order `ReactionRows::new` uses).

@@ -23,6 +23,16 @@ pub enum MatrixKind {
     Damping,
 }
 
+impl std::fmt::Display for MatrixKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            MatrixKind::Stiffness => "stiffness",
+            MatrixKind::Mass(_) => "mass",
+            MatrixKind::Damping => "damping",
+        })
+    }
+}
+
 /// A finite element: the DOFs it connects and its local matrices.
 ///
 /// Matrices are written into a caller-provided buffer of length `n²`, `n = dofs().len()`, in

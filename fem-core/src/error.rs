@@ -1,6 +1,7 @@
 //! Errors of the FEM core.
 
 use crate::dof::Dof;
+use crate::element::MatrixKind;
 
 /// Everything that can go wrong in numbering, assembly, constraint handling and solving.
 ///
@@ -46,11 +47,54 @@ pub enum CoreError {
         /// The DOFs that take part in the mechanism, largest participation first.
         dofs: Vec<Dof>,
     },
+    /// The factorization failed next to stiffnesses that differ by more than f64 resolves (a
+    /// spring of 1e35 N/m next to 1e5 N/m, a rigid factor of 1e30, an element of 1e-18 m): the
+    /// softer contributions are lost in the rounding of the stiff ones. Not a mechanism: the
+    /// model would hold in exact arithmetic.
+    #[error(
+        "the stiffness matrix is ill-conditioned: the stiffness at {} is more than 1e13 times that of a neighbouring DOF of the same kind (ratio {stiffness_ratio:.1e}), beyond the precision of f64, so the softer stiffnesses there are lost in rounding; this is not a mechanism: bring the extreme stiffnesses (springs, rigid factors, very short elements) closer to their neighbours",
+        list(dofs)
+    )]
+    IllConditioned {
+        /// The smallest ratio of diagonal stiffnesses found, soft over stiff, between coupled
+        /// DOFs of the same kind (dimensionless, below [`crate::STIFFNESS_RATIO_LIMIT`] =
+        /// 1.1e-13): about k/K for a spring k next to a stiffness K.
+        stiffness_ratio: f64,
+        /// The stiff DOFs (whose diagonal absorbs the soft contributions), the most extreme
+        /// first.
+        dofs: Vec<Dof>,
+    },
+    /// The factorization completed but is too inaccurate to solve the system or to tell whether
+    /// it has a mechanism: its softest mode has less energy than f64 can resolve (iterative
+    /// refinement does not converge). Typically a mesh far too fine (a chain of N Hermite beam
+    /// elements has a scaled condition number of about 2 N⁴; refined solves succeed up to
+    /// N ≈ 10⁴, 2e16, and fail from ~1.5·10⁴), or a mechanism hidden by such ill-conditioning.
+    #[error(
+        "the system is too ill-conditioned for f64 (scaled condition number at least {condition:.1e}): the factorization cannot resolve the softest mode, which moves {}, so it cannot tell a well-posed system from a mechanism; use fewer elements (a chain of N beam elements has a condition number of about 2·N⁴) or check that these DOFs are supported",
+        list(dofs)
+    )]
+    InaccurateFactorization {
+        /// Estimated condition number of the Jacobi-scaled system matrix (a lower bound).
+        condition: f64,
+        /// The DOFs that move most in the softest mode found, largest first.
+        dofs: Vec<Dof>,
+    },
     /// A matrix or vector entry is NaN or infinite.
     #[error("non-finite value in {what}; check the element parameters")]
     NonFinite {
         /// Which input held the value.
         what: String,
+    },
+    /// An element's matrix has a NaN or infinite entry, or adding it overflows the assembled
+    /// matrix (|entry| above 1.8e308).
+    #[error(
+        "the {matrix} matrix of element #{element} (0-based, in assembly order) is not finite or overflows the assembled matrix (NaN or |entry| > 1.8e308); check that element's parameters"
+    )]
+    NonFiniteElement {
+        /// Index of the element in the slice given to the [`crate::Assembler`] (0-based).
+        element: usize,
+        /// Which matrix.
+        matrix: MatrixKind,
     },
     /// A vector passed in has the wrong length.
     #[error("{what} has length {got}, expected {expected}")]

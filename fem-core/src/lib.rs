@@ -1,12 +1,42 @@
 //! # fem-core
 //!
-//! A small, model-agnostic finite-element core: DOF numbering ([`DofMap`]), the [`Element`]
-//! interface, sparse assembly on a pattern built once ([`Assembler`]), Dirichlet constraints as
-//! swappable strategies ([`Penalty`], [`Elimination`]) and a sparse Cholesky solve with a cached
-//! symbolic factorization ([`StaticSolver`]), which for parameter sweeps can condense the system
-//! onto the few rows that change between solves ([`StaticSolver::set_varying`]); for dynamics,
-//! modal analysis ([`try_modes`]) and Newmark / HHT-α time integration ([`TransientSolver`]) on
-//! the same assembled K, M and C.
+//! A small, model-agnostic finite-element core in three layers, each using only the ones below
+//! it (and no module importing a module that imports it):
+//!
+//! 1. **Structure**: DOF numbering ([`DofMap`]), the [`Element`] interface, sparse assembly on a
+//!    pattern built once ([`Assembler`], [`SparsePattern`]) and Dirichlet constraints as
+//!    swappable strategies ([`Penalty`], [`Elimination`]).
+//! 2. **Linear algebra** (`linalg`): factorizations of symmetric positive-definite matrices on a
+//!    fixed pattern ([`CholeskySolver`] over a profile LDLᵀ backend, [`Skyline`], and faer's
+//!    sparse Cholesky; a small dense Cholesky for Schur complements), and the mechanism check
+//!    that decides whether a factor can be used (below). It knows matrices, not DOFs.
+//! 3. **Analyses**: the static solve ([`StaticSolver`]), which for parameter sweeps can condense
+//!    the system onto the few rows that change between solves ([`StaticSolver::set_varying`],
+//!    module `condense`); modal analysis ([`try_modes`]); Newmark / HHT-α time integration
+//!    ([`TransientSolver`]). They turn a failed factorization into a [`CoreError`] naming DOFs.
+//!
+//! # The mechanism check
+//!
+//! Every factorization is followed by one step of inverse iteration, y = A⁻¹ D^½ w from a fixed
+//! pseudo-random w, and the Jacobi-scaled Rayleigh quotient ρ = yᵀAy / yᵀDy (D = diag A). ρ is
+//! an upper bound on the smallest eigenvalue of D^-½AD^-½, and falls to rounding level for a
+//! singular A. Because a well-posed system's ρ can be tiny too (≈ 0.5 N⁻⁴ for a clamped
+//! cantilever of N Hermite elements), ρ is not compared with a fixed number but with the rounding
+//! noise of the same energy, ν = ε √(Σ (aᵢⱼyᵢyⱼ)²) / yᵀDy:
+//!
+//! - ρ ≥ [`MIN_SCALED_EIGENVALUE`] (1e-12, or more for huge patterns): accepted at once;
+//! - otherwise solution and probe are refined with compensated residuals, ρ and ν recomputed in
+//!   compensated arithmetic, and: ρ ≤ ν is a mechanism ([`CoreError::SingularSystem`]);
+//!   ρ > [`ROUNDING_MARGIN`]·ν with a converged refinement is accepted (refined solution);
+//!   anything else is too ill-conditioned for f64 to tell ([`CoreError::InaccurateFactorization`]).
+//!
+//! A failure next to coupled DOFs of one kind whose diagonal stiffnesses differ by more than
+//! 1/[`STIFFNESS_RATIO_LIMIT`] (~1e13) is reported as [`CoreError::IllConditioned`] instead:
+//! stiffnesses too far apart for f64, not a mechanism. In practice this accepts a clamped chain of 10⁴
+//! Hermite beam elements (whose refined tip deflection matches PL³/3EI to rounding, where the
+//! old absolute bound refused anything above ~850 elements as a mechanism) and still reports
+//! pinned, hinged and floating chains of that size as mechanisms; from ~1.5·10⁴ elements f64
+//! cannot resolve a beam's softest mode, and such systems are refused as too ill-conditioned.
 //!
 //! Units are SI throughout: m, rad, N, N·m, Pa. The core knows nothing about any particular model.
 //!
@@ -36,24 +66,27 @@
 mod assembly;
 mod condense;
 mod constraints;
+mod diagnosis;
 mod dof;
 mod element;
 mod error;
+mod linalg;
 mod modal;
-mod skyline;
+mod numbering;
 mod solve;
 mod transient;
 
 pub use assembly::{Assembler, SparsePattern};
 pub use condense::MAX_CONDENSED_DOFS;
 pub use constraints::{Constraint, ConstraintMethod, ConstraintStrategy, Elimination, Penalty};
-pub use dof::{Dof, DofKind, DofMap, NodeId};
+pub use dof::{Dof, DofKind, NodeId};
 pub use element::{Element, MassLumping, MatrixKind};
 pub use error::CoreError;
-pub use modal::{Modes, try_modes};
-pub use skyline::Skyline;
-pub use solve::{
-    CholeskySolver, DENSE_DIAGNOSIS_LIMIT, FactorError, MIN_SCALED_EIGENVALUE, StaticSolution, StaticSolver,
-    mechanism_rows,
+pub use linalg::{
+    CholeskySolver, DENSE_DIAGNOSIS_LIMIT, FactorError, MIN_SCALED_EIGENVALUE, ROUNDING_MARGIN, STIFFNESS_RATIO_LIMIT,
+    Skyline, mechanism_rows,
 };
+pub use modal::{Modes, try_modes};
+pub use numbering::DofMap;
+pub use solve::{StaticSolution, StaticSolver};
 pub use transient::{Excitation, Integrator, TimeFunction, TransientSolver};

@@ -51,9 +51,11 @@ use faer::{Mat, Side};
 
 use crate::assembly::SparsePattern;
 use crate::constraints::{ConstraintStrategy, Elimination};
-use crate::dof::{Dof, DofMap};
+use crate::diagnosis::Failed;
+use crate::dof::Dof;
 use crate::error::CoreError;
-use crate::solve::{CholeskySolver, FactorError, mechanism_rows};
+use crate::linalg::CholeskySolver;
+use crate::numbering::DofMap;
 
 /// The time history h(t) (dimensionless) that multiplies a load or prescribed value.
 #[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize, serde::Deserialize)]
@@ -179,6 +181,25 @@ pub struct TransientSolver {
     dt: f64,
 }
 
+/// Checks that the mass and damping matrices `m`, `c` (on `pattern`) have no negative diagonal.
+fn check_diagonals(map: &DofMap, pattern: &SparsePattern, m: &[f64], c: &[f64]) -> Result<(), CoreError> {
+    for (what, values) in [("mass", m), ("damping", c)] {
+        let bad: Vec<Dof> = (0..pattern.n())
+            .filter(|&i| values[pattern.position(i, i).expect("diagonal stored")] < 0.0)
+            .map(|i| map.dofs()[i])
+            .collect();
+        if !bad.is_empty() {
+            return Err(CoreError::InvalidAnalysis {
+                message: format!(
+                    "the {what} matrix has a negative diagonal at {}; masses and damping coefficients must be >= 0",
+                    bad.iter().map(ToString::to_string).collect::<Vec<_>>().join(", ")
+                ),
+            });
+        }
+    }
+    Ok(())
+}
+
 fn check_step(dt: f64) -> Result<(), CoreError> {
     if dt.is_finite() && dt > 0.0 {
         Ok(())
@@ -204,20 +225,7 @@ impl TransientSolver {
         let (alpha, beta, gamma) = integrator.parameters()?;
         check_step(dt)?;
         pattern.check_values(&[("stiffness", k), ("mass", m), ("damping", c)])?;
-        for (what, values) in [("mass", m), ("damping", c)] {
-            let bad: Vec<Dof> = (0..pattern.n())
-                .filter(|&i| values[pattern.position(i, i).expect("diagonal stored")] < 0.0)
-                .map(|i| map.dofs()[i])
-                .collect();
-            if !bad.is_empty() {
-                return Err(CoreError::InvalidAnalysis {
-                    message: format!(
-                        "the {what} matrix has a negative diagonal at {}; masses and damping coefficients must be >= 0",
-                        bad.iter().map(ToString::to_string).collect::<Vec<_>>().join(", ")
-                    ),
-                });
-            }
-        }
+        check_diagonals(map, pattern, m, c)?;
         let elimination = Elimination::try_new(map, pattern, constrained)?;
         let reduced = elimination.pattern().clone();
         let nnz = reduced.nnz();
@@ -262,11 +270,18 @@ impl TransientSolver {
         for (((e, &k), &m), &c) in self.effective.iter_mut().zip(&self.kr).zip(&self.mr).zip(&self.cr) {
             *e = a0 * m + w * (a1 * c + k);
         }
-        if let Err(FactorError::NotPositiveDefinite { .. }) = self.cholesky.factor(&self.effective) {
-            let rows = mechanism_rows(self.elimination.pattern(), &self.effective);
-            return Err(CoreError::SingularSystem {
-                dofs: rows.into_iter().map(|r| self.dofs[self.free[r]]).collect(),
-            });
+        if let Err(failure) = self.cholesky.factor(&self.effective) {
+            // Stiffness ratios are judged on the reduced K (constraints are eliminated exactly).
+            let reduced = self.elimination.pattern();
+            let rows: Vec<usize> = (0..reduced.n()).collect();
+            let dofs: Vec<Dof> = self.free.iter().map(|&i| self.dofs[i]).collect();
+            let failed = Failed {
+                system: (reduced, &self.effective),
+                stiffness: (reduced, &self.kr),
+                system_rows: &rows,
+                dofs: &dofs,
+            };
+            return Err(failed.error(failure));
         }
         self.dt = dt;
         Ok(())
@@ -299,6 +314,23 @@ impl TransientSolver {
         mut observe: F,
     ) -> Result<usize, CoreError> {
         let n_steps = self.steps_to(t_end)?;
+        self.check_run(excitation, u0, v0)?;
+        let mut run = Run::new(self, excitation);
+        run.start(u0, v0)?;
+        run.observe(0.0, &mut observe);
+        for step in 1..=n_steps {
+            let t1 = step as f64 * run.solver.dt;
+            run.step(t1);
+            if run.uf.iter().any(|v| !v.is_finite()) {
+                return Err(CoreError::NonFinite { what: format!("the displacements at step {step} (t = {t1} s)") });
+            }
+            run.observe(t1, &mut observe);
+        }
+        Ok(n_steps)
+    }
+
+    /// Checks the lengths and values of a run's initial state and excitation.
+    fn check_run(&self, excitation: &Excitation, u0: &[f64], v0: &[f64]) -> Result<(), CoreError> {
         let n = self.n_full;
         for (what, v) in [("initial displacements", u0), ("initial velocities", v0)] {
             if v.len() != n {
@@ -327,117 +359,144 @@ impl TransientSolver {
             }
             h.validate().map_err(|message| CoreError::InvalidAnalysis { message })?;
         }
-        let a_init_dofs: Vec<Dof> = self.free.iter().map(|&i| self.dofs[i]).collect();
-        let Self { elimination, free, constrained, k, m, c, kr, mr, cr, cholesky, alpha, beta, gamma, dt, .. } = self;
-        let (alpha, beta, gamma, dt) = (*alpha, *beta, *gamma, *dt);
-        let (free, constrained, elimination, cholesky) = (&*free, &*constrained, &*elimination, cholesky);
-        let nf = free.len();
-        let np = constrained.len();
-        let reduced = elimination.pattern();
-        let a0 = 1.0 / (beta * dt * dt);
-        let a1 = gamma / (beta * dt);
-        let a2 = 1.0 / (beta * dt);
-        let a3 = 0.5 / beta - 1.0;
-        let a4 = gamma / beta - 1.0;
-        let a5 = dt * (0.5 * gamma / beta - 1.0);
+        Ok(())
+    }
+}
+
+/// The state and buffers of one [`TransientSolver::run`] (allocated once per run): free
+/// displacements, velocities and accelerations (`uf`, `vf`, `af`), prescribed ones (`up`, `vp`,
+/// `ap`), the free-row forcing g_ck = f_f − K_fp u_p − C_fp v_p (now and at the previous step)
+/// and g_m = −M_fp a_p, and scratch.
+struct Run<'s> {
+    solver: &'s mut TransientSolver,
+    excitation: &'s Excitation,
+    f: Vec<f64>,
+    zeros: Vec<f64>,
+    up: Vec<f64>,
+    vp: Vec<f64>,
+    ap: Vec<f64>,
+    g_ck: Vec<f64>,
+    g_ck_old: Vec<f64>,
+    g_m: Vec<f64>,
+    tmp: Vec<f64>,
+    x: Vec<f64>,
+    y: Vec<f64>,
+    rhs: Vec<f64>,
+    uf: Vec<f64>,
+    vf: Vec<f64>,
+    af: Vec<f64>,
+    full: [Vec<f64>; 3],
+}
+
+impl<'s> Run<'s> {
+    fn new(solver: &'s mut TransientSolver, excitation: &'s Excitation) -> Self {
+        let (n, nf, np) = (solver.n_full, solver.free.len(), solver.constrained.len());
+        let zeros = |len: usize| vec![0.0; len];
+        Self {
+            solver,
+            excitation,
+            f: zeros(n),
+            zeros: zeros(n),
+            up: zeros(np),
+            vp: zeros(np),
+            ap: zeros(np),
+            g_ck: zeros(nf),
+            g_ck_old: zeros(nf),
+            g_m: zeros(nf),
+            tmp: zeros(nf),
+            x: zeros(nf),
+            y: zeros(nf),
+            rhs: zeros(nf),
+            uf: zeros(nf),
+            vf: zeros(nf),
+            af: zeros(nf),
+            full: [zeros(n), zeros(n), zeros(n)],
+        }
+    }
+
+    /// The prescribed motion and the free-row forcing g_ck, g_m at time `t` (s).
+    fn forcing(&mut self, t: f64) {
+        let s = &*self.solver;
+        self.f.fill(0.0);
+        for &(i, amp, h) in &self.excitation.forces {
+            self.f[i] += amp * h.eval(t).0;
+        }
+        for (c, &(amp, h)) in self.excitation.prescribed.iter().enumerate() {
+            let (h0, h1, h2) = h.eval(t);
+            (self.up[c], self.vp[c], self.ap[c]) = (amp * h0, amp * h1, amp * h2);
+        }
+        s.elimination.reduce_rhs_into(&s.k, &self.f, &self.up, &mut self.g_ck);
+        s.elimination.reduce_rhs_into(&s.c, &self.zeros, &self.vp, &mut self.tmp);
+        for (g, t) in self.g_ck.iter_mut().zip(&self.tmp) {
+            *g += t;
+        }
+        s.elimination.reduce_rhs_into(&s.m, &self.zeros, &self.ap, &mut self.g_m);
+    }
+
+    /// The initial state: the free part of `u0`, `v0` and the acceleration from
+    /// M a₀ = g_ck + g_m − C v₀ − K u₀ on the DOFs with mass.
+    fn start(&mut self, u0: &[f64], v0: &[f64]) -> Result<(), CoreError> {
+        for (r, &i) in self.solver.free.iter().enumerate() {
+            (self.uf[r], self.vf[r]) = (u0[i], v0[i]);
+        }
+        self.forcing(0.0);
+        let s = &*self.solver;
+        let reduced = s.elimination.pattern();
+        reduced.mul_vec_into(&s.cr, &self.vf, &mut self.x);
+        reduced.mul_vec_into(&s.kr, &self.uf, &mut self.y);
+        for r in 0..self.rhs.len() {
+            self.rhs[r] = self.g_ck[r] + self.g_m[r] - self.x[r] - self.y[r];
+        }
+        self.af = initial_acceleration(reduced, &s.mr, &self.rhs, |i| s.dofs[s.free[i]])?;
+        std::mem::swap(&mut self.g_ck, &mut self.g_ck_old);
+        Ok(())
+    }
+
+    /// One step to time `t1` (s).
+    fn step(&mut self, t1: f64) {
+        self.forcing(t1);
+        let s = &mut *self.solver;
+        let (alpha, beta, gamma, dt) = (s.alpha, s.beta, s.gamma, s.dt);
+        let (a0, a1, a2) = (1.0 / (beta * dt * dt), gamma / (beta * dt), 1.0 / (beta * dt));
+        let (a3, a4, a5) = (0.5 / beta - 1.0, gamma / beta - 1.0, dt * (0.5 * gamma / beta - 1.0));
         let w = 1.0 - alpha;
-
-        // Buffers (allocated once per run).
-        let mut f = vec![0.0; n];
-        let zeros = vec![0.0; n];
-        let (mut up, mut vp, mut ap) = (vec![0.0; np], vec![0.0; np], vec![0.0; np]);
-        let (mut g_ck, mut g_ck_old, mut g_m) = (vec![0.0; nf], vec![0.0; nf], vec![0.0; nf]);
-        let mut tmp = vec![0.0; nf];
-        let mut x = vec![0.0; nf];
-        let mut y = vec![0.0; nf];
-        let mut rhs = vec![0.0; nf];
-        let (mut uf, mut vf) = (vec![0.0; nf], vec![0.0; nf]);
-        let (mut ufull, mut vfull, mut afull) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
-
-        // Free-row forcing at time t: g_ck = f_f − K_fp u_p − C_fp v_p, g_m = −M_fp a_p.
-        let forcing = |t: f64,
-                       f: &mut [f64],
-                       up: &mut [f64],
-                       vp: &mut [f64],
-                       ap: &mut [f64],
-                       g_ck: &mut [f64],
-                       g_m: &mut [f64],
-                       tmp: &mut [f64]| {
-            f.fill(0.0);
-            for &(i, amp, h) in &excitation.forces {
-                f[i] += amp * h.eval(t).0;
-            }
-            for (c, &(amp, h)) in excitation.prescribed.iter().enumerate() {
-                let (h0, h1, h2) = h.eval(t);
-                (up[c], vp[c], ap[c]) = (amp * h0, amp * h1, amp * h2);
-            }
-            elimination.reduce_rhs_into(k, f, up, g_ck);
-            elimination.reduce_rhs_into(c, &zeros, vp, tmp);
-            for (g, t) in g_ck.iter_mut().zip(tmp.iter()) {
-                *g += t;
-            }
-            elimination.reduce_rhs_into(m, &zeros, ap, g_m);
-        };
-
-        // Initial state.
-        for (r, &i) in free.iter().enumerate() {
-            uf[r] = u0[i];
-            vf[r] = v0[i];
+        let reduced = s.elimination.pattern();
+        // x = a0 u + a2 v + a3 a (for M);  y = w (a1 u + a4 v + a5 a) − α v (for C).
+        for r in 0..self.uf.len() {
+            let (u, v, a) = (self.uf[r], self.vf[r], self.af[r]);
+            self.x[r] = a0 * u + a2 * v + a3 * a;
+            self.y[r] = w * (a1 * u + a4 * v + a5 * a) - alpha * v;
         }
-        forcing(0.0, &mut f, &mut up, &mut vp, &mut ap, &mut g_ck, &mut g_m, &mut tmp);
-        // residual = g_ck + g_m − C v − K u
-        reduced.mul_vec_into(cr, &vf, &mut x);
-        reduced.mul_vec_into(kr, &uf, &mut y);
-        for r in 0..nf {
-            rhs[r] = g_ck[r] + g_m[r] - x[r] - y[r];
+        reduced.mul_vec_into(&s.mr, &self.x, &mut self.rhs);
+        reduced.mul_vec_into(&s.cr, &self.y, &mut self.tmp);
+        for r in 0..self.rhs.len() {
+            self.rhs[r] += self.tmp[r] + w * self.g_ck[r] + alpha * self.g_ck_old[r] + self.g_m[r];
         }
-        let mut af = initial_acceleration(reduced, mr, &rhs, |i| a_init_dofs[i])?;
-        let mut expand = |t: f64, uf: &[f64], vf: &[f64], af: &[f64], up: &[f64], vp: &[f64], ap: &[f64]| {
-            for (r, &i) in free.iter().enumerate() {
-                (ufull[i], vfull[i], afull[i]) = (uf[r], vf[r], af[r]);
-            }
-            for (c, &i) in constrained.iter().enumerate() {
-                (ufull[i], vfull[i], afull[i]) = (up[c], vp[c], ap[c]);
-            }
-            observe(t, &ufull, &vfull, &afull);
-        };
-        expand(0.0, &uf, &vf, &af, &up, &vp, &ap);
-        std::mem::swap(&mut g_ck, &mut g_ck_old);
+        if alpha != 0.0 {
+            reduced.mul_vec_into(&s.kr, &self.uf, &mut self.tmp);
+            self.rhs.iter_mut().zip(&self.tmp).for_each(|(r, t)| *r -= alpha * t);
+        }
+        s.cholesky.solve_in_place(&mut self.rhs);
+        for r in 0..self.uf.len() {
+            let u1 = self.rhs[r];
+            let acc = a0 * (u1 - self.uf[r]) - a2 * self.vf[r] - a3 * self.af[r];
+            self.vf[r] += dt * ((1.0 - gamma) * self.af[r] + gamma * acc);
+            self.af[r] = acc;
+            self.uf[r] = u1;
+        }
+        std::mem::swap(&mut self.g_ck, &mut self.g_ck_old);
+    }
 
-        for step in 1..=n_steps {
-            let t1 = step as f64 * dt;
-            forcing(t1, &mut f, &mut up, &mut vp, &mut ap, &mut g_ck, &mut g_m, &mut tmp);
-            // x = a0 u + a2 v + a3 a (for M);  y = w (a1 u + a4 v + a5 a) − α v (for C).
-            for r in 0..nf {
-                x[r] = a0 * uf[r] + a2 * vf[r] + a3 * af[r];
-                y[r] = w * (a1 * uf[r] + a4 * vf[r] + a5 * af[r]) - alpha * vf[r];
-            }
-            reduced.mul_vec_into(mr, &x, &mut rhs);
-            reduced.mul_vec_into(cr, &y, &mut tmp);
-            for r in 0..nf {
-                rhs[r] += tmp[r] + w * g_ck[r] + alpha * g_ck_old[r] + g_m[r];
-            }
-            if alpha != 0.0 {
-                reduced.mul_vec_into(kr, &uf, &mut tmp);
-                for r in 0..nf {
-                    rhs[r] -= alpha * tmp[r];
-                }
-            }
-            cholesky.solve_in_place(&mut rhs);
-            for r in 0..nf {
-                let u1 = rhs[r];
-                let acc = a0 * (u1 - uf[r]) - a2 * vf[r] - a3 * af[r];
-                vf[r] += dt * ((1.0 - gamma) * af[r] + gamma * acc);
-                af[r] = acc;
-                uf[r] = u1;
-            }
-            if uf.iter().any(|v| !v.is_finite()) {
-                return Err(CoreError::NonFinite { what: format!("the displacements at step {step} (t = {t1} s)") });
-            }
-            expand(t1, &uf, &vf, &af, &up, &vp, &ap);
-            std::mem::swap(&mut g_ck, &mut g_ck_old);
+    /// Calls `observe(t, u, v, a)` with the full vectors.
+    fn observe<F: FnMut(f64, &[f64], &[f64], &[f64])>(&mut self, t: f64, observe: &mut F) {
+        let [u, v, a] = &mut self.full;
+        for (r, &i) in self.solver.free.iter().enumerate() {
+            (u[i], v[i], a[i]) = (self.uf[r], self.vf[r], self.af[r]);
         }
-        Ok(n_steps)
+        for (c, &i) in self.solver.constrained.iter().enumerate() {
+            (u[i], v[i], a[i]) = (self.up[c], self.vp[c], self.ap[c]);
+        }
+        observe(t, u, v, a);
     }
 }
 

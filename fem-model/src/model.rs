@@ -840,11 +840,44 @@ impl Model {
         text
     }
 
+    /// "; the elements there: k3 (reads k3), ..." for the elements on `dofs` (at most 6).
+    fn elements_at(&self, dofs: &[Dof]) -> String {
+        let mut parts = Vec::new();
+        for (i, def) in self.elements.iter().enumerate() {
+            if !self.element_dofs[i].iter().any(|d| dofs.contains(d)) {
+                continue;
+            }
+            let mut params = Vec::new();
+            def.expressions(&mut |e| e.indices(&mut |k| params.push(self.params.list()[k].name.clone())));
+            params.sort();
+            params.dedup();
+            parts.push(if params.is_empty() {
+                format!("\"{}\"", def.name)
+            } else {
+                format!("\"{}\" (reads {})", def.name, params.join(", "))
+            });
+        }
+        let more = parts.len().saturating_sub(6);
+        parts.truncate(6);
+        if parts.is_empty() {
+            return String::new();
+        }
+        let tail = if more > 0 { format!(" and {more} more") } else { String::new() };
+        format!("; the elements there: {}{tail}", parts.join(", "))
+    }
+
     /// Maps a core error to a model error with node names.
     pub fn core_error(&self, e: CoreError) -> ModelError {
         match e {
             CoreError::SingularSystem { dofs } => {
                 ModelError::Singular { path: self.path.clone(), dofs: dofs.iter().map(|&d| self.dof_name(d)).collect() }
+            }
+            CoreError::IllConditioned { ref dofs, .. } | CoreError::InaccurateFactorization { ref dofs, .. } => {
+                ModelError::Invalid {
+                    path: self.path.clone(),
+                    location: "model".into(),
+                    message: format!("{}{}", self.describe_core(&e), self.elements_at(dofs)),
+                }
             }
             other => ModelError::Invalid {
                 path: self.path.clone(),

@@ -20,6 +20,11 @@ pub struct Parameter {
 }
 
 /// The parameter table of a model, with a dependency order for evaluation.
+///
+/// There is no limit on the number of parameters: building the table, ordering it and
+/// evaluating it take time linear in the number of parameters plus references, and nothing
+/// recurses per parameter (a chain p1 = p0 + 1, p2 = p1 + 1, … of 10⁵ is fine). Each
+/// expression is bounded by [`crate::expr::MAX_EXPR_LEN`] and [`crate::expr::MAX_DEPTH`].
 #[derive(Debug, Clone, PartialEq)]
 pub struct Parameters {
     list: Vec<Parameter>,
@@ -45,10 +50,17 @@ pub fn compile_value(
 ) -> Result<Expr, String> {
     let expr = match value {
         ValueSpec::Number(v) => Expr::Number(*v),
-        ValueSpec::Text(t) => Expr::parse(t).map_err(|e| format!("cannot parse `{t}`: {e}"))?,
+        ValueSpec::Text(t) => Expr::parse(t).map_err(|e| format!("cannot parse `{}`: {e}", quote(t)))?,
     };
     expr.resolve(lookup).map_err(|name| {
-        format!("`{}` refers to an unknown parameter `{name}`; known parameters: {}", value.text(), known().join(", "))
+        let known = known();
+        let known: Vec<&str> = known.iter().map(String::as_str).collect();
+        format!(
+            "`{}` refers to an unknown parameter `{}`; known parameters: {}",
+            quote(&value.text()),
+            quote(&name),
+            abbreviate(&known, ", ", 20, 0)
+        )
     })
 }
 
@@ -182,55 +194,92 @@ fn is_identifier(s: &str) -> bool {
 }
 
 /// Topological order of the parameters (each after the ones it uses), or the cycle found.
+///
+/// A depth-first search with an explicit path stack rather than recursion, so that a chain of
+/// any length (p1 = p0 + 1, p2 = p1 + 1, …) cannot overflow the call stack; linear in the number
+/// of parameters plus references. It visits in the same order as the recursive search it
+/// replaces, so the evaluation order (and thus every result) is unchanged.
 fn dependency_order(list: &[Parameter]) -> Result<Vec<usize>, ParameterError> {
     let n = list.len();
-    let graph: Vec<Vec<usize>> = list
-        .iter()
-        .map(|p| {
-            let mut d = Vec::new();
-            p.expr.indices(&mut |i| d.push(i));
-            d
-        })
-        .collect();
-    // 0 = unvisited, 1 = on the stack, 2 = done.
-    let mut state = vec![0u8; n];
-    let mut order = Vec::with_capacity(n);
-    let mut stack: Vec<usize> = Vec::new();
-    fn visit(
-        i: usize,
-        graph: &[Vec<usize>],
-        state: &mut [u8],
-        stack: &mut Vec<usize>,
-        order: &mut Vec<usize>,
-        list: &[Parameter],
-    ) -> Result<(), ParameterError> {
-        match state[i] {
-            2 => return Ok(()),
-            1 => {
-                let start = stack.iter().position(|&s| s == i).unwrap_or(0);
-                let mut cycle: Vec<String> = stack[start..].iter().map(|&s| list[s].name.clone()).collect();
-                cycle.push(list[i].name.clone());
-                return Err(ParameterError {
-                    name: list[i].name.clone(),
-                    message: format!("circular definition {}; define one of them by a number", cycle.join(" -> ")),
-                });
-            }
-            _ => {}
-        }
-        state[i] = 1;
-        stack.push(i);
-        for &d in &graph[i] {
-            visit(d, graph, state, stack, order, list)?;
-        }
-        stack.pop();
-        state[i] = 2;
-        order.push(i);
-        Ok(())
+    // Flat adjacency: the dependencies of parameter i are deps[first[i]..first[i + 1]].
+    let mut first = Vec::with_capacity(n + 1);
+    let mut deps = Vec::new();
+    first.push(0);
+    for p in list {
+        p.expr.indices(&mut |i| deps.push(i));
+        first.push(deps.len());
     }
-    for i in 0..n {
-        visit(i, &graph, &mut state, &mut stack, &mut order, list)?;
+    const UNVISITED: u8 = 0;
+    const ON_PATH: u8 = 1;
+    const DONE: u8 = 2;
+    let mut state = vec![UNVISITED; n];
+    let mut order = Vec::with_capacity(n);
+    // The current path from a root: (parameter, index into `deps` of the next dependency to visit).
+    let mut path: Vec<(usize, usize)> = Vec::new();
+    for root in 0..n {
+        if state[root] != UNVISITED {
+            continue;
+        }
+        state[root] = ON_PATH;
+        path.push((root, first[root]));
+        while let Some((i, next)) = path.last_mut() {
+            let i = *i;
+            if *next == first[i + 1] {
+                state[i] = DONE;
+                order.push(i);
+                path.pop();
+                continue;
+            }
+            let d = deps[*next];
+            *next += 1;
+            match state[d] {
+                UNVISITED => {
+                    state[d] = ON_PATH;
+                    path.push((d, first[d]));
+                }
+                ON_PATH => {
+                    let start = path.iter().position(|&(s, _)| s == d).unwrap_or(0);
+                    let cycle: Vec<&str> = path[start..]
+                        .iter()
+                        .map(|&(s, _)| list[s].name.as_str())
+                        .chain([list[d].name.as_str()])
+                        .collect();
+                    return Err(ParameterError {
+                        name: list[d].name.clone(),
+                        message: format!(
+                            "circular definition {}; define one of them by a number",
+                            abbreviate(&cycle, " -> ", 5, 4)
+                        ),
+                    });
+                }
+                _ => {}
+            }
+        }
     }
     Ok(order)
+}
+
+/// Joins `items` with `sep`, keeping only the first `head` and the last `tail` of a long list, so
+/// that a message about a generated table of 10⁵ parameters stays readable.
+fn abbreviate(items: &[&str], sep: &str, head: usize, tail: usize) -> String {
+    if items.len() <= head + tail + 1 {
+        return items.join(sep);
+    }
+    let mut out = format!("{}{sep}… ({} more)", items[..head].join(sep), items.len() - head - tail);
+    if tail > 0 {
+        out.push_str(&format!(" …{sep}{}", items[items.len() - tail..].join(sep)));
+    }
+    out
+}
+
+/// `text` for an error message: as is when short, else its start and its length (the error's
+/// column locates the problem).
+fn quote(text: &str) -> String {
+    const SHOWN: usize = 60;
+    match text.char_indices().nth(SHOWN) {
+        None => text.to_string(),
+        Some((end, _)) => format!("{}… ({} characters)", &text[..end], text.chars().count()),
+    }
 }
 
 #[cfg(test)]
@@ -267,5 +316,60 @@ mod tests {
         assert_eq!(e.name, "b");
         let e = Parameters::try_new(&[spec("a", "1"), spec("a", "2")]).unwrap_err();
         assert!(e.message.contains("twice"));
+        let e = Parameters::try_new(&[spec("a", "a * 2")]).unwrap_err();
+        assert!(e.message.contains("circular definition a -> a;"), "{}", e.message);
+    }
+
+    /// p0 = 1, p1 = p0 + 1, …: the shape that overflowed the recursive dependency search.
+    fn chain(n: usize) -> Vec<ParameterSpec> {
+        (0..n).map(|i| spec(&format!("p{i}"), &if i == 0 { "1".into() } else { format!("p{} + 1", i - 1) })).collect()
+    }
+
+    #[test]
+    fn a_chain_of_1e5_parameters_resolves_in_order() {
+        let n = 100_000;
+        // Listed last to first, so that the order differs from the file order throughout.
+        let mut specs = chain(n);
+        specs.reverse();
+        let p = Parameters::try_new(&specs).unwrap();
+        let v = p.evaluate(&[]).unwrap();
+        let last = p.index(&format!("p{}", n - 1)).unwrap();
+        // Sums of small integers are exact.
+        assert_eq!(v[last], n as f64);
+        let first = p.index("p0").unwrap();
+        let v = p.evaluate(&[(first, 10.0)]).unwrap();
+        assert_eq!(v[last], (n + 9) as f64);
+        let marked = p.dependents(&[p.index("p50000").unwrap()]);
+        assert_eq!(marked.iter().filter(|&&m| m).count(), n - 50_000);
+        assert!(!marked[first] && marked[last]);
+    }
+
+    #[test]
+    fn a_cycle_through_1e5_parameters_is_reported_briefly() {
+        let n = 100_000;
+        let mut specs = chain(n);
+        specs[0] = spec("p0", &format!("p{} + 1", n - 1));
+        let e = Parameters::try_new(&specs).unwrap_err();
+        assert_eq!(e.name, "p0");
+        assert!(
+            e.message.starts_with("circular definition p0 -> p99999 -> p99998 -> p99997 -> p99996 -> …"),
+            "{}",
+            e.message
+        );
+        assert!(e.message.contains("(99992 more) … -> p3 -> p2 -> p1 -> p0;"), "{}", e.message);
+        assert!(e.message.len() < 200, "{}", e.message);
+    }
+
+    #[test]
+    fn long_texts_and_name_lists_are_abbreviated_in_messages() {
+        let mut specs = chain(1000);
+        specs.push(spec("bad", &format!("{} + nope", vec!["p0"; 500].join(" + "))));
+        let e = Parameters::try_new(&specs).unwrap_err();
+        assert_eq!(e.name, "bad");
+        assert!(e.message.contains("unknown parameter `nope`"), "{}", e.message);
+        assert!(e.message.contains("(2504 characters)") && e.message.contains("p19, … (981 more)"), "{}", e.message);
+        assert!(e.message.len() < 400, "{}", e.message);
+        let e = Parameters::try_new(&[spec("deep", &format!("{}1", "(".repeat(100)))]).unwrap_err();
+        assert!(e.message.contains("MAX_DEPTH") && e.message.contains("(101 characters)"), "{}", e.message);
     }
 }

@@ -71,6 +71,81 @@ fn natural_first_row(pattern: &SparsePattern, j: usize) -> usize {
     pattern.column_rows(j).1.first().map_or(j, |&r| (r as usize).min(j))
 }
 
+/// A profile in reverse Cuthill–McKee order: the ordering (new → old) and its inverse, the
+/// first row of each column and the number of entries.
+struct RcmProfile {
+    order: Vec<usize>,
+    position: Vec<usize>,
+    first: Vec<usize>,
+    len: usize,
+}
+
+/// The reverse Cuthill–McKee profile of `pattern`, if it stores less than `natural_len`.
+/// RCM (through sprs) narrows the band of models not numbered along their length, e.g. the
+/// paper's Eq. 1 order, which lists the whisker, then the wall.
+fn rcm_profile(pattern: &SparsePattern, natural_len: usize) -> Option<RcmProfile> {
+    let order = sprs::linalg::reverse_cuthill_mckee(pattern.to_sprs(&vec![1.0; pattern.nnz()]).view()).perm.vec();
+    let mut position = vec![0; pattern.n()];
+    for (k, &old) in order.iter().enumerate() {
+        position[old] = k;
+    }
+    let first = first_rows(pattern, &position);
+    let len: usize = first.iter().enumerate().map(|(j, &f)| j - f + 1).sum();
+    (len < natural_len).then_some(RcmProfile { order, position, first, len })
+}
+
+impl RcmProfile {
+    /// Column starts and the value position of every profile entry (fill: `u32::MAX`).
+    fn source(&self, pattern: &SparsePattern) -> (Vec<u32>, Source) {
+        let n = pattern.n();
+        let mut start = Vec::with_capacity(n + 1);
+        start.push(0);
+        for j in 0..n {
+            start.push(start[j] + (j - self.first[j] + 1) as u32);
+        }
+        let mut source = vec![u32::MAX; self.len];
+        for c in 0..n {
+            let j = self.position[c];
+            let (s, rows) = pattern.column_rows(c);
+            for (p, &r) in (s..).zip(rows) {
+                let i = self.position[r as usize];
+                if i <= j {
+                    source[start[j] as usize + (i - self.first[j])] = p as u32;
+                }
+            }
+        }
+        (start, Source::Entries(source))
+    }
+}
+
+/// Column starts and sources of the profile of `len` entries in the pattern's own order: whole
+/// columns when none has a hole, else the position of every entry.
+fn natural_source(pattern: &SparsePattern, len: usize) -> (Vec<u32>, Source) {
+    let n = pattern.n();
+    let mut start = Vec::with_capacity(n + 1);
+    start.push(0);
+    let mut dense = true;
+    for j in 0..n {
+        let height = j - natural_first_row(pattern, j) + 1;
+        // Rows are sorted and distinct: the column has no holes iff it has `height` rows on
+        // and above the diagonal.
+        dense &= pattern.column_rows(j).1.partition_point(|&i| i as usize <= j) == height;
+        start.push(start[j] + height as u32);
+    }
+    if dense {
+        return (start, Source::Columns((0..n).map(|j| pattern.column_rows(j).0 as u32).collect()));
+    }
+    let mut source = vec![u32::MAX; len];
+    for (j, &base) in start[..n].iter().enumerate() {
+        let (s, rows) = pattern.column_rows(j);
+        let first = natural_first_row(pattern, j);
+        for (p, &i) in (s..).zip(rows).take_while(|&(_, &i)| i as usize <= j) {
+            source[base as usize + (i as usize - first)] = p as u32;
+        }
+    }
+    (start, Source::Entries(source))
+}
+
 /// `acc − Σ xₖ yₖ`, subtracting in order (the rounding of the textbook loop).
 #[inline(always)]
 fn sub_dot(acc: f64, x: &[f64], y: &[f64]) -> f64 {
@@ -84,69 +159,19 @@ impl Skyline {
     pub fn try_new(pattern: &SparsePattern, max_entries: usize) -> Option<Self> {
         let n = pattern.n();
         let natural_len: usize = (0..n).map(|j| j - natural_first_row(pattern, j) + 1).sum();
-        let mut rcm = None;
-        if natural_len > max_entries || n <= 4096 {
-            // Reverse Cuthill–McKee (through sprs) narrows the band of models not numbered along
-            // their length, e.g. the paper's Eq. 1 order, which lists the whisker, then the wall.
-            let order =
-                sprs::linalg::reverse_cuthill_mckee(pattern.to_sprs(&vec![1.0; pattern.nnz()]).view()).perm.vec();
-            let mut position = vec![0; n];
-            for (k, &old) in order.iter().enumerate() {
-                position[old] = k;
-            }
-            let first = first_rows(pattern, &position);
-            let len: usize = first.iter().enumerate().map(|(j, &f)| j - f + 1).sum();
-            if len < natural_len {
-                rcm = Some((order, position, first, len));
-            }
-        }
-        let len = rcm.as_ref().map_or(natural_len, |r| r.3);
+        let rcm = if natural_len > max_entries || n <= 4096 { rcm_profile(pattern, natural_len) } else { None };
+        let len = rcm.as_ref().map_or(natural_len, |r| r.len);
         if len > max_entries || len >= u32::MAX as usize {
             return None;
         }
-        let mut start = Vec::with_capacity(n + 1);
-        start.push(0);
-        let (order, source) = match rcm {
+        let (order, start, source) = match rcm {
             None => {
-                let mut dense = true;
-                for j in 0..n {
-                    let height = j - natural_first_row(pattern, j) + 1;
-                    // Rows are sorted and distinct: the column has no holes iff it has `height`
-                    // rows on and above the diagonal.
-                    dense &= pattern.column_rows(j).1.partition_point(|&i| i as usize <= j) == height;
-                    start.push(start[j] + height as u32);
-                }
-                if dense {
-                    (None, Source::Columns((0..n).map(|j| pattern.column_rows(j).0 as u32).collect()))
-                } else {
-                    let mut source = vec![u32::MAX; len];
-                    for (j, &base) in start[..n].iter().enumerate() {
-                        let (s, rows) = pattern.column_rows(j);
-                        let first = natural_first_row(pattern, j);
-                        let base = base as usize;
-                        for (p, &i) in (s..).zip(rows).take_while(|&(_, &i)| i as usize <= j) {
-                            source[base + (i as usize - first)] = p as u32;
-                        }
-                    }
-                    (None, Source::Entries(source))
-                }
+                let (start, source) = natural_source(pattern, len);
+                (None, start, source)
             }
-            Some((order, position, first, _)) => {
-                for j in 0..n {
-                    start.push(start[j] + (j - first[j] + 1) as u32);
-                }
-                let mut source = vec![u32::MAX; len];
-                for c in 0..n {
-                    let j = position[c];
-                    let (s, rows) = pattern.column_rows(c);
-                    for (p, &r) in (s..).zip(rows) {
-                        let i = position[r as usize];
-                        if i <= j {
-                            source[start[j] as usize + (i - first[j])] = p as u32;
-                        }
-                    }
-                }
-                (Some(order), Source::Entries(source))
+            Some(rcm) => {
+                let (start, source) = rcm.source(pattern);
+                (Some(rcm.order), start, source)
             }
         };
         let work = if order.is_some() { vec![0.0; 2 * n] } else { Vec::new() };

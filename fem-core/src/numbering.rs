@@ -1,0 +1,114 @@
+//! The global DOF numbering: which equation index each DOF the elements use gets.
+
+use crate::dof::{Dof, DofKind, NodeId};
+use crate::element::Element;
+use crate::error::CoreError;
+
+/// Global DOF numbering: a one-to-one map between [`Dof`]s and equation indices `0..len`.
+///
+/// Lookup is a dense table indexed by node and kind (node ids are dense by construction), so it
+/// costs one memory access and no hashing, and scales to millions of nodes.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DofMap {
+    dofs: Vec<Dof>,
+    /// `table[node][kind.slot()]` is the equation index, or `NONE`.
+    table: Vec<[u32; 3]>,
+}
+
+const NONE: u32 = u32::MAX;
+
+/// Marks every DOF the elements use in a node × kind table.
+fn used_table<E: Element>(elements: &[E]) -> Vec<[bool; 3]> {
+    let nodes = elements.iter().flat_map(|e| e.dofs().iter().map(|d| d.node.0 + 1)).max().unwrap_or(0);
+    let mut used = vec![[false; 3]; nodes];
+    for e in elements {
+        for d in e.dofs() {
+            used[d.node.0][d.kind.slot()] = true;
+        }
+    }
+    used
+}
+
+impl DofMap {
+    /// Numbers every DOF the elements use, node by node in `NodeId` order and, within a node,
+    /// kind by kind in [`DofKind`] order.
+    pub fn from_elements<E: Element>(elements: &[E]) -> Self {
+        let used = used_table(elements);
+        let mut dofs = Vec::new();
+        for (node, kinds) in used.iter().enumerate() {
+            for kind in DofKind::ALL {
+                if kinds[kind.slot()] {
+                    dofs.push(Dof::new(NodeId(node), kind));
+                }
+            }
+        }
+        Self::from_vec(dofs, used.len())
+    }
+
+    /// Numbers the DOFs in exactly the given order (e.g. the paper's Eq. 1).
+    ///
+    /// The order must list every DOF the elements use, each once, and nothing else.
+    pub fn try_with_order<E: Element>(order: &[Dof], elements: &[E]) -> Result<Self, CoreError> {
+        let used = used_table(elements);
+        let is_used = |d: Dof| used.get(d.node.0).is_some_and(|k| k[d.kind.slot()]);
+        let mut seen = vec![[false; 3]; used.len()];
+        for &dof in order {
+            if !is_used(dof) {
+                return Err(CoreError::UnusedDof { dof });
+            }
+            if std::mem::replace(&mut seen[dof.node.0][dof.kind.slot()], true) {
+                return Err(CoreError::DuplicateDof { dof });
+            }
+        }
+        for (node, kinds) in used.iter().enumerate() {
+            for kind in DofKind::ALL {
+                if kinds[kind.slot()] && !seen[node][kind.slot()] {
+                    return Err(CoreError::MissingDof { dof: Dof::new(NodeId(node), kind) });
+                }
+            }
+        }
+        Ok(Self::from_vec(order.to_vec(), used.len()))
+    }
+
+    fn from_vec(dofs: Vec<Dof>, nodes: usize) -> Self {
+        assert!(dofs.len() < NONE as usize, "more than 2^32 - 1 DOFs");
+        let mut table = vec![[NONE; 3]; nodes];
+        for (i, d) in dofs.iter().enumerate() {
+            table[d.node.0][d.kind.slot()] = i as u32;
+        }
+        Self { dofs, table }
+    }
+
+    /// Number of equations.
+    pub fn len(&self) -> usize {
+        self.dofs.len()
+    }
+
+    /// Whether no DOF is numbered.
+    pub fn is_empty(&self) -> bool {
+        self.dofs.is_empty()
+    }
+
+    /// The DOFs in equation order.
+    pub fn dofs(&self) -> &[Dof] {
+        &self.dofs
+    }
+
+    /// The equation index of `dof`, if it is numbered.
+    pub fn index(&self, dof: Dof) -> Option<usize> {
+        match self.table.get(dof.node.0)?[dof.kind.slot()] {
+            NONE => None,
+            i => Some(i as usize),
+        }
+    }
+
+    /// The equation index of `dof`, or [`CoreError::UnknownDof`].
+    pub fn try_index(&self, dof: Dof) -> Result<usize, CoreError> {
+        self.index(dof).ok_or(CoreError::UnknownDof { dof })
+    }
+
+    /// The DOF at equation `index`, if in range.
+    pub fn dof(&self, index: usize) -> Option<Dof> {
+        self.dofs.get(index).copied()
+    }
+}
