@@ -262,11 +262,11 @@ fn load_model(text: &str, path: &Path, root: &Path, tally: &mut Tally) {
 
 /// Loads a mutated study as if it lay at `path`.
 fn load_study(text: &str, path: &Path, root: &Path, tally: &mut Tally) {
-    if let Ok(spec) = parse_ron::<StudySpec>(text, &path.display().to_string(), "Study") {
-        if !stays_inside(path, &spec.model, root) {
-            tally.not_read += 1;
-            return;
-        }
+    if let Ok(spec) = parse_ron::<StudySpec>(text, &path.display().to_string(), "Study")
+        && !stays_inside(path, &spec.model, root)
+    {
+        tally.not_read += 1;
+        return;
     }
     match Study::from_ron(text, path) {
         Ok(_) => tally.loaded += 1,
