@@ -27,6 +27,8 @@ type PointResult = fem_model::study::PointResult<crate::Follicle>;
 
 const GRAY: RGBColor = RGBColor(175, 175, 175);
 const LABEL_GRAY: RGBColor = RGBColor(80, 80, 80);
+/// The paper's Fig 9A colour of C shapes made feasible by the relaxed bound.
+const DARK_GRAY: RGBColor = RGBColor(90, 90, 90);
 /// The paper's colours: C black, S1 orange, S2 blue.
 const SHAPE_COLORS: [(Shape, RGBColor); 3] = [(Shape::C, PALETTE[6]), (Shape::S1, PALETTE[1]), (Shape::S2, PALETTE[0])];
 
@@ -56,7 +58,7 @@ pub fn validate(study: &Study, ext: &FollicleStudy, fig: &FigureSpec) -> Result<
             Ok(())
         }
         FigureSpec::Profiles { coloring: ColoringSpec::ShapeExamples, .. } => Ok(()),
-        FigureSpec::Profiles { coloring: ColoringSpec::FeasibleByShape, .. } => {
+        FigureSpec::Profiles { coloring: ColoringSpec::FeasibleByShape | ColoringSpec::RelaxedByShape, .. } => {
             if ext.rules.is_empty() && study.bounds.is_empty() {
                 Err("colouring by feasibility needs `feasible` rules in the study".into())
             } else {
@@ -597,13 +599,28 @@ impl Figure for Drawing<'_, '_> {
                             legend.push((format!("typical {shape} ({})", at.join(", ")), shape_color(shape)));
                         }
                     }
-                    ColoringSpec::FeasibleByShape => {
+                    ColoringSpec::FeasibleByShape | ColoringSpec::RelaxedByShape => {
+                        let relaxed = matches!(coloring, ColoringSpec::RelaxedByShape);
                         let infeasible = r.points.iter().filter(|p| !p.feasible).count();
                         for p in r.points.iter().filter(|p| !p.feasible) {
                             curves.push(Curve { points: curve_points(p, stride), color: GRAY, width: 1, alpha: 0.5 });
                         }
                         legend.push((format!("infeasible ({infeasible})"), GRAY));
+                        let any_c = r.points.iter().any(|p| p.feasible && p.ext.shape == Shape::C);
+                        if relaxed
+                            && !any_c
+                            && let Some((i, rs)) = crate::relaxed::nearest_c(r)
+                        {
+                            curves.push(Curve {
+                                points: curve_points(&r.points[i], 1),
+                                color: DARK_GRAY,
+                                width: 3,
+                                alpha: 1.0,
+                            });
+                            legend.push((format!("nearest C, infeasible (|r(RS)| = {:.1} µm)", rs * 1e6), DARK_GRAY));
+                        }
                         for (shape, color) in SHAPE_COLORS {
+                            let color = if relaxed && shape == Shape::C { DARK_GRAY } else { color };
                             let members: Vec<_> =
                                 r.points.iter().filter(|p| p.feasible && p.ext.shape == shape).collect();
                             for p in &members {

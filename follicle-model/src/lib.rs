@@ -9,7 +9,8 @@
 //!   chains, landmarks).
 //! - [`profile`]: u(x), f(x) and r(x) = u − f, r at the ring sinus, the C / S1 / S2 shape class.
 //! - [`study`], [`study_spec`], [`figures`]: r-based study outputs, rules and the paper's figures.
-//! - [`probe`]: r(x, t) in transient runs; [`paper`], [`reproduce`]: the paper's Results.
+//! - [`probe`]: r(x, t) in transient runs; [`paper`], [`reproduce`]: the paper's Results;
+//!   [`relaxed`]: Fig 9A (the relaxed RS bound) and the search of the unstated geometry.
 //! - [`Follicle`]: the [`fem_model::Plugin`] that ties them in; `follicle` is the generic
 //!   command line with this plugin and `reproduce`.
 //!
@@ -31,6 +32,7 @@ pub mod paper;
 pub mod plugin;
 pub mod probe;
 pub mod profile;
+pub mod relaxed;
 pub mod reproduce;
 pub mod sections;
 pub mod study;

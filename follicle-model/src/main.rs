@@ -8,8 +8,11 @@ use follicle_model::reproduce::ReproduceArgs;
 /// The follicle's own subcommands.
 #[derive(Debug, Subcommand)]
 enum Extra {
-    /// Run the paper's studies (Figs 5-8), print paper vs ours and write every figure.
+    /// Run the paper's studies (Figs 5-8 and 9A), print paper vs ours and write every figure.
     Reproduce(ReproduceArgs),
+    /// Search the unstated geometry (x_hb, x_cs; k1, k4) for settings that satisfy Figs 5, 7, 8
+    /// and 9A together (runs models/studies/fig9-geometry.ron).
+    Geometry(follicle_model::relaxed::GeometryArgs),
 }
 
 fn main() -> std::process::ExitCode {
@@ -18,6 +21,7 @@ fn main() -> std::process::ExitCode {
         "follicle: the whisker-follicle model of Luo et al. (2021) and other beam-and-spring models",
         |e| match e {
             Extra::Reproduce(args) => follicle_model::reproduce::run(&args),
+            Extra::Geometry(args) => follicle_model::relaxed::run(&args),
         },
     )
 }

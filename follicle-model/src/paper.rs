@@ -13,7 +13,8 @@ use fem_model::ModelError;
 use crate::{Study, StudyResults};
 
 /// The study files `follicle reproduce` runs, in `models/studies/`.
-pub const STUDY_FILES: [&str; 5] = ["fig5.ron", "fig6.ron", "fig7e.ron", "fig7f.ron", "fig8.ron"];
+/// `fig9a.ron` (Fig 9A, the relaxed bound) gives qualitative claims ([`crate::relaxed::claims`]), no rows.
+pub const STUDY_FILES: [&str; 6] = ["fig5.ron", "fig6.ron", "fig7e.ron", "fig7f.ron", "fig8.ron", "fig9a.ron"];
 
 /// The repository's `models/` folder, found at run time: the first `models` folder holding
 /// `studies/fig5.ron` in the current directory or one of its parents, or beside one of the

@@ -82,6 +82,10 @@ pub enum ColoringSpec {
     ShapeExamples,
     /// Feasible profiles coloured by shape, infeasible ones in gray (Fig 6B).
     FeasibleByShape,
+    /// As `FeasibleByShape`, with feasible C shapes in dark gray as in the paper's Fig 9A; when
+    /// no C shape is feasible, the C shape nearest to feasibility (smallest |r(RS)|) is drawn
+    /// thick in dark gray and labelled infeasible.
+    RelaxedByShape,
 }
 
 /// A figure of a study (written as `<file>.svg` and `<file>.png`).
