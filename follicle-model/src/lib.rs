@@ -10,7 +10,8 @@
 //! - [`profile`]: u(x), f(x) and r(x) = u − f, r at the ring sinus, the C / S1 / S2 shape class.
 //! - [`study`], [`study_spec`], [`figures`]: r-based study outputs, rules and the paper's figures.
 //! - [`probe`]: r(x, t) in transient runs; [`paper`], [`reproduce`]: the paper's Results;
-//!   [`relaxed`]: Fig 9A (the relaxed RS bound) and the search of the unstated geometry.
+//!   [`relaxed`]: Fig 9A (the relaxed RS bound) and the search of the unstated geometry;
+//!   [`receptors`]: mechanoreceptor rate models and PSTHs from transient runs (Fig 9B).
 //! - [`Follicle`]: the [`fem_model::Plugin`] that ties them in; `follicle` is the generic
 //!   command line with this plugin and `reproduce`.
 //!
@@ -32,6 +33,7 @@ pub mod paper;
 pub mod plugin;
 pub mod probe;
 pub mod profile;
+pub mod receptors;
 pub mod relaxed;
 pub mod reproduce;
 pub mod sections;

@@ -13,6 +13,9 @@ enum Extra {
     /// Search the unstated geometry (x_hb, x_cs; k1, k4) for settings that satisfy Figs 5, 7, 8
     /// and 9A together (runs models/studies/fig9-geometry.ron).
     Geometry(follicle_model::relaxed::GeometryArgs),
+    /// Mechanoreceptor responses (rates, PSTHs) of a model with a `receptors` section under each
+    /// of its stimulus conditions (a transient run each).
+    Receptors(follicle_model::receptors::ReceptorsArgs),
 }
 
 fn main() -> std::process::ExitCode {
@@ -22,6 +25,7 @@ fn main() -> std::process::ExitCode {
         |e| match e {
             Extra::Reproduce(args) => follicle_model::reproduce::run(&args),
             Extra::Geometry(args) => follicle_model::relaxed::run(&args),
+            Extra::Receptors(args) => follicle_model::receptors::run(&args),
         },
     )
 }

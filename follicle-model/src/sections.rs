@@ -38,14 +38,17 @@ pub struct FollicleSections {
     pub follicle: Option<FollicleSpec>,
     /// More follicles to post-process (e.g. the neighbours in a whisker row), each named.
     pub follicles: Vec<FollicleSpec>,
+    /// Mechanoreceptor types and stimulus conditions (see [`crate::receptors`]).
+    pub receptors: Option<crate::receptors::ReceptorsSpec>,
 }
 
 impl Sections for FollicleSections {
-    const FIELDS: &'static [&'static str] = &["follicle", "follicles"];
+    const FIELDS: &'static [&'static str] = &["follicle", "follicles", "receptors"];
 
     fn deserialize_field<'de, A: MapAccess<'de>>(&mut self, field: &str, map: &mut A) -> Result<(), A::Error> {
         match field {
             "follicle" => self.follicle = map.next_value()?,
+            "receptors" => self.receptors = map.next_value()?,
             _ => self.follicles = map.next_value()?,
         }
         Ok(())
@@ -54,6 +57,9 @@ impl Sections for FollicleSections {
     fn extend(&mut self, child: Self) {
         if child.follicle.is_some() {
             self.follicle = child.follicle;
+        }
+        if child.receptors.is_some() {
+            self.receptors = child.receptors;
         }
         for f in child.follicles {
             match self.follicles.iter_mut().find(|g| g.name == f.name) {
@@ -87,13 +93,18 @@ pub struct FollicleDef {
     pub landmarks: Vec<(String, Expr)>,
 }
 
-/// The follicles of a model: the data the plugin attaches to it.
+/// The follicles of a model and its receptor types: the data the plugin attaches to it.
 #[derive(Debug, Clone, PartialEq, Default)]
-pub struct Follicles(pub Vec<FollicleDef>);
+pub struct Follicles {
+    /// The main follicle first, then the `follicles` entries.
+    pub follicles: Vec<FollicleDef>,
+    /// The resolved `receptors` section.
+    pub receptors: Option<crate::receptors::Receptors>,
+}
 
 /// The follicles of `model` (empty for a model without the sections).
 pub fn follicles(model: &Model) -> &[FollicleDef] {
-    model.extension::<Follicles>().map_or(&[], |f| f.0.as_slice())
+    model.extension::<Follicles>().map_or(&[], |f| f.follicles.as_slice())
 }
 
 /// The main follicle of `model`, if it has one.
@@ -120,8 +131,13 @@ pub fn attach(sections: FollicleSections, model: &mut Model) -> Result<(), Model
         }
         out.push(resolve(model, f, &at)?);
     }
-    if !out.is_empty() {
-        model.set_extension(Follicles(out));
+    if !out.is_empty() || sections.receptors.is_some() {
+        model.set_extension(Follicles { follicles: out.clone(), receptors: None });
+    }
+    // After the follicles: an `R` signal needs the follicle attached.
+    if let Some(r) = &sections.receptors {
+        let receptors = Some(crate::receptors::resolve(model, r)?);
+        model.set_extension(Follicles { follicles: out, receptors });
     }
     Ok(())
 }
