@@ -469,6 +469,16 @@ pub fn respond(
             "the model has no `receptors` section; see models/luo2021-receptors.ron".into(),
         )
     })?;
+    respond_with(model, rec, overrides, settings)
+}
+
+/// As [`respond`], with receptor types and conditions `rec` instead of the model's.
+pub fn respond_with(
+    model: &Model,
+    rec: &Receptors,
+    overrides: &[(usize, f64)],
+    settings: TransientSettings,
+) -> Result<Vec<ConditionResponse>, ModelError> {
     let mut out = Vec::new();
     for (c, (name, set)) in rec.conditions.iter().enumerate() {
         let mut o = overrides.to_vec();
@@ -488,7 +498,7 @@ pub fn respond(
         })?;
         let rates: Vec<Vec<f64>> =
             rec.types.iter().zip(&signals).map(|(r, s)| rates(&r.transduction, settings.dt, s)).collect();
-        if let Some(sp) = rec.spikes {
+        if rec.spikes.is_some() {
             let worst = rates.iter().flatten().fold(0.0_f64, |m, r| m.max(*r)) * settings.dt;
             if worst > 0.1 {
                 return Err(model.invalid(
@@ -496,7 +506,6 @@ pub fn respond(
                     format!("rate × dt reaches {worst:.3}; Poisson spikes need rate × dt ≤ 0.1, use a smaller --dt"),
                 ));
             }
-            let _ = sp;
         }
         let psth = rates
             .iter()

@@ -499,7 +499,7 @@ pub fn geometry_csv(points: &[GeometryPoint]) -> Vec<u8> {
     let mut out = Vec::new();
     if let Some(p) = points.first() {
         for ((n, _), u) in p.geometry.iter().zip(&p.units) {
-            let _ = write!(out, "{}_{},", n, fem_model::study::run::unit_suffix(u));
+            let _ = write!(out, "{}{},", n, fem_model::study::run::unit_suffix(u));
         }
     }
     let _ = writeln!(
