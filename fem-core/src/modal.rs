@@ -2,7 +2,7 @@
 //!
 //! The constrained DOFs are eliminated exactly (the same [`Elimination`] strategy as statics, so
 //! the mass matrix passes through the same strategy as the stiffness). DOFs without mass (a
-//! massless follicle wall, the rotations of a lumped-mass beam) are removed by static
+//! massless stiff body, the rotations of a lumped-mass beam) are removed by static
 //! condensation (Guyan 1965): with `m` the massive and `s` the massless free DOFs,
 //!
 //! ```text

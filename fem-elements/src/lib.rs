@@ -1,7 +1,7 @@
 //! # fem-elements
 //!
 //! Elements for [`fem_core`]: the planar [`EulerBernoulliBeam`] (Luo et al. 2021, Eq. 2), the
-//! [`RigidBeam`] used for the follicle wall, the linear [`Spring`] (Eq. 3), and for dynamics the
+//! [`RigidBeam`] for stiff bodies, the linear [`Spring`] (Eq. 3), and for dynamics the
 //! viscous [`Dashpot`] and the [`PointMass`]. The beam carries a consistent or lumped mass matrix.
 //!
 //! Units are SI: m, rad, Pa, m⁴, N/m, kg, N·s/m. Elements know nothing about models; they are built from

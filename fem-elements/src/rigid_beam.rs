@@ -1,4 +1,4 @@
-//! A stiff beam standing in for a rigid body (the paper's follicle wall).
+//! A stiff beam standing in for a rigid body (a stiff wall or bone segment).
 
 use fem_core::{Dof, Element, NodeId};
 use nalgebra::Matrix4;
@@ -8,7 +8,7 @@ use crate::error::{ElementError, positive};
 
 /// A beam whose flexural rigidity is `rigid_factor` times a reference EI.
 ///
-/// This is how the paper models the follicle wall: Eq. 2 with a much larger EI, so that the wall
+/// This is how Luo et al. (2021) model a stiff tissue wall: Eq. 2 with a much larger EI, so that the wall
 /// moves almost only by translation and rotation. It is a penalty-like approximation of a rigid
 /// body; its bending relative to the reference beam scales as 1/`rigid_factor`. Local DOF order
 /// and sign convention are those of [`EulerBernoulliBeam`].

@@ -1,5 +1,5 @@
 //! A planar Euler–Bernoulli beam of circular section whose radius varies linearly (a conical
-//! shaft, such as a whisker).
+//! shaft, such as a hair or a tapered rod).
 
 use fem_core::{Dof, Element, MassLumping, NodeId};
 use nalgebra::{Matrix4, Vector4};

@@ -97,8 +97,8 @@ pub enum GeneratorSpec {
     },
     /// Every node, element, constraint and load of another model file, with `prefix` put in
     /// front of node and element names. Its parameters are shared: a parameter this file (or an
-    /// earlier include) already defines keeps its value, others are added. Its `follicle`
-    /// section is dropped.
+    /// earlier include) already defines keeps its value, others are added. Its plugin
+    /// sections are dropped.
     Include {
         /// The model file, relative to this one.
         file: String,

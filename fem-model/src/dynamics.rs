@@ -91,7 +91,7 @@ pub struct TransientSettings {
 }
 
 /// Most time steps of one transient run (10⁸: about a minute of integration for the 20-DOF
-/// follicle; the number is checked before anything is allocated).
+/// model; the number is checked before anything is allocated).
 pub const MAX_STEPS: usize = 100_000_000;
 
 /// Most stored state values of one run (steps × DOFs; 5·10⁷ values = 400 MB): every step's

@@ -1,6 +1,6 @@
 //! # fem-model
 //!
-//! The generic model layer of follicle-fem: everything between a model file and a result,
+//! The generic model layer of the workspace: everything between a model file and a result,
 //! for any beam-spring-mass model.
 //!
 //! - [`spec`]: the RON model format; [`expr`] and [`params`]: parameters and expressions;
@@ -13,7 +13,7 @@
 //! - [`dynamics`]: modal and transient drivers.
 //! - [`study`]: parameter studies (axes, outputs, rules, figures, shards).
 //! - [`plot`], [`heatmap`], [`output`]: figures (SVG, PNG), atomic files and CSV.
-//! - [`plugin`]: how a domain plugin (the follicle model is one) adds model-file sections,
+//! - [`plugin`]: how a domain plugin (a domain model) adds model-file sections,
 //!   study outputs, rules, figures and report lines.
 //! - [`cli`]: the command line as a library; the `fem` binary is `cli::main::<NoPlugin>()`.
 //!

@@ -86,7 +86,7 @@ pub struct SolveReport {
     pub reactions: Vec<Reaction>,
     /// End forces of every element in its local frame (N, N·m; see [`crate::results`]).
     pub end_forces: Vec<EndForces>,
-    /// What the model's plugin adds (e.g. a follicle's r at the RS, shape and profile).
+    /// What the model's plugin adds (e.g. a derived profile and its classification).
     #[serde(flatten)]
     pub extras: serde_json::Map<String, serde_json::Value>,
 }

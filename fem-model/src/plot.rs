@@ -51,7 +51,7 @@ pub struct Series {
     pub width: u32,
 }
 
-/// A line figure with optional vertical markers (e.g. follicle landmarks).
+/// A line figure with optional vertical markers (e.g. anatomical landmarks).
 #[derive(Debug, Clone)]
 pub struct LineFigure {
     /// Title above the plot.

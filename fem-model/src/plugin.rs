@@ -1,4 +1,4 @@
-//! How a domain plugin (such as the follicle model) extends the generic layer.
+//! How a domain plugin (a domain model built on the framework) extends the generic layer.
 //!
 //! A plugin adds
 //! - **sections** to the model file ([`Sections`]): top-level fields parsed with the file, merged
@@ -173,7 +173,7 @@ pub struct ProbeReport {
 }
 
 /// A scalar a plugin computes from any displacement vector of a model, recorded at every
-/// step of a transient run (e.g. r at a follicle's ring sinus).
+/// step of a transient run (e.g. a relative displacement at a landmark).
 pub trait Probe {
     /// Name: the JSON key and the CSV column stem (e.g. `r_rs`).
     fn name(&self) -> &str;
@@ -206,7 +206,7 @@ pub struct ModalView {
 
 /// A plugin: its model-file sections, its study items and its report hooks.
 pub trait Plugin: Sized + Send + Sync + 'static {
-    /// The command name, for messages (`fem`, `follicle`).
+    /// The command name, for messages (`fem` for the plain framework).
     const COMMAND: &'static str;
     /// Model-file sections.
     type Sections: Sections;

@@ -34,7 +34,7 @@ impl ValueSpec {
 }
 
 /// A whole model file, with the sections `S` of a plugin (none for plain models; the
-/// follicle plugin adds `follicle` and `follicles`).
+/// a plugin adds its own top-level fields).
 ///
 /// Deserialized field by field (see [`crate::plugin::Sections`]), so that an unknown field is
 /// an error at its line and column, whichever of the generic or plugin fields it misspells.
@@ -154,8 +154,8 @@ impl<'de, S: Sections> serde::de::Visitor<'de> for ModelVisitor<S> {
 fn unknown_model_field<E: serde::de::Error>(field: &str, plugin: &[&str]) -> E {
     let known: Vec<&str> = MODEL_FIELDS.iter().chain(plugin).copied().collect();
     E::custom(format!(
-        "unknown field `{field}` of Model; the fields are {} (a plugin's section, such as `follicle`, is read by \
-         that plugin's command, e.g. `follicle solve`)",
+        "unknown field `{field}` of Model; the fields are {} (a plugin's section is read by that plugin's \
+         command, not by `fem`)",
         known.join(", ")
     ))
 }
@@ -176,7 +176,7 @@ pub struct DynamicsSpec {
 }
 
 /// The time history h(t) that multiplies a prescribed value or a load in a transient analysis.
-/// A static analysis (`follicle solve`) uses the value itself: the held value of a ramp, the
+/// A static analysis (`solve`) uses the value itself: the held value of a ramp, the
 /// amplitude of a sine.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
 #[serde(deny_unknown_fields)]
@@ -220,7 +220,7 @@ pub struct ParameterSpec {
 pub struct NodeSpec {
     /// Unique name.
     pub name: String,
-    /// Position along the x axis (the whisker axis), in m.
+    /// Position along the x axis, in m.
     pub x: ValueSpec,
 }
 

@@ -24,8 +24,8 @@
 //! energy is only rounding has ρ/ν below 0.6, and the cantilever has ρ/ν ≈ 12 at N = 1e4.
 //!
 //! 1. ρ in f64 at least [`MIN_SCALED_EIGENVALUE`] (and above the f64 evaluation noise of ρ): the
-//!    factor is accepted as it is, at no extra cost. The sweeps are here (the Luo et al. follicle
-//!    model has ρ ≈ 2e-6).
+//!    factor is accepted as it is, at no extra cost. The sweeps are here (the shipped 20-DOF
+//!    beam-and-spring model has ρ ≈ 2e-6).
 //! 2. Otherwise the solve (and y) are improved by iterative refinement with compensated
 //!    residuals, and ρ and ν are recomputed in compensated arithmetic. Then:
 //!    - ρ ≤ ν: the softest mode's energy is within rounding of zero: a mechanism

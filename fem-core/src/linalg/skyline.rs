@@ -81,8 +81,8 @@ struct RcmProfile {
 }
 
 /// The reverse Cuthill–McKee profile of `pattern`, if it stores less than `natural_len`.
-/// RCM (through sprs) narrows the band of models not numbered along their length, e.g. the
-/// paper's Eq. 1 order, which lists the whisker, then the wall.
+/// RCM (through sprs) narrows the band of models not numbered along their length, e.g. an
+/// order that lists one chain of nodes, then a second chain beside it.
 fn rcm_profile(pattern: &SparsePattern, natural_len: usize) -> Option<RcmProfile> {
     let order = sprs::linalg::reverse_cuthill_mckee(pattern.to_sprs(&vec![1.0; pattern.nnz()]).view()).perm.vec();
     let mut position = vec![0; pattern.n()];

@@ -8,7 +8,7 @@ use crate::error::ModelError;
 use crate::io::{MAX_TABLE_BYTES, read_text};
 use crate::output::{ensure_dir, write_atomic};
 
-/// Arguments of `follicle merge`.
+/// Arguments of `merge`.
 #[derive(Debug, Clone, clap::Args)]
 pub struct MergeArgs {
     /// Shard output folders (each with `results.csv` and `shard.json`), in any order.

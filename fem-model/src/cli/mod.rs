@@ -1,5 +1,5 @@
 //! The command line as a library: `fem` is [`main::<NoPlugin>`](main), and a plugin's command
-//! (`follicle`) is the same with its plugin and extra subcommands ([`main_with`]).
+//! is the same with its plugin and extra subcommands ([`main_with`]).
 
 use std::io::Write as _;
 use std::path::PathBuf;

@@ -19,7 +19,7 @@ use crate::plugin::{ModalView, Plugin};
 pub struct ModalArgs {
     /// The model file (RON); it needs mass (beam `density` or `PointMass` elements).
     pub model: PathBuf,
-    /// Override a parameter, e.g. `--set rho_whisker=1300` (value in the parameter's unit; repeatable).
+    /// Override a parameter, e.g. `--set density=1300` (value in the parameter's unit; repeatable).
     #[arg(long = "set", value_name = "NAME=VALUE")]
     pub set: Vec<String>,
     /// Number of modes to report (lowest first).

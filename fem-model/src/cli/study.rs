@@ -8,7 +8,7 @@ use crate::output::{ensure_dir, write_atomic};
 use crate::plugin::{Plugin, StudyExtension};
 use crate::study::{Study, StudyResults, figures};
 
-/// Arguments of `follicle study`.
+/// Arguments of `study`.
 #[derive(Debug, Clone, clap::Args)]
 pub struct StudyArgs {
     /// The study file (RON), e.g. models/studies/fig8.ron.
@@ -20,7 +20,7 @@ pub struct StudyArgs {
     #[arg(long, value_name = "N", value_parser = clap::value_parser!(u16).range(1..))]
     pub threads: Option<u16>,
     /// Run only shard I of N (1-based): a contiguous, deterministic block of the grid. Writes
-    /// `results.csv` and `shard.json` (no figures); join shards with `follicle merge`.
+    /// `results.csv` and `shard.json` (no figures); join shards with `merge`.
     #[arg(long, value_name = "I/N", value_parser = parse_shard)]
     pub shard: Option<(usize, usize)>,
 }
@@ -36,7 +36,7 @@ fn parse_shard(text: &str) -> Result<(usize, usize), String> {
     Ok((i, n))
 }
 
-/// What a shard run records next to its `results.csv`, for `follicle merge`.
+/// What a shard run records next to its `results.csv`, for `merge`.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct ShardInfo {
     /// Study name.
@@ -72,7 +72,7 @@ pub fn write_outputs<P: Plugin>(
     Ok(files)
 }
 
-/// Runs `follicle study`.
+/// Runs `study`.
 pub fn run<P: Plugin>(args: &StudyArgs) -> Result<(), ModelError> {
     let reading = Instant::now();
     let study = Study::<P>::from_file(&args.study)?;

@@ -1,8 +1,8 @@
 //! Parameter studies declared as data: a base model, a grid over its parameters, the outputs
 //! to record, feasibility rules and figures. Generic outputs (DOF values, reactions, spring
 //! forces, element end forces, parameters), rules (bounds on any output) and figures (curves,
-//! heat maps) work for any model; a [`Plugin`] adds its own (the follicle plugin: r(x), shape
-//! classes and the paper's figures).
+//! heat maps) work for any model; a [`Plugin`] adds its own (derived profiles, classifications and
+//! domain figures).
 //!
 //! - [`spec`]: the RON format.
 //! - [`Study`]: a validated study (names resolved, grid expanded).
