@@ -184,7 +184,27 @@ fn resolve<S: Sections>(
             other => other,
         })?;
     }
+    mark_origins(&mut spec, &path.display().to_string());
     Ok(spec)
+}
+
+/// Records `file` as the origin of every entry that has none yet (this file's own entries).
+fn mark_origins<S>(spec: &mut ModelSpec<S>, file: &str) {
+    let keys: Vec<String> = spec
+        .parameters
+        .iter()
+        .map(|p| format!("parameter {}", p.name))
+        .chain(spec.nodes.iter().map(|n| format!("node {}", n.name)))
+        .chain(spec.elements.iter().map(|e| format!("element {}", e.name())))
+        .chain(spec.constraints.iter().map(|c| {
+            let (n, k) = constraint_key(c);
+            format!("constraint {n} {k}")
+        }))
+        .collect();
+    for k in keys {
+        spec.origins.entries.entry(k).or_insert_with(|| file.to_string());
+    }
+    spec.origins.loads.resize(spec.loads.len(), file.to_string());
 }
 
 /// Replaces entries of `base` by name with those of `variant`, appends new ones, applies removals.
@@ -198,6 +218,23 @@ fn merge<S: Sections>(mut base: ModelSpec<S>, variant: ModelSpec<S>, path: &Path
     }
     let base_nodes: HashSet<String> = base.nodes.iter().map(|n| n.name.clone()).collect();
     let mut adds_nodes = false;
+    // The variant's entries are its own, even where they replace inherited ones.
+    let own = |key: String, base: &mut ModelSpec<S>| {
+        base.origins.entries.remove(&key);
+    };
+    for p in &variant.parameters {
+        own(format!("parameter {}", p.name), &mut base);
+    }
+    for n in &variant.nodes {
+        own(format!("node {}", n.name), &mut base);
+    }
+    for e in &variant.elements {
+        own(format!("element {}", e.name()), &mut base);
+    }
+    for c in &variant.constraints {
+        let (n, k) = constraint_key(c);
+        own(format!("constraint {n} {k}"), &mut base);
+    }
     for p in variant.parameters {
         match base.parameters.iter_mut().find(|q| q.name == p.name) {
             Some(q) => *q = p,
@@ -384,6 +421,13 @@ fn expand<S: Sections>(
             let mut other: ModelSpec<S> = load_at_depth(&relative(path, file), stack)
                 .map_err(|e| e.referred_from(&path.display().to_string(), "file"))?;
             prefix_names(&mut other, prefix);
+            for (key, file) in std::mem::take(&mut other.origins.entries) {
+                let key = match key.split_once(' ') {
+                    Some((kind @ ("node" | "element" | "constraint"), rest)) => format!("{kind} {prefix}{rest}"),
+                    _ => key,
+                };
+                spec.origins.entries.entry(key).or_insert(file);
+            }
             for p in other.parameters {
                 if !spec.parameters.iter().any(|q| q.name == p.name) {
                     spec.parameters.push(p);
@@ -395,6 +439,8 @@ fn expand<S: Sections>(
                 spec.constraints.extend(other.constraints);
             }
             if *loads {
+                spec.origins.loads.resize(spec.loads.len(), path.display().to_string());
+                spec.origins.loads.extend(other.origins.loads);
                 spec.loads.extend(other.loads);
             }
             if spec.penalty.is_none() {

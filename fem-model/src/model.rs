@@ -104,6 +104,15 @@ pub struct DynamicData {
     pub forces: Vec<(usize, f64, TimeFunction)>,
 }
 
+/// Location labels of a model's entries, e.g. `element #14 "C1_k3" (from models/luo2021.ron)`.
+#[derive(Debug, Clone, Default)]
+struct Labels {
+    nodes: Vec<String>,
+    elements: Vec<String>,
+    constraints: Vec<String>,
+    loads: Vec<String>,
+}
+
 /// A validated model.
 #[derive(Clone)]
 pub struct Model {
@@ -125,6 +134,9 @@ pub struct Model {
     node_index: HashMap<String, NodeId>,
     /// Each element's DOFs (fixed by the topology).
     element_dofs: Vec<Vec<Dof>>,
+    /// Location labels of nodes, elements, constraints and loads in messages (with the file
+    /// an inherited or included entry came from).
+    labels: Labels,
     /// The plugin's data of this model ([`crate::plugin::Plugin::attach`]).
     extension: Option<Arc<dyn Any + Send + Sync>>,
 }
@@ -254,6 +266,18 @@ impl Model {
     pub fn from_spec<S>(spec: ModelSpec<S>, path: &str) -> Result<Self, ModelError> {
         let invalid =
             |location: String, message: String| ModelError::Invalid { path: path.to_string(), location, message };
+        // " (from parent.ron)" for an entry that another file (extended or included) declared.
+        let origin = |file: Option<&str>| match file {
+            Some(f) if f != path => format!(" (from {f})"),
+            _ => String::new(),
+        };
+        let from = |key: &str| origin(spec.origins.of(key));
+        let constraint_from = |c: &ConstraintSpec| {
+            let (ConstraintSpec::Fix { node, dof } | ConstraintSpec::Prescribe { node, dof, .. }) = c;
+            from(&format!("constraint {node} {dof}"))
+        };
+        let load_from = |i: usize| origin(spec.origins.loads.get(i).map(String::as_str));
+        let mut labels = Labels::default();
         if spec.schema_version != SCHEMA_VERSION {
             return Err(invalid(
                 "schema_version".into(),
@@ -263,8 +287,9 @@ impl Model {
                 ),
             ));
         }
-        let params = Parameters::try_new(&spec.parameters)
-            .map_err(|e| invalid(format!("parameter \"{}\"", e.name), e.message))?;
+        let params = Parameters::try_new(&spec.parameters).map_err(|e| {
+            invalid(format!("parameter \"{}\"{}", e.name, from(&format!("parameter {}", e.name))), e.message)
+        })?;
         let lookup = |n: &str| params.index(n);
         let known = || params.names();
         let value =
@@ -291,7 +316,9 @@ impl Model {
                     "defined twice; give each node a unique name".into(),
                 ));
             }
-            node_x.push(value(&n.x, format!("node \"{}\" field x", n.name))?);
+            let label = format!("node \"{}\"{}", n.name, from(&format!("node {}", n.name)));
+            node_x.push(value(&n.x, format!("{label} field x"))?);
+            labels.nodes.push(label);
             node_names.push(n.name.clone());
         }
         let node = |name: &str, location: &str| {
@@ -307,7 +334,7 @@ impl Model {
         let mut element_names = HashMap::new();
         for (i, e) in spec.elements.iter().enumerate() {
             let name = e.name().to_string();
-            let loc = format!("element #{} \"{name}\"", i + 1);
+            let loc = format!("element #{} \"{name}\"{}", i + 1, from(&format!("element {name}")));
             if element_names.insert(name.clone(), i).is_some() {
                 return Err(invalid(
                     loc,
@@ -321,6 +348,12 @@ impl Model {
             })?;
             let compiled = compiler.finish();
             elements.push(ElementDef { name, compiled, kind });
+            labels.elements.push(format!(
+                "element #{} \"{}\"{}",
+                i + 1,
+                e.name(),
+                from(&format!("element {}", e.name()))
+            ));
         }
         if elements.is_empty() {
             return Err(invalid("elements".into(), "the model has no elements; add at least one".into()));
@@ -328,7 +361,8 @@ impl Model {
 
         let mut constraints = Vec::new();
         for (i, c) in spec.constraints.iter().enumerate() {
-            let loc = format!("constraint #{}", i + 1);
+            let loc = format!("constraint #{}{}", i + 1, constraint_from(c));
+            labels.constraints.push(loc.clone());
             let (n, kind, v, t) = match c {
                 ConstraintSpec::Fix { node: n, dof } => (n, *dof, Expr::Number(0.0), TimeDef::Constant),
                 ConstraintSpec::Prescribe { node: n, dof, value: v, time: t } => {
@@ -343,7 +377,8 @@ impl Model {
         }
         let mut loads = Vec::new();
         for (i, l) in spec.loads.iter().enumerate() {
-            let loc = format!("load #{}", i + 1);
+            let loc = format!("load #{}{}", i + 1, load_from(i));
+            labels.loads.push(loc.clone());
             let LoadSpec::Force { node: n, dof, value: v, time: t } = l;
             loads.push((
                 Dof::new(node(n, &format!("{loc} field node"))?, *dof),
@@ -386,6 +421,7 @@ impl Model {
             dynamics,
             node_index: HashMap::new(),
             element_dofs: Vec::new(),
+            labels,
             extension: None,
             assembler: Assembler::try_new::<AnyElement>(&empty, &[])
                 .map_err(|e| invalid("model".into(), e.to_string()))?,
@@ -412,7 +448,7 @@ impl Model {
         for (i, c) in model.constraints.iter().enumerate() {
             if map.index(c.dof).is_none() {
                 return Err(invalid(
-                    format!("constraint #{}", i + 1),
+                    format!("constraint #{}{}", i + 1, constraint_from(&spec.constraints[i])),
                     format!(
                         "{} has no such DOF: no element uses it; constrain a DOF an element connects",
                         model.dof_name(c.dof)
@@ -423,7 +459,7 @@ impl Model {
         for (i, (d, _, _)) in model.loads.iter().enumerate() {
             if map.index(*d).is_none() {
                 return Err(invalid(
-                    format!("load #{}", i + 1),
+                    format!("load #{}{}", i + 1, load_from(i)),
                     format!(
                         "{} has no such DOF: no element uses it; load a DOF an element connects",
                         model.dof_name(*d)
@@ -581,7 +617,7 @@ impl Model {
     /// Element `i` at parameter `values` and node positions `xs` (m).
     fn build_element(&self, i: usize, values: &[f64], xs: &[f64]) -> Result<AnyElement, ModelError> {
         let def = &self.elements[i];
-        let loc = || format!("element #{} \"{}\"", i + 1, def.name);
+        let loc = || self.labels.elements[i].clone();
         // At most a handful of fields per element: a stack buffer, no allocation per point.
         let mut buf = [0.0; 16];
         let fields = &def.compiled.fields;
@@ -605,7 +641,7 @@ impl Model {
     fn node_positions_into(&self, values: &[f64], out: &mut Vec<f64>) -> Result<(), ModelError> {
         out.clear();
         for (i, x) in self.node_x.iter().enumerate() {
-            out.push(self.eval_field(x, values, || format!("node \"{}\" field x", self.node_names[i]))?);
+            out.push(self.eval_field(x, values, || format!("{} field x", self.labels.nodes[i]))?);
         }
         Ok(())
     }
@@ -631,12 +667,13 @@ impl Model {
     fn rhs_into(&self, values: &[f64], out: &mut Instance) -> Result<(), ModelError> {
         out.prescribed.clear();
         for (i, c) in self.constraints.iter().enumerate() {
-            out.prescribed.push(self.eval_field(&c.value, values, || format!("constraint #{} field value", i + 1))?);
+            out.prescribed
+                .push(self.eval_field(&c.value, values, || format!("{} field value", self.labels.constraints[i]))?);
         }
         out.loads.clear();
         out.loads.resize(self.map.len(), 0.0);
         for (i, (dof, expr, _)) in self.loads.iter().enumerate() {
-            let v = self.eval_field(expr, values, || format!("load #{} field value", i + 1))?;
+            let v = self.eval_field(expr, values, || format!("{} field value", self.labels.loads[i]))?;
             if let Some(j) = self.map.index(*dof) {
                 out.loads[j] += v;
             }
@@ -705,12 +742,12 @@ impl Model {
             .constraints
             .iter()
             .enumerate()
-            .map(|(i, c)| self.time_function(&c.time, values, &format!("constraint #{} field time", i + 1)))
+            .map(|(i, c)| self.time_function(&c.time, values, &format!("{} field time", self.labels.constraints[i])))
             .collect::<Result<Vec<_>, _>>()?;
         let mut forces = Vec::with_capacity(self.loads.len());
         for (i, (dof, expr, t)) in self.loads.iter().enumerate() {
-            let amplitude = self.eval_field(expr, values, || format!("load #{} field value", i + 1))?;
-            let time = self.time_function(t, values, &format!("load #{} field time", i + 1))?;
+            let amplitude = self.eval_field(expr, values, || format!("{} field value", self.labels.loads[i]))?;
+            let time = self.time_function(t, values, &format!("{} field time", self.labels.loads[i]))?;
             if let Some(j) = self.map.index(*dof) {
                 forces.push((j, amplitude, time));
             }

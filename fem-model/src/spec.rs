@@ -79,6 +79,26 @@ pub struct ModelSpec<S = NoSections> {
     pub dynamics: Option<DynamicsSpec>,
     /// The plugin's sections.
     pub sections: S,
+    /// Which file each entry came from (filled by [`crate::compose`]; not part of the file).
+    pub origins: Origins,
+}
+
+/// The file each entry of a composed model came from, so that an error in an inherited or
+/// included entry names that file. Keys: `parameter NAME`, `node NAME`, `element NAME`,
+/// `constraint NODE KIND`; loads by index.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Origins {
+    /// Origin file by entry key.
+    pub entries: std::collections::HashMap<String, String>,
+    /// Origin file of each load, in order.
+    pub loads: Vec<String>,
+}
+
+impl Origins {
+    /// The file entry `key` came from, if recorded.
+    pub fn of(&self, key: &str) -> Option<&str> {
+        self.entries.get(key).map(String::as_str)
+    }
 }
 
 /// The generic top-level fields of a model file, in the order of [`ModelSpec`].

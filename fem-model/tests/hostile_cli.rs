@@ -241,3 +241,26 @@ fn modal_of_a_spring_and_mass_writes_its_figure() {
     assert!((f - 10.0 / (2.0 * std::f64::consts::PI)).abs() < 1e-9, "{f}");
     assert!(out.join("mode_shapes.svg").exists() && out.join("mode_shapes.png").exists());
 }
+
+#[test]
+fn errors_in_inherited_entries_name_the_file_that_declared_them() {
+    let d = Dir::new("origins");
+    // The parent's load is on a DOF no element of the child's model uses (the child removes the
+    // spring): the error is in the parent's entry, so it must name the parent file.
+    d.file(
+        "parent.ron",
+        r#"Model(schema_version: 1, name: "p",
+        nodes: [Node(name: "A", x: 0.0), Node(name: "B", x: 1.0), Node(name: "C", x: 2.0)],
+        elements: [Spring(name: "k", from: "A", to: "B", stiffness: 100.0), Spring(name: "k2", from: "B", to: "C", stiffness: 100.0)],
+        constraints: [Fix(node: "A", dof: Uy)], loads: [Force(node: "C", dof: Uy, value: 1.0)])"#,
+    );
+    let child = d.file("child.ron", r#"Model(schema_version: 1, name: "c", extends: "parent.ron", remove: ["k2"])"#);
+    refused(&["solve", child.to_str().unwrap()], &["child.ron", "load #1 (from ", "parent.ron)", "C Uy"]);
+    // The child's own entries carry no such note.
+    let own = d.file(
+        "own.ron",
+        r#"Model(schema_version: 1, name: "o", extends: "parent.ron", elements: [Spring(name: "k2", from: "B", to: "C", stiffness: -1.0)])"#,
+    );
+    let e = refused(&["solve", own.to_str().unwrap()], &["element #2 \"k2\""]);
+    assert!(!e.contains("(from"), "{e}");
+}
