@@ -1,10 +1,12 @@
 //! Figures: line plots with marked depths, rendered to SVG and PNG with an embedded font.
 //!
-//! Text uses DejaVu Sans (shipped inside the `dejavu` crate, so no system font is needed).
-//! Both files are rendered in memory and written atomically.
+//! Text uses DejaVu Sans (shipped inside the `dejavu` crate, so no system font is needed): it is
+//! registered with plotters, which lays text out, and loaded into the font database of `resvg`,
+//! which rasterises the SVG into the PNG. The PNG is therefore the SVG, anti-aliased, at
+//! [`PNG_SCALE`] times its size. Both files are rendered in memory and written atomically.
 
 use std::path::Path;
-use std::sync::Once;
+use std::sync::{Arc, Once, OnceLock};
 
 use plotters::prelude::*;
 use plotters::style::{FontStyle, RGBColor, register_font};
@@ -25,6 +27,78 @@ pub const PALETTE: [RGBColor; 7] = [
     RGBColor(86, 180, 233),
     RGBColor(0, 0, 0),
 ];
+
+/// PNG pixels per SVG pixel: 2× gives about 200 dpi for a figure printed at the SVG's size in
+/// points at 100 dpi, enough for a journal column, and puts 1 px lines on whole device pixels.
+pub const PNG_SCALE: f32 = 2.0;
+
+/// The house style of every axis grid: major grid lines only (a minor grid under dense
+/// curves is noise), light grey so that data stays in front.
+pub const GRID: RGBColor = RGBColor(228, 228, 228);
+
+/// A tick label: the shortest decimal that shows the tick (ticks are 1, 2 or 5 × 10ⁿ steps, so
+/// six decimals after rounding to 1e-9 of the value's scale are plenty), trailing zeros
+/// dropped, a true minus sign, and never "-0".
+pub fn tick_label(v: &f64) -> String {
+    let v = *v;
+    if !v.is_finite() {
+        return String::new();
+    }
+    let a = v.abs();
+    if a != 0.0 && !(1e-4..1e7).contains(&a) {
+        let t = format!("{v:.3e}");
+        let (m, e) = t.split_once('e').unwrap_or((&t, "0"));
+        let m = if m.contains('.') { m.trim_end_matches('0').trim_end_matches('.') } else { m };
+        return format!("{m}e{e}").replace('-', "\u{2212}");
+    }
+    let t = format!("{v:.6}");
+    let t = t.trim_end_matches('0').trim_end_matches('.');
+    if t == "-0" || t == "0" || t.is_empty() { "0".into() } else { t.replace('-', "\u{2212}") }
+}
+
+/// The font database of the PNG renderer: only the embedded DejaVu Sans (regular and bold),
+/// which also answers the generic `sans-serif` family that plotters writes into the SVG.
+fn font_db() -> Arc<resvg::usvg::fontdb::Database> {
+    static DB: OnceLock<Arc<resvg::usvg::fontdb::Database>> = OnceLock::new();
+    DB.get_or_init(|| {
+        let mut db = resvg::usvg::fontdb::Database::new();
+        db.load_font_data(dejavu::sans::regular().to_vec());
+        db.load_font_data(dejavu::sans::bold().to_vec());
+        db.set_sans_serif_family("DejaVu Sans");
+        Arc::new(db)
+    })
+    .clone()
+}
+
+/// Rewrites plotters' element `opacity` as paint opacity. Every element plotters writes has a
+/// single paint (a stroke or a fill, or a text fill), for which the two are the same picture; but
+/// element opacity makes a renderer composite a full-canvas layer per element, which made a
+/// figure of 1000 translucent profiles take seconds instead of milliseconds.
+fn paint_opacity(svg: &str) -> String {
+    let mut out = String::with_capacity(svg.len() + svg.len() / 8);
+    let mut rest = svg;
+    while let Some(i) = rest.find(" opacity=\"") {
+        let value_start = i + " opacity=\"".len();
+        let Some(len) = rest[value_start..].find('"') else { break };
+        let value = &rest[value_start..value_start + len];
+        out.push_str(&rest[..i]);
+        out.push_str(&format!(" fill-opacity=\"{value}\" stroke-opacity=\"{value}\""));
+        rest = &rest[value_start + len + 1..];
+    }
+    out.push_str(rest);
+    out
+}
+
+/// Rasterises an SVG document to an anti-aliased PNG `scale` times its size, on white.
+pub fn svg_to_png(svg: &str, scale: f32) -> Result<Vec<u8>, String> {
+    let options = resvg::usvg::Options { fontdb: font_db(), ..Default::default() };
+    let tree = resvg::usvg::Tree::from_str(svg, &options).map_err(|e| format!("SVG not readable: {e}"))?;
+    let size = tree.size().to_int_size().scale_by(scale).ok_or("empty figure")?;
+    let mut pixmap = resvg::tiny_skia::Pixmap::new(size.width(), size.height()).ok_or("figure too large")?;
+    pixmap.fill(resvg::tiny_skia::Color::WHITE);
+    resvg::render(&tree, resvg::tiny_skia::Transform::from_scale(scale, scale), &mut pixmap.as_mut());
+    pixmap.encode_png().map_err(|e| format!("PNG encoding failed: {e}"))
+}
 
 /// Registers the embedded font once per process.
 pub fn init_fonts() {
@@ -87,16 +161,21 @@ pub trait Figure {
         root: DrawingArea<DB, plotters::coord::Shift>,
     ) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>>;
 
-    /// Writes `<stem>.svg` and `<stem>.png` (size in pixels); nothing is written if either fails.
-    fn write(&self, stem: &Path, size: (u32, u32)) -> Result<(), ModelError> {
+    /// The figure as an SVG document `size` pixels large.
+    fn svg(&self, size: (u32, u32)) -> Result<String, String> {
         init_fonts();
-        let svg_path = stem.with_extension("svg");
         let mut svg = String::new();
-        self.draw(SVGBackend::with_string(&mut svg, size).into_drawing_area()).map_err(draw_err(&svg_path))?;
+        self.draw(SVGBackend::with_string(&mut svg, size).into_drawing_area()).map_err(|e| format!("{e:?}"))?;
+        Ok(paint_opacity(&svg))
+    }
+
+    /// Writes `<stem>.svg` (size in pixels) and `<stem>.png` (the same drawing, anti-aliased, at
+    /// [`PNG_SCALE`] times the size); nothing is written if either fails.
+    fn write(&self, stem: &Path, size: (u32, u32)) -> Result<(), ModelError> {
+        let svg_path = stem.with_extension("svg");
+        let svg = self.svg(size).map_err(draw_err(&svg_path))?;
         let png_path = stem.with_extension("png");
-        let mut rgb = vec![0u8; (size.0 * size.1 * 3) as usize];
-        self.draw(BitMapBackend::with_buffer(&mut rgb, size).into_drawing_area()).map_err(draw_err(&png_path))?;
-        let png = encode_png(&rgb, size).map_err(draw_err(&png_path))?;
+        let png = svg_to_png(&svg, PNG_SCALE).map_err(draw_err(&png_path))?;
         write_atomic(&svg_path, svg.as_bytes())?;
         write_atomic(&png_path, &png)
     }
@@ -184,13 +263,6 @@ impl Figure for LineFigure {
         root.present()?;
         Ok(())
     }
-}
-
-/// Encodes an RGB8 buffer as PNG.
-pub fn encode_png(rgb: &[u8], size: (u32, u32)) -> Result<Vec<u8>, image::ImageError> {
-    let mut out = std::io::Cursor::new(Vec::new());
-    image::write_buffer_with_format(&mut out, rgb, size.0, size.1, image::ColorType::Rgb8, image::ImageFormat::Png)?;
-    Ok(out.into_inner())
 }
 
 /// The deflected shape of any model: the transverse displacement along x of every beam (cubic
