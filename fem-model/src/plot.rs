@@ -45,7 +45,12 @@ pub fn tick_label(v: &f64) -> String {
         return String::new();
     }
     let a = v.abs();
-    if a != 0.0 && !(1e-4..1e7).contains(&a) {
+    // Below 1e-12 of a display unit is rounding in the tick placement (a tick at 0 computed as
+    // −1e-17), not a value.
+    if a < 1e-12 {
+        return "0".into();
+    }
+    if !(1e-4..1e7).contains(&a) {
         let t = format!("{v:.3e}");
         let (m, e) = t.split_once('e').unwrap_or((&t, "0"));
         let m = if m.contains('.') { m.trim_end_matches('0').trim_end_matches('.') } else { m };
@@ -210,7 +215,10 @@ impl Figure for LineFigure {
             .y_desc(&self.y_label)
             .axis_desc_style((FONT, 18))
             .label_style((FONT, 15))
-            .light_line_style(RGBColor(235, 235, 235))
+            .x_label_formatter(&tick_label)
+            .y_label_formatter(&tick_label)
+            .bold_line_style(GRID)
+            .light_line_style(TRANSPARENT)
             .draw()?;
         if self.zero_line {
             chart.draw_series(LineSeries::new([(x0, 0.0), (x1, 0.0)], BLACK.mix(0.6).stroke_width(1)))?;
@@ -328,5 +336,63 @@ pub fn deflected_shape(model: &crate::Model, solution: &crate::Solution) -> Line
         series,
         markers: Vec::new(),
         zero_line: true,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn tick_labels_are_short_and_never_negative_zero() {
+        assert_eq!(tick_label(&10.0), "10");
+        assert_eq!(tick_label(&-4.0), "\u{2212}4");
+        assert_eq!(tick_label(&-0.0), "0");
+        assert_eq!(tick_label(&-1e-17), "0");
+        assert_eq!(tick_label(&0.30000000000000004), "0.3");
+        assert_eq!(tick_label(&2.5e-6), "2.5e\u{2212}6");
+    }
+
+    /// A line figure renders with its labels, no NaN, and an anti-aliased PNG: a 3 px diagonal
+    /// line leaves pixels that are neither white nor the line colour. Without anti-aliasing
+    /// (the former bitmap backend) every pixel was one of the two.
+    #[test]
+    fn line_figure_is_anti_aliased_and_labelled() {
+        let fig = LineFigure {
+            title: "test figure".into(),
+            x_label: "depth x (mm)".into(),
+            y_label: "r (µm)".into(),
+            series: vec![Series {
+                label: "diagonal".into(),
+                x: vec![0.0, 1.0],
+                y: vec![0.0, 10.0],
+                color: RGBColor(0, 0, 0),
+                width: 3,
+            }],
+            markers: vec![("RS".into(), 0.5)],
+            zero_line: true,
+        };
+        let svg = fig.svg((300, 200)).expect("svg");
+        assert!(!svg.contains("NaN"), "no NaN in the SVG");
+        for text in ["test figure", "depth x (mm)", "r (µm)", "diagonal", "RS", "\n10\n"] {
+            assert!(svg.contains(text), "{text:?} in the SVG");
+        }
+        assert!(!svg.contains("\n10.0\n") && !svg.contains(" opacity=\""), "short ticks, paint opacity");
+        let png = svg_to_png(&svg, PNG_SCALE).expect("png");
+        let pixmap = resvg::tiny_skia::Pixmap::decode_png(&png).expect("decodes");
+        assert_eq!((pixmap.width(), pixmap.height()), (600, 400), "2x the SVG size");
+        // Grey levels strictly between the black line and the white background, counted only
+        // where the pixel is neutral (r = g = b), so that the coloured markers do not count.
+        let greys = pixmap
+            .pixels()
+            .iter()
+            .filter(|p| p.red() == p.green() && p.green() == p.blue() && (30..225).contains(&p.red()))
+            .count();
+        // A 3 px line about 600 px long has two edges of partly covered pixels: hundreds.
+        assert!(greys > 300, "anti-aliased edges: {greys} grey pixels");
+        // Text is drawn (the font is found): dark pixels in the title's row band.
+        // The title spans SVG rows 21–39, PNG rows 42–78; the plot starts below it.
+        let dark_in_title = (600 * 40..600 * 80).filter(|&i| pixmap.pixels()[i].red() < 100).count();
+        assert!(dark_in_title > 50, "title text rendered: {dark_in_title} dark pixels");
     }
 }

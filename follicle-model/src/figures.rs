@@ -15,7 +15,7 @@ use plotters::style::RGBColor;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 
 use fem_model::ModelError;
-use fem_model::plot::{FONT, Figure, PALETTE};
+use fem_model::plot::{FONT, Figure, GRID, PALETTE, tick_label};
 use fem_model::study::OutputKind;
 
 use crate::profile::Shape;
@@ -225,7 +225,10 @@ fn draw_profile_panel<DB: DrawingBackend>(
         .y_desc("r (µm)")
         .axis_desc_style((FONT, font))
         .label_style((FONT, font - 2))
-        .light_line_style(RGBColor(238, 238, 238))
+        .x_label_formatter(&tick_label)
+        .y_label_formatter(&tick_label)
+        .bold_line_style(GRID)
+        .light_line_style(TRANSPARENT)
         .draw()?;
     chart.draw_series(LineSeries::new([(x0, 0.0), (x1, 0.0)], BLACK.mix(0.6).stroke_width(1)))?;
     for (i, (label, x)) in frame.landmarks.iter().enumerate() {
@@ -304,6 +307,72 @@ fn draw_legend_rows<DB: DrawingBackend>(
         area.draw(&Text::new(label.clone(), (x + 38, y), (FONT, font).into_font()))?;
     }
     Ok(())
+}
+
+/// How a legend item shows its series: a filled bar (bands, groups), a line, a dashed line, or
+/// the marker the plot uses (so that no entry shows a bar and a glyph for one thing).
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Swatch {
+    Bar,
+    Line,
+    Dashed,
+    Cross,
+    Dot,
+}
+
+/// [`legend_height`] for items with swatches.
+fn legend_height_of(items: &[(String, RGBColor, Swatch)], width: u32, font: u32) -> u32 {
+    let plain: Vec<(String, RGBColor)> = items.iter().map(|i| (i.0.clone(), i.1)).collect();
+    legend_height(&plain, width, font)
+}
+
+/// Draws legend items with their swatches in rows across the top of `area` (see
+/// [`draw_legend_rows`]).
+fn draw_legend<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    items: &[(String, RGBColor, Swatch)],
+    font: u32,
+) -> DrawResult<DB> {
+    let width = area.dim_in_pixel().0;
+    let plain: Vec<(String, RGBColor)> = items.iter().map(|i| (i.0.clone(), i.1)).collect();
+    for ((label, color, swatch), (x, row)) in items.iter().zip(legend_layout(&plain, width, font)) {
+        let y = (row * (font + 12) + 6) as i32;
+        let (x, h) = (x as i32, font as i32);
+        let mid = y + h / 2;
+        match swatch {
+            Swatch::Bar => area.draw(&Rectangle::new([(x, y + h / 4), (x + 30, y + 3 * h / 4)], color.filled()))?,
+            Swatch::Line => area.draw(&PathElement::new([(x, mid), (x + 30, mid)], color.stroke_width(3)))?,
+            Swatch::Dashed => {
+                for k in [0, 12, 24] {
+                    area.draw(&PathElement::new([(x + k, mid), (x + k + 7, mid)], color.stroke_width(3)))?;
+                }
+            }
+            Swatch::Cross => area.draw(&Cross::new((x + 15, mid), 4, color.stroke_width(1)))?,
+            Swatch::Dot => area.draw(&Circle::new((x + 15, mid), 4, color.filled()))?,
+        }
+        area.draw(&Text::new(label.clone(), (x + 38, y), (FONT, font).into_font()))?;
+    }
+    Ok(())
+}
+
+/// The reader's name of an `R` output: `r(RS)` for the depth parameter `x_rs`, otherwise
+/// `r at <depth>`; the internal output name only when nothing better is known.
+fn r_label(study: &Study, name: &str) -> String {
+    use crate::study::Depth;
+    let Some(depth) = study.ext().r_outputs.iter().find(|(_, n, _)| n == name).map(|o| o.2) else {
+        return name.to_string();
+    };
+    match depth {
+        Depth::Param(i) => {
+            let p = study.model.parameters().names().get(i).cloned().unwrap_or_default();
+            match p.strip_prefix("x_") {
+                Some(site) => format!("r({})", site.to_uppercase()),
+                None => format!("r at {p}"),
+            }
+        }
+        Depth::Metres(x) => format!("r at x = {} mm", tick_label(&(x * 1e3))),
+        Depth::Fraction(f) => format!("r at {} of the whisker", tick_label(&f)),
+    }
 }
 
 /// A title row, a legend block and the panel (and a colour bar on the right, if any).
@@ -643,9 +712,9 @@ impl Figure for Drawing<'_, '_> {
                 let count = |feasible: bool, shape: Option<Shape>| {
                     r.points.iter().filter(|p| p.feasible == feasible && shape.is_none_or(|s| p.ext.shape == s)).count()
                 };
-                let mut legend = vec![(format!("× infeasible ({})", count(false, None)), GRAY)];
+                let mut legend = vec![(format!("infeasible ({})", count(false, None)), GRAY, Swatch::Cross)];
                 for (shape, color) in SHAPE_COLORS {
-                    legend.push((format!("● feasible {shape} ({})", count(true, Some(shape))), color));
+                    legend.push((format!("feasible {shape} ({})", count(true, Some(shape))), color, Swatch::Dot));
                 }
                 // Title and legend above the plot, so that the legend covers no grid point.
                 let (head, body) = root.split_vertically(84);
@@ -655,7 +724,7 @@ impl Figure for Drawing<'_, '_> {
                     (FONT, 21).into_font(),
                 ))?;
                 let (_, legend_area) = head.split_vertically(40);
-                draw_legend_rows(&legend_area, &legend, 17)?;
+                draw_legend(&legend_area, &legend, 17)?;
                 let mut chart = ChartBuilder::on(&body)
                     .margin(16)
                     .margin_right(30)
@@ -670,7 +739,8 @@ impl Figure for Drawing<'_, '_> {
                     .y_label_formatter(&|v| sci(*v))
                     .axis_desc_style((FONT, 18))
                     .label_style((FONT, 16))
-                    .light_line_style(RGBColor(238, 238, 238))
+                    .bold_line_style(GRID)
+                    .light_line_style(TRANSPARENT)
                     .draw()?;
                 chart.draw_series(
                     r.points
@@ -691,30 +761,60 @@ impl Figure for Drawing<'_, '_> {
                 let jx = study.variable(x).expect("validated");
                 let jr = study.output(rname).expect("validated");
                 let jf = study.output(force).expect("validated");
-                let xs: Vec<f64> = r.points.iter().map(|p| p.vars[jx]).collect();
-                let rs: Vec<f64> = r.points.iter().map(|p| p.outputs[jr] * 1e6).collect();
-                let f0 = r.points[0].outputs[jf];
-                let fs: Vec<f64> = r.points.iter().map(|p| 100.0 * p.outputs[jf] / f0).collect();
-                let (xl, xh) = min_max(xs.iter().copied());
-                let yr = padded(min_max(rs.iter().copied().chain([0.0])), 0.08);
-                let yf = padded(min_max(fs.iter().copied()), 0.15);
-                // Title and legend above the plot, so that the legend covers no curve.
-                let (head, body) = root.split_vertically(76);
+                // One curve per combination of the other grid variables, each sorted along x: a
+                // single polyline through a multi-axis grid would zig-zag between the curves.
+                let others: Vec<usize> = (0..study.variables.len()).filter(|&j| j != jx).collect();
+                let mut groups: Vec<(Vec<f64>, Vec<&PointResult>)> = Vec::new();
+                for p in &r.points {
+                    let key: Vec<f64> = others.iter().map(|&j| p.vars[j]).collect();
+                    match groups.iter_mut().find(|g| g.0 == key) {
+                        Some(g) => g.1.push(p),
+                        None => groups.push((key, vec![p])),
+                    }
+                }
+                let multi = groups.len() > 1;
+                let mut lines = Vec::new();
+                for (k, (key, members)) in groups.iter_mut().enumerate() {
+                    members.sort_by(|a, b| a.vars[jx].total_cmp(&b.vars[jx]));
+                    let xs: Vec<f64> = members.iter().map(|p| p.vars[jx]).collect();
+                    let rs: Vec<f64> = members.iter().map(|p| p.outputs[jr] * 1e6).collect();
+                    let f0 = members[0].outputs[jf];
+                    let fs: Vec<f64> = members.iter().map(|p| 100.0 * p.outputs[jf] / f0).collect();
+                    let label: Vec<String> = others
+                        .iter()
+                        .zip(key.iter())
+                        .map(|(&j, v)| format!("{} = {} {}", study.variables[j].name, sci(*v), study.variables[j].unit))
+                        .collect();
+                    let color = if multi { PALETTE[k % PALETTE.len()] } else { PALETTE[0] };
+                    lines.push((xs, rs, fs, label.join(", "), color));
+                }
+                let (xl, xh) = min_max(lines.iter().flat_map(|l| l.0.iter().copied()));
+                let yr = padded(min_max(lines.iter().flat_map(|l| l.1.iter().copied()).chain([0.0])), 0.08);
+                let yf = padded(min_max(lines.iter().flat_map(|l| l.2.iter().copied())), 0.15);
                 let fl = force_label(study, jf);
+                let rl = r_label(study, rname);
+                let mut legend: Vec<(String, RGBColor, Swatch)> = vec![
+                    (format!("{rl}, left axis, solid"), if multi { BLACK } else { PALETTE[0] }, Swatch::Line),
+                    (
+                        format!("force {fl}·r relative to the first point, right axis, dashed"),
+                        if multi { BLACK } else { PALETTE[3] },
+                        Swatch::Dashed,
+                    ),
+                ];
+                if multi {
+                    legend.extend(lines.iter().map(|l| (l.3.clone(), l.4, Swatch::Bar)));
+                }
+                // Title and legend above the plot (as tall as the legend's rows), so that the
+                // legend covers no curve.
+                let (w, _) = root.dim_in_pixel();
+                let (head, body) = root.split_vertically(44 + legend_height_of(&legend, w, 17));
                 head.draw(&Text::new(
-                    format!("{}: r and the force {fl}·r (B)", study.description),
+                    format!("{}: {rl} and the force {fl}·r", study.description),
                     (20, 10),
                     (FONT, 21).into_font(),
                 ))?;
                 let (_, legend_area) = head.split_vertically(40);
-                draw_legend_rows(
-                    &legend_area,
-                    &[
-                        (format!("{rname}, left axis (µm), solid"), PALETTE[0]),
-                        (format!("{fl}·r relative to the first point, right axis (%), dashed"), PALETTE[3]),
-                    ],
-                    17,
-                )?;
+                draw_legend(&legend_area, &legend, 17)?;
                 let mut chart = ChartBuilder::on(&body)
                     .margin(16)
                     .x_label_area_size(56)
@@ -722,32 +822,38 @@ impl Figure for Drawing<'_, '_> {
                     .right_y_label_area_size(90)
                     .build_cartesian_2d((xl..xh).log_scale(), yr.0..yr.1)?
                     .set_secondary_coord((xl..xh).log_scale(), yf.0..yf.1);
-                let force_name = force_label(study, jf);
                 chart
                     .configure_mesh()
                     .x_desc(var_label(study, jx))
-                    .y_desc(format!("{rname}: relative displacement r (µm), solid"))
+                    .y_desc(format!("{rl} (µm), solid"))
                     // Label only 1, 2 and 5 × 10ⁿ: every minor tick of a log axis would collide.
                     .x_label_formatter(&|v| if is_1_2_5(*v) { sci(*v) } else { String::new() })
+                    .y_label_formatter(&tick_label)
                     .axis_desc_style((FONT, 18))
                     .label_style((FONT, 16))
-                    .light_line_style(RGBColor(238, 238, 238))
+                    .bold_line_style(GRID)
+                    .light_line_style(TRANSPARENT)
                     .draw()?;
                 chart
                     .configure_secondary_axes()
-                    .y_desc(format!("force {force_name}·r, % of the first point, dashed"))
+                    .y_label_formatter(&tick_label)
+                    .y_desc(format!("force {fl}·r (% of the first point), dashed"))
                     .axis_desc_style((FONT, 18))
                     .label_style((FONT, 16))
                     .draw()?;
-                let c0 = PALETTE[0];
-                let c1 = PALETTE[3];
-                chart.draw_series(LineSeries::new(xs.iter().copied().zip(rs.iter().copied()), c0.stroke_width(3)))?;
-                chart.draw_secondary_series(DashedLineSeries::new(
-                    xs.iter().copied().zip(fs.iter().copied()),
-                    10,
-                    6,
-                    c1.stroke_width(3),
-                ))?;
+                for (xs, rs, fs, _, color) in &lines {
+                    let c1 = if multi { *color } else { PALETTE[3] };
+                    chart.draw_series(LineSeries::new(
+                        xs.iter().copied().zip(rs.iter().copied()),
+                        color.stroke_width(3),
+                    ))?;
+                    chart.draw_secondary_series(DashedLineSeries::new(
+                        xs.iter().copied().zip(fs.iter().copied()),
+                        10,
+                        6,
+                        c1.stroke_width(3),
+                    ))?;
+                }
             }
         }
         root.present()?;

@@ -163,7 +163,12 @@ pub fn mode_figure(model: &Model, instance: &Instance, modes: &Modes, view: &Mod
             let peak = ys.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
             let scale = if peak > 0.0 { 1.0 / peak } else { 1.0 };
             Series {
-                label: format!("mode {}: {:.4} Hz", j + 1, modes.frequencies_hz[j]),
+                // Four significant digits with a prefix ("82.30 kHz"): more is noise on a figure.
+                label: format!(
+                    "mode {}: {}",
+                    j + 1,
+                    crate::units::format_si(modes.frequencies_hz[j], "Hz", 4).trim_start_matches('+')
+                ),
                 x: xs.iter().map(|v| v / xf).collect(),
                 y: ys.iter().map(|v| v * scale).collect(),
                 color: PALETTE[j % PALETTE.len()],
