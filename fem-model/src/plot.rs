@@ -96,7 +96,12 @@ fn paint_opacity(svg: &str) -> String {
 
 /// Rasterises an SVG document to an anti-aliased PNG `scale` times its size, on white.
 pub fn svg_to_png(svg: &str, scale: f32) -> Result<Vec<u8>, String> {
-    let options = resvg::usvg::Options { fontdb: font_db(), ..Default::default() };
+    render(svg, scale, resvg::usvg::ShapeRendering::GeometricPrecision)
+}
+
+/// [`svg_to_png`] with the default shape rendering given (tests compare anti-aliased and crisp).
+fn render(svg: &str, scale: f32, shapes: resvg::usvg::ShapeRendering) -> Result<Vec<u8>, String> {
+    let options = resvg::usvg::Options { fontdb: font_db(), shape_rendering: shapes, ..Default::default() };
     let tree = resvg::usvg::Tree::from_str(svg, &options).map_err(|e| format!("SVG not readable: {e}"))?;
     let size = tree.size().to_int_size().scale_by(scale).ok_or("empty figure")?;
     let mut pixmap = resvg::tiny_skia::Pixmap::new(size.width(), size.height()).ok_or("figure too large")?;
@@ -366,7 +371,7 @@ mod tests {
                 label: "diagonal".into(),
                 x: vec![0.0, 1.0],
                 y: vec![0.0, 10.0],
-                color: RGBColor(0, 0, 0),
+                color: RGBColor(255, 0, 0),
                 width: 3,
             }],
             markers: vec![("RS".into(), 0.5)],
@@ -381,15 +386,25 @@ mod tests {
         let png = svg_to_png(&svg, PNG_SCALE).expect("png");
         let pixmap = resvg::tiny_skia::Pixmap::decode_png(&png).expect("decodes");
         assert_eq!((pixmap.width(), pixmap.height()), (600, 400), "2x the SVG size");
-        // Grey levels strictly between the black line and the white background, counted only
-        // where the pixel is neutral (r = g = b), so that the coloured markers do not count.
-        let greys = pixmap
-            .pixels()
-            .iter()
-            .filter(|p| p.red() == p.green() && p.green() == p.blue() && (30..225).contains(&p.red()))
-            .count();
-        // A 3 px line about 600 px long has two edges of partly covered pixels: hundreds.
-        assert!(greys > 300, "anti-aliased edges: {greys} grey pixels");
+        // Mixes of the red line and the white background (r = 255, g = b strictly between):
+        // anti-aliased edges cover pixels partly, so they show many distinct mix levels; the
+        // grey grid, markers and text are neutral and do not count, and a translucent legend
+        // box over the line adds only one level. Rendered crisp (no anti-aliasing) the same
+        // figure shows at most a few levels, which the second check confirms.
+        let levels = |png: &[u8]| {
+            let pixmap = resvg::tiny_skia::Pixmap::decode_png(png).expect("decodes");
+            let mut seen = [false; 256];
+            for p in pixmap.pixels() {
+                if p.red() == 255 && p.green() == p.blue() && (30..225).contains(&p.green()) {
+                    seen[usize::from(p.green())] = true;
+                }
+            }
+            seen.iter().filter(|s| **s).count()
+        };
+        let smooth = levels(&png);
+        assert!(smooth > 15, "anti-aliased edges: {smooth} mix levels");
+        let crisp = render(&svg, PNG_SCALE, resvg::usvg::ShapeRendering::CrispEdges).unwrap();
+        assert!(levels(&crisp) < 5, "without anti-aliasing: {} mix levels", levels(&crisp));
         // Text is drawn (the font is found): dark pixels in the title's row band.
         // The title spans SVG rows 21–39, PNG rows 42–78; the plot starts below it.
         let dark_in_title = (600 * 40..600 * 80).filter(|&i| pixmap.pixels()[i].red() < 100).count();
