@@ -108,7 +108,13 @@ fn curve<P: Plugin>(results: &StudyResults<'_, P>, c: &CurveFigure) -> LineFigur
                 .enumerate()
                 .filter(|(i, _)| *i != xi)
                 .zip(key)
-                .map(|((_, v), x)| format!("{} = {x:.3e}", v.name))
+                .map(|((_, v), x)| {
+                    // Four significant digits with an SI prefix: "E = 92.13 GPa".
+                    let (f, unit) = crate::units::scale_for(*x, &v.unit);
+                    let shown = format!("{:.3e}", x / f).parse::<f64>().unwrap_or(x / f);
+                    let unit = if unit == "-" { String::new() } else { format!(" {unit}") };
+                    format!("{} = {}{unit}", v.name, crate::plot::tick_label(&shown))
+                })
                 .collect();
             let label = match (others.is_empty(), ys.len() > 1) {
                 (true, _) => c.y[n].clone(),
