@@ -73,6 +73,8 @@ impl Figure for HeatMap {
             .y_desc(&self.y_label)
             .axis_desc_style((FONT, 18))
             .label_style((FONT, 15))
+            .x_label_formatter(&crate::plot::tick_label)
+            .y_label_formatter(&crate::plot::tick_label)
             .draw()?;
         chart.draw_series(self.z.iter().enumerate().flat_map(|(i, col)| {
             let (xe, ye) = (&xe, &ye);
@@ -92,6 +94,7 @@ impl Figure for HeatMap {
             .y_desc(&self.z_label)
             .axis_desc_style((FONT, 16))
             .label_style((FONT, 14))
+            .y_label_formatter(&crate::plot::tick_label)
             .draw()?;
         let steps = 100;
         cb.draw_series((0..steps).map(|k| {

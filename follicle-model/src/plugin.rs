@@ -65,7 +65,19 @@ impl Plugin for Follicle {
     fn modal_view(model: &Model, instance: &Instance) -> Option<ModalView> {
         let f = follicle(model)?;
         let markers = follicle_depths(model, 0, &instance.parameters).map(|(_, l)| l).unwrap_or_default();
-        Some(ModalView { nodes: f.whisker.clone(), markers, x_label: "depth from follicle base x (mm)".into() })
+        // The whisker chain, continued along beams past the entrance (a free shaft outside the
+        // follicle often dominates the modes).
+        let mut nodes = f.whisker.clone();
+        let beams: Vec<[fem_core::NodeId; 2]> = model.elements().iter().filter_map(|e| e.positioned_nodes()).collect();
+        while let Some(&last) = nodes.last() {
+            let x = instance.node_x[last.0];
+            let next = beams.iter().find_map(|&[a, b]| (a == last && instance.node_x[b.0] > x).then_some(b));
+            match next {
+                Some(b) if !nodes.contains(&b) => nodes.push(b),
+                _ => break,
+            }
+        }
+        Some(ModalView { nodes, markers, x_label: "depth from follicle base x (mm)".into() })
     }
 
     fn output_column(output: &OutputSpec) -> Option<(String, String)> {

@@ -154,8 +154,15 @@ const HEATMAP_FRAMES: usize = 400;
 const HEATMAP_DEPTHS: usize = 101;
 
 /// Evenly spaced frame indices, at most `HEATMAP_FRAMES`, always including the last.
+/// Evenly spaced frames when a stride divides the run into at least a quarter of the allowed
+/// frames (so that `r_xt.csv` has one Δt throughout); otherwise `thin` (even but for the last).
 fn frames(n: usize) -> Vec<usize> {
-    thin(n, HEATMAP_FRAMES)
+    let steps = n.saturating_sub(1);
+    let even = (1..=steps).find(|d| steps % d == 0 && steps / d < HEATMAP_FRAMES);
+    match even {
+        Some(d) if steps / d + 1 >= HEATMAP_FRAMES / 4 => (0..=steps).step_by(d).collect(),
+        _ => thin(n, HEATMAP_FRAMES),
+    }
 }
 
 impl Probe for FollicleProbe {
@@ -191,5 +198,24 @@ impl Probe for FollicleProbe {
             lines: vec![("r_rs".into(), r_rs_figure(model, result, r, Some(r_static), self.x_rs))],
             maps: vec![("r_xt".into(), map)],
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn heat_map_frames_are_evenly_spaced_when_possible() {
+        // 5000 steps: stride 20 gives 251 frames, one Δt throughout (once 386 frames with Δt
+        // 0.08 to 0.13 ms).
+        let f = frames(5001);
+        assert_eq!((f.len(), f[0], *f.last().unwrap()), (251, 0, 5000));
+        assert!(f.windows(2).all(|w| w[1] - w[0] == 20));
+        // A prime step count has no even stride with enough frames: thin, last frame kept.
+        // (4999 is prime.)
+        let g = frames(5000);
+        assert!(g.len() > 100 && g.len() <= HEATMAP_FRAMES + 1 && *g.last().unwrap() == 4999);
+        assert_eq!(frames(11), (0..11).collect::<Vec<_>>());
     }
 }
