@@ -158,7 +158,7 @@ const HEATMAP_DEPTHS: usize = 101;
 /// frames (so that `r_xt.csv` has one Δt throughout); otherwise `thin` (even but for the last).
 fn frames(n: usize) -> Vec<usize> {
     let steps = n.saturating_sub(1);
-    let even = (1..=steps).find(|d| steps % d == 0 && steps / d < HEATMAP_FRAMES);
+    let even = (1..=steps).find(|&d| steps.is_multiple_of(d) && steps / d < HEATMAP_FRAMES);
     match even {
         Some(d) if steps / d + 1 >= HEATMAP_FRAMES / 4 => (0..=steps).step_by(d).collect(),
         _ => thin(n, HEATMAP_FRAMES),
