@@ -782,6 +782,7 @@ impl Model {
             solver: None,
             k: self.assembler.zero_values(),
             varying_dofs: Vec::new(),
+            diagonal: Vec::new(),
             sweep: None,
         })
     }
@@ -933,8 +934,8 @@ pub const DEFAULT_PENALTY_FACTOR: f64 = 1e8;
 
 /// [`DEFAULT_PENALTY_FACTOR`] × the largest diagonal entry of `k` (1 N/m for an all-zero
 /// diagonal, which the solve then reports as a mechanism).
-fn default_penalty(pattern: &fem_core::SparsePattern, k: &[f64]) -> f64 {
-    let largest = pattern.diagonal_positions().iter().map(|&p| k[p].abs()).fold(0.0, f64::max);
+fn default_penalty(diagonal: &[usize], k: &[f64]) -> f64 {
+    let largest = diagonal.iter().map(|&p| k[p].abs()).fold(0.0, f64::max);
     DEFAULT_PENALTY_FACTOR * if largest > 0.0 && largest.is_finite() { largest } else { 1.0 }
 }
 
@@ -949,6 +950,8 @@ pub struct ModelSolver<'m> {
     varying_dofs: Vec<usize>,
     /// What a sweep keeps from point to point (see [`Model::sweep_solver`]).
     sweep: Option<SweepCache>,
+    /// Positions of the diagonal in `k`, found once, for the default penalty.
+    diagonal: Vec<usize>,
 }
 
 /// The parts of a sweep's instance and stiffness that do not depend on the varied parameters.
@@ -1023,7 +1026,12 @@ impl ModelSolver<'_> {
             BcMethod::Penalty => ConstraintMethod::Penalty {
                 beta: match instance.penalty {
                     Some(beta) => beta,
-                    None => default_penalty(model.assembler.pattern(), &self.k),
+                    None => {
+                        if self.diagonal.is_empty() {
+                            self.diagonal = model.assembler.pattern().diagonal_positions();
+                        }
+                        default_penalty(&self.diagonal, &self.k)
+                    }
                 },
             },
         };

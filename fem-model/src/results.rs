@@ -101,27 +101,21 @@ impl EndForces {
 
 /// Spring forces of a solved instance, in element order.
 pub fn spring_forces(model: &Model, solution: &Solution) -> Vec<SpringForce> {
-    let map = model.dof_map();
-    let d = &solution.solution.displacements;
-    model
-        .elements()
-        .iter()
-        .zip(&solution.instance.elements)
-        .filter_map(|(def, e)| match e {
-            AnyElement::Spring(s) => {
-                let dofs = s.dofs();
-                let ua = d[map.index(dofs[0]).expect("numbered")];
-                let ub = d[map.index(dofs[1]).expect("numbered")];
-                Some(SpringForce {
-                    name: def.name.clone(),
-                    stiffness: s.stiffness,
-                    elongation: ub - ua,
-                    force: s.force(ua, ub),
-                })
-            }
-            _ => None,
-        })
-        .collect()
+    (0..model.elements().len()).filter_map(|e| spring_force(model, solution, e)).collect()
+}
+
+/// The force in element `e` if it is a spring (tension positive), else None.
+pub fn spring_force(model: &Model, solution: &Solution, e: usize) -> Option<SpringForce> {
+    let AnyElement::Spring(s) = &solution.instance.elements[e] else { return None };
+    let dofs = s.dofs();
+    let u = |dof| dof_value(model, solution, dof).expect("a spring's DOFs are numbered");
+    let (ua, ub) = (u(dofs[0]), u(dofs[1]));
+    Some(SpringForce {
+        name: model.elements()[e].name.clone(),
+        stiffness: s.stiffness,
+        elongation: ub - ua,
+        force: s.force(ua, ub),
+    })
 }
 
 /// Reactions of a solved instance, in constraint order.

@@ -328,6 +328,21 @@ fn legend_height_of(items: &[(String, RGBColor, Swatch)], width: u32, font: u32)
 
 /// Draws legend items with their swatches in rows across the top of `area` (see
 /// [`draw_legend_rows`]).
+/// Draws `title` and the legend above the plot (as tall as the legend's rows, so that the
+/// legend covers no data) and returns the area left for the plot.
+fn titled<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    title: String,
+    legend: &[(String, RGBColor, Swatch)],
+) -> Result<DrawingArea<DB, Shift>, DrawingAreaErrorKind<DB::ErrorType>> {
+    let (w, _) = root.dim_in_pixel();
+    let (head, body) = root.split_vertically(44 + legend_height_of(legend, w, 17));
+    head.draw(&Text::new(title, (20, 10), (FONT, 21).into_font()))?;
+    let (_, legend_area) = head.split_vertically(40);
+    draw_legend(&legend_area, legend, 17)?;
+    Ok(body)
+}
+
 fn draw_legend<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
     items: &[(String, RGBColor, Swatch)],
@@ -717,14 +732,7 @@ impl Figure for Drawing<'_, '_> {
                     legend.push((format!("feasible {shape} ({})", count(true, Some(shape))), color, Swatch::Dot));
                 }
                 // Title and legend above the plot, so that the legend covers no grid point.
-                let (head, body) = root.split_vertically(84);
-                head.draw(&Text::new(
-                    format!("{}: the ({x}, {y}) grid", study.description),
-                    (20, 10),
-                    (FONT, 21).into_font(),
-                ))?;
-                let (_, legend_area) = head.split_vertically(40);
-                draw_legend(&legend_area, &legend, 17)?;
+                let body = titled(&root, format!("{}: the ({x}, {y}) grid", study.description), &legend)?;
                 let mut chart = ChartBuilder::on(&body)
                     .margin(16)
                     .margin_right(30)
@@ -804,17 +812,7 @@ impl Figure for Drawing<'_, '_> {
                 if multi {
                     legend.extend(lines.iter().map(|l| (l.3.clone(), l.4, Swatch::Bar)));
                 }
-                // Title and legend above the plot (as tall as the legend's rows), so that the
-                // legend covers no curve.
-                let (w, _) = root.dim_in_pixel();
-                let (head, body) = root.split_vertically(44 + legend_height_of(&legend, w, 17));
-                head.draw(&Text::new(
-                    format!("{}: {rl} and the force {fl}·r", study.description),
-                    (20, 10),
-                    (FONT, 21).into_font(),
-                ))?;
-                let (_, legend_area) = head.split_vertically(40);
-                draw_legend(&legend_area, &legend, 17)?;
+                let body = titled(&root, format!("{}: {rl} and the force {fl}·r", study.description), &legend)?;
                 let mut chart = ChartBuilder::on(&body)
                     .margin(16)
                     .x_label_area_size(56)

@@ -75,7 +75,7 @@ impl<P: Plugin> Study<P> {
             *out = match o.kind {
                 OutputKind::Dof(d) => results::dof_value(model, solution, d).unwrap_or(f64::NAN),
                 OutputKind::Reaction(d) => results::reaction_at(model, solution, d).unwrap_or(f64::NAN),
-                OutputKind::SpringForce(e) => spring_tension(model, solution, e),
+                OutputKind::SpringForce(e) => results::spring_force(model, solution, e).map_or(f64::NAN, |f| f.force),
                 OutputKind::EndForce(e, end, c) => results::end_forces(model, solution, e).get(end, c),
                 OutputKind::Parameter(i) => values[i],
                 OutputKind::Plugin => 0.0,
@@ -256,18 +256,5 @@ impl<P: Plugin> StudyResults<'_, P> {
             out.extend_from_slice(&c);
         }
         out
-    }
-}
-
-/// The tension k·(u_to − u_from) of spring element `e`, in N.
-fn spring_tension(model: &crate::Model, solution: &Solution, e: usize) -> f64 {
-    match &solution.instance.elements[e] {
-        crate::AnyElement::Spring(s) => {
-            use fem_core::Element;
-            let d = s.dofs();
-            let u = |dof| results::dof_value(model, solution, dof).unwrap_or(0.0);
-            s.force(u(d[0]), u(d[1]))
-        }
-        _ => f64::NAN,
     }
 }
