@@ -15,7 +15,7 @@ use integration_tests::{model_path, rel_diff};
 
 /// The example program, compiled here too so that its numbers can be compared with the model
 /// file's (its `main` is unused in this crate).
-#[path = "../../fem-elements/examples/bone_plate.rs"]
+#[path = "../../../fem-elements/examples/bone_plate.rs"]
 #[allow(dead_code)]
 mod bone_plate_example;
 

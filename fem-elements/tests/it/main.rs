@@ -1,0 +1,8 @@
+//! Element tests, one module per topic, linked into a single test binary.
+
+mod analytic;
+mod condensation;
+mod conditioning;
+mod dynamics;
+mod fine_meshes;
+mod properties;

@@ -1,0 +1,20 @@
+//! The cross-crate integration tests, one module per topic, linked into a single test binary
+//! (one link instead of one per file keeps CI's disk use and build time down).
+
+mod dynamics_follicle;
+mod element_kinds;
+mod fig5_k1_bands;
+mod fig6_shapes;
+mod fig7_external_support;
+mod fig8_rs_stiffness;
+mod fig9a_relaxed;
+mod generic_study;
+mod hostile_mutations;
+mod luo2021_model;
+mod receptors;
+mod reproduce_paper;
+mod reproduce_study_errors;
+mod reuse_core;
+mod reuse_models;
+mod study_shards;
+mod sweep_solver;
