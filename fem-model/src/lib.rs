@@ -13,6 +13,7 @@
 //! - [`dynamics`]: modal and transient drivers.
 //! - [`study`]: parameter studies (axes, outputs, rules, figures, shards).
 //! - [`plot`], [`heatmap`], [`output`]: figures (SVG, PNG), atomic files and CSV.
+//! - [`vtk`]: ParaView export (`.vtu` grids, `.pvd` time series).
 //! - [`plugin`]: how a domain plugin (a domain model) adds model-file sections,
 //!   study outputs, rules, figures and report lines.
 //! - [`cli`]: the command line as a library; the `fem` binary is `cli::main::<NoPlugin>()`.
@@ -45,6 +46,7 @@ pub mod results;
 pub mod spec;
 pub mod study;
 pub mod units;
+pub mod vtk;
 
 pub use error::ModelError;
 pub use model::{AnyElement, BcMethod, DynamicData, Instance, Model, ModelSolver, Solution};

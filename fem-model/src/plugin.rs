@@ -233,6 +233,9 @@ pub trait Plugin: Sized + Send + Sync + 'static {
         Ok(None)
     }
 
+    /// The model `explore` opens when none is named (a path relative to the working folder).
+    const DEFAULT_MODEL: Option<&'static str> = None;
+
     /// How `modal` draws the model (None: every node with transverse DOFs, by x).
     fn modal_view(_model: &Model, _instance: &Instance) -> Option<ModalView> {
         None
@@ -296,6 +299,11 @@ pub trait StudyExtension<P: Plugin>: Debug + Clone + Send + Sync {
     /// Whether the study has any rule (so `results.csv` gets a `feasible` column).
     fn has_rules(&self) -> bool {
         false
+    }
+    /// Each of the plugin's rules at a point, as (readable rule, holds), for the explorer
+    /// (`explore --study`); empty if the plugin has no rules.
+    fn rule_verdicts(&self, _study: &Study<P>, _point: &Self::Point) -> Vec<(String, bool)> {
+        Vec::new()
     }
 }
 

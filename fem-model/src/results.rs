@@ -13,7 +13,7 @@ use fem_core::{Dof, DofKind, Element};
 use serde::Serialize;
 
 use crate::error::ModelError;
-use crate::model::{AnyElement, Model, Solution};
+use crate::model::{AnyElement, Instance, Model, Solution};
 
 /// The force in one spring.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -152,11 +152,16 @@ pub fn reaction_at(model: &Model, solution: &Solution, dof: Dof) -> Option<f64> 
 
 /// End forces of element `index` (K_e·u_e, local frame; see the module doc).
 pub fn end_forces(model: &Model, solution: &Solution, index: usize) -> EndForces {
-    let element = &solution.instance.elements[index];
+    end_forces_of(model, &solution.instance, &solution.solution.displacements, index)
+}
+
+/// End forces of element `index` of `instance` at the DOF vector `d` (m, rad; e.g. one step of
+/// a transient run).
+pub fn end_forces_of(model: &Model, instance: &Instance, d: &[f64], index: usize) -> EndForces {
+    let element = &instance.elements[index];
     let dofs = element.dofs();
     let n = dofs.len();
     let map = model.dof_map();
-    let d = &solution.solution.displacements;
     let u: Vec<f64> = dofs.iter().map(|&dof| map.index(dof).map_or(0.0, |i| d[i])).collect();
     let mut k = vec![0.0; n * n];
     element.stiffness_into(&mut k);

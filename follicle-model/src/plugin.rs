@@ -18,6 +18,7 @@ pub struct Follicle;
 
 impl Plugin for Follicle {
     const COMMAND: &'static str = "follicle";
+    const DEFAULT_MODEL: Option<&'static str> = Some("models/luo2021.ron");
     type Sections = FollicleSections;
     type Output = OutputSpec;
     type Rule = RuleSpec;

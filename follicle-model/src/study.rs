@@ -78,6 +78,8 @@ pub struct FolliclePoint {
     pub x: Vec<f64>,
     /// r(x), in m.
     pub r: Vec<f64>,
+    /// Bit k set: rule k holds at this point (the first 64 rules).
+    pub rules_held: u64,
 }
 
 /// One thread's buffers.
@@ -290,8 +292,9 @@ impl StudyExtension<Follicle> for FollicleStudy {
             0
         };
         let mut feasible = true;
-        for rule in &self.rules {
-            feasible &= match *rule {
+        let mut rules_held = 0u64;
+        for (k, rule) in self.rules.iter().enumerate() {
+            let holds = match *rule {
                 Rule::MaxAbsR { at, below } => r_at(depth_at(at, values, x0, x1), "feasible")?.abs() < below,
                 Rule::OneSign { from, to, side } => {
                     let (a, b) = (depth_at(from, values, x0, x1), depth_at(to, values, x0, x1));
@@ -301,6 +304,10 @@ impl StudyExtension<Follicle> for FollicleStudy {
                     relative.one_sign(a, b, xs, matches!(side, SideSpec::OppositeToDeflection), scale)
                 }
             };
+            feasible &= holds;
+            if holds && k < 64 {
+                rules_held |= 1 << k;
+            }
         }
         // A profile per point is kept only for what draws or writes profiles: a 1e6-point map
         // would otherwise hold 8 GB of them.
@@ -311,7 +318,14 @@ impl StudyExtension<Follicle> for FollicleStudy {
         } else {
             (Vec::new(), Vec::new())
         };
-        let point = FolliclePoint { r_rs, shape: Shape::from_sign_changes(n_changes), sign_changes: n_changes, x, r };
+        let point = FolliclePoint {
+            r_rs,
+            shape: Shape::from_sign_changes(n_changes),
+            sign_changes: n_changes,
+            x,
+            r,
+            rules_held,
+        };
         Ok((point, feasible))
     }
 
@@ -335,6 +349,33 @@ impl StudyExtension<Follicle> for FollicleStudy {
 
     fn has_rules(&self) -> bool {
         !self.rules.is_empty()
+    }
+
+    fn rule_verdicts(&self, study: &Study<Follicle>, p: &FolliclePoint) -> Vec<(String, bool)> {
+        let names = study.model.parameters().names();
+        let depth = |d: Depth| match d {
+            Depth::Param(i) => names[i].clone(),
+            Depth::Metres(m) => format!("{} mm", m * 1e3),
+            Depth::Fraction(f) => format!("{f} of the whisker chain"),
+        };
+        self.rules
+            .iter()
+            .take(64)
+            .enumerate()
+            .map(|(k, rule)| {
+                let text = match *rule {
+                    Rule::MaxAbsR { at, below } => format!("|r({})| < {} µm", depth(at), below * 1e6),
+                    Rule::OneSign { from, to, side } => {
+                        let side = match side {
+                            SideSpec::OppositeToDeflection => "r > 0 (opposite to the deflection)",
+                            SideSpec::WithDeflection => "r < 0 (with the deflection)",
+                        };
+                        format!("{side} from {} to {}", depth(from), depth(to))
+                    }
+                };
+                (text, p.rules_held & (1 << k) != 0)
+            })
+            .collect()
     }
 }
 

@@ -9,6 +9,7 @@ use clap::{FromArgMatches, Parser, Subcommand};
 use crate::error::ModelError;
 use crate::plugin::Plugin;
 
+pub mod explore;
 pub mod merge;
 pub mod modal;
 pub mod solve;
@@ -28,6 +29,8 @@ pub enum Command {
     Modal(modal::ModalArgs),
     /// Time integration (Newmark or HHT-α) under the model's time-varying loads and motions.
     Transient(transient::TransientArgs),
+    /// A local web page (127.0.0.1) with a slider per parameter, re-solving as a slider moves.
+    Explore(explore::ExploreArgs),
 }
 
 /// The `fem` command line.
@@ -47,6 +50,7 @@ pub fn run<P: Plugin>(command: Command) -> Result<(), ModelError> {
         Command::Merge(args) => merge::run(&args),
         Command::Modal(args) => modal::run::<P>(&args),
         Command::Transient(args) => transient::run::<P>(&args),
+        Command::Explore(args) => explore::run::<P>(&args),
     }
 }
 
@@ -128,4 +132,8 @@ pub struct OutputArgs {
     /// Write tables (CSV) and figures (SVG, PNG) into this folder (created if needed).
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
+    /// Also write ParaView / VTK files (`.vtu` grids, `.pvd` time series) into the `--out`
+    /// folder: the undeformed and deformed model with nodal displacements and element end forces.
+    #[arg(long, requires = "out")]
+    pub vtk: bool,
 }

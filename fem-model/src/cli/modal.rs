@@ -76,6 +76,10 @@ pub fn run<P: Plugin>(args: &ModalArgs) -> Result<(), ModelError> {
         write_atomic(&dir.join("modes.csv"), &modes_csv(&model, &instance, &modes))?;
         let view = P::modal_view(&model, &instance).unwrap_or_else(|| default_view(&model, &instance));
         mode_figure(&model, &instance, &modes, &view).write(&dir.join("mode_shapes"), (960, 600))?;
+        if args.output.vtk {
+            write_atomic(&dir.join("model.vtu"), crate::vtk::model_grid(&model, &instance, None, 0.0, &[]).as_bytes())?;
+            crate::vtk::write_modes(dir, &model, &instance, &modes)?;
+        }
     }
     if args.output.json {
         let json = serde_json::json!({"frequencies_hz": report.frequencies_hz, "modes": report.modes,
@@ -211,6 +215,9 @@ fn summary(model: &Model, modes: &Modes, args: &ModalArgs) -> String {
     }
     if let Some(dir) = &args.output.out {
         let _ = writeln!(s, "\nwrote {}", dir.display());
+        if args.output.vtk {
+            let _ = writeln!(s, "  ParaView: model.vtu, modes.pvd (modes/mode_NN.vtu, one per mode)");
+        }
     }
     s
 }

@@ -66,6 +66,9 @@ pub fn run<P: Plugin>(args: &SolveArgs) -> Result<(), ModelError> {
         if extras.figures.is_empty() {
             crate::plot::deflected_shape(&model, &solution).write(&dir.join("deflected_shape"), (960, 600))?;
         }
+        if args.output.vtk {
+            crate::vtk::write_static(dir, &model, &solution.instance, &solution.solution.displacements)?;
+        }
     }
     let text = if args.output.json {
         format!("{}\n", serde_json::to_string(&report).expect("serializable report"))
@@ -126,6 +129,11 @@ fn summary(model: &Model, solution: &Solution, report: &SolveReport, extras: &So
     s.push_str(&extras.text);
     if let Some(dir) = &args.output.out {
         let _ = writeln!(s, "\nwrote {}", dir.display());
+        if args.output.vtk {
+            let scale = crate::vtk::deformation_scale(model, &solution.instance, &solution.solution.displacements);
+            let _ =
+                writeln!(s, "  ParaView: model.vtu (undeformed, with results), deformed.vtu (deformation × {scale})");
+        }
     }
     s
 }

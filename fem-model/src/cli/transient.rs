@@ -94,6 +94,10 @@ pub fn run<P: Plugin>(args: &TransientArgs) -> Result<(), ModelError> {
             }
             None => dof_figure(&model, &result).write(&dir.join("displacement"), (960, 600))?,
         }
+        if args.output.vtk {
+            let frames = vtk_frames(result.t.len(), args.stride);
+            crate::vtk::write_transient(dir, &model, &result.instance, &result.t, &result.u, &frames)?;
+        }
     }
     if args.output.json {
         let mut json = serde_json::json!({
@@ -138,6 +142,18 @@ fn timeseries_csv(model: &Model, result: &TransientResult, probe: Option<(String
             row
         }),
     )
+}
+
+/// The steps a `--vtk` export writes: every `stride`-th and the last, thinned evenly to at most
+/// [`crate::vtk::MAX_FRAMES`].
+pub fn vtk_frames(n: usize, stride: usize) -> Vec<usize> {
+    let strided: Vec<usize> = (0..n).filter(|k| k % stride == 0 || *k == n - 1).collect();
+    if strided.len() <= crate::vtk::MAX_FRAMES {
+        return strided;
+    }
+    let mut picked: Vec<usize> = thin(strided.len(), crate::vtk::MAX_FRAMES).into_iter().map(|i| strided[i]).collect();
+    picked.dedup();
+    picked
 }
 
 /// Evenly spaced indices into `0..n`, about `max` of them, always including the last.
@@ -202,6 +218,10 @@ fn summary(
     let _ = writeln!(s, "final state vs static solution: max |u(t_end) − u_static| / max |u_static| = {settle:.3e}");
     if let Some(dir) = &args.output.out {
         let _ = writeln!(s, "\nwrote {}", dir.display());
+        if args.output.vtk {
+            let frames = vtk_frames(result.t.len(), args.stride).len();
+            let _ = writeln!(s, "  ParaView: timeseries.pvd ({frames} steps in timeseries/), model.vtu");
+        }
     }
     s
 }

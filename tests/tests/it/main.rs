@@ -18,3 +18,4 @@ mod reuse_core;
 mod reuse_models;
 mod study_shards;
 mod sweep_solver;
+mod vtk_export;
