@@ -3,6 +3,7 @@
 
 mod dynamics_follicle;
 mod element_kinds;
+mod explorer_browser;
 mod fig5_k1_bands;
 mod fig6_shapes;
 mod fig7_external_support;
