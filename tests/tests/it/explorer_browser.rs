@@ -215,3 +215,43 @@ fn moving_the_k3_slider_shows_the_cli_value_of_r_at_the_rs() {
     let shape = browser.eval("document.getElementById('shape').textContent");
     assert!(["C", "S1", "S2"].contains(&shape.as_str().unwrap()), "shape class {shape}");
 }
+
+/// The generic explorer's JSON answers without a browser: the cantilever's tip deflection is
+/// P L³ / (3 E I) at every slider setting, bad queries are located errors, unknown paths 404.
+#[test]
+fn the_generic_explorer_answers_with_the_closed_form() {
+    use fem_model::NoPlugin;
+    let args = ExploreArgs { model: Some(model_path("examples/cantilever.ron")), study: None, port: 0 };
+    let server = Server::bind(Explorer::<NoPlugin>::load(&args).unwrap(), 0).unwrap();
+    let get = |url: &str| -> (u16, Value) {
+        let (status, _, body) = server.answer(url);
+        (status, serde_json::from_slice(&body).unwrap_or(Value::Null))
+    };
+    let (status, model) = get("/api/model");
+    assert_eq!(status, 200);
+    let params = model["parameters"].as_array().unwrap();
+    let e = params.iter().find(|p| p["name"] == "E").unwrap();
+    assert_eq!(e["log"], json!(true), "a modulus gets a log slider");
+    assert_eq!(e["min"].as_f64().unwrap() * 1e4, e["max"].as_f64().unwrap());
+    for (force, length) in [(1.0_f64, 1.0_f64), (2.5, 1.0), (1.0, 0.5)] {
+        let (status, res) = get(&format!("/api/solve?tip_force={force}&length={length}"));
+        assert_eq!(status, 200, "{res}");
+        let p = &res["parameters"];
+        let (ei, l, f) =
+            (p["E"].as_f64().unwrap() * std::f64::consts::PI * p["radius"].as_f64().unwrap().powi(4) / 4.0, length, force);
+        let tip = res["nodes"].as_array().unwrap().iter().map(|n| n["uy"].as_f64().unwrap().abs()).fold(0.0, f64::max);
+        let exact = f * l.powi(3) / (3.0 * ei);
+        // Hermite beams are exact for nodal loads; the penalty method leaves ~1e-8 relative.
+        assert!((tip - exact).abs() < 1e-6 * exact, "tip {tip} m vs PL³/3EI = {exact} m");
+    }
+    let (_, bad) = get("/api/solve?no_such=1");
+    assert!(bad["error"].as_str().unwrap().contains("no_such"), "{bad}");
+    let (_, bad) = get("/api/solve?E=abc");
+    assert!(bad["error"].as_str().unwrap().contains("abc"), "{bad}");
+    assert_eq!(server.answer("/../etc/passwd").0, 404);
+    let (status, kind, page) = server.answer("/");
+    assert_eq!((status, kind), (200, "text/html; charset=utf-8"));
+    let page = String::from_utf8(page).unwrap();
+    // Self-contained: no script, style or image from elsewhere.
+    assert!(!page.contains("src=\"http") && !page.contains("href=\"http") && !page.contains("@import"));
+}
