@@ -63,9 +63,8 @@ pub fn run<P: Plugin>(args: &SolveArgs) -> Result<(), ModelError> {
         for (stem, figure) in &extras.figures {
             figure.write(&dir.join(stem), (960, 600))?;
         }
-        if extras.figures.is_empty() {
-            crate::plot::deflected_shape(&model, &solution).write(&dir.join("deflected_shape"), (960, 600))?;
-        }
+        // Every model gets its deflected shape, next to whatever figures its plugin draws.
+        crate::plot::deflected_shape(&model, &solution).write(&dir.join("deflected_shape"), (960, 600))?;
         if args.output.vtk {
             crate::vtk::write_static(dir, &model, &solution.instance, &solution.solution.displacements)?;
         }

@@ -33,6 +33,10 @@ pub struct TransientArgs {
     /// Write every N-th step to the time-series CSV (the first and last step always).
     #[arg(long, default_value_t = 1, value_name = "N")]
     pub stride: usize,
+    /// Also draw the history of this DOF, `NODE:DOF` (DOF `Ux`, `Uy` or `Rz`), as
+    /// `history_NODE_DOF.svg/png` in `--out` (repeatable).
+    #[arg(long, value_name = "NODE:DOF")]
+    pub history: Vec<String>,
     /// Override a parameter, e.g. `--set tau_tissue=2e-3` (value in the parameter's unit; repeatable).
     #[arg(long = "set", value_name = "NAME=VALUE")]
     pub set: Vec<String>,
@@ -58,6 +62,7 @@ pub fn run<P: Plugin>(args: &TransientArgs) -> Result<(), ModelError> {
         None => Integrator::AverageAcceleration,
         Some(alpha) => Integrator::Hht { alpha },
     };
+    let histories = args.history.iter().map(|h| history_dof(&model, h)).collect::<Result<Vec<_>, _>>()?;
     let settings = TransientSettings { dt: args.dt, t_end: args.t_end, integrator };
     let started = Instant::now();
     let result = Transient::try_new(&model, &values, settings)?.run()?;
@@ -93,6 +98,10 @@ pub fn run<P: Plugin>(args: &TransientArgs) -> Result<(), ModelError> {
                 }
             }
             None => dof_figure(&model, &result).write(&dir.join("displacement"), (960, 600))?,
+        }
+        for &(i, ref text) in &histories {
+            let stem = format!("history_{}", text.replace(':', "_"));
+            history_figure(&model, &result, i).write(&dir.join(stem), (960, 600))?;
         }
         if args.output.vtk {
             let frames = vtk_frames(result.t.len(), args.stride);
@@ -166,6 +175,22 @@ pub fn thin(n: usize, max: usize) -> Vec<usize> {
     f
 }
 
+/// The equation index of `NODE:DOF` (for `--history`), with the text as given.
+fn history_dof(model: &Model, text: &str) -> Result<(usize, String), ModelError> {
+    let location = format!("option --history {text}");
+    let (node, kind) = text
+        .split_once(':')
+        .ok_or_else(|| model.invalid(location.clone(), "write NODE:DOF, e.g. W5:Uy (DOF Ux, Uy or Rz)".into()))?;
+    let kind = DofKind::ALL
+        .into_iter()
+        .find(|k| k.to_string() == kind.trim())
+        .ok_or_else(|| model.invalid(location.clone(), format!("unknown DOF `{kind}`; use Ux, Uy or Rz")))?;
+    let dof = fem_core::Dof::new(model.node(node.trim(), &location)?, kind);
+    let i = model.dof_map().index(dof).ok_or_else(|| crate::results::no_such_dof(model, dof, &location))?;
+    crate::study::check_file_name(&text.replace(':', "_")).map_err(|m| model.invalid(location, m))?;
+    Ok((i, text.to_string()))
+}
+
 /// For models without a probe: the translation with the largest peak, against time.
 fn dof_figure(model: &Model, result: &TransientResult) -> LineFigure {
     let map = model.dof_map();
@@ -174,9 +199,21 @@ fn dof_figure(model: &Model, result: &TransientResult) -> LineFigure {
         .filter(|&i| map.dofs()[i].kind != DofKind::Rz)
         .max_by(|&a, &b| peak(a).total_cmp(&peak(b)))
         .unwrap_or(0);
-    let (factor, unit) = crate::units::scale_for_all(result.u.iter().map(|u| u[i]), "m");
+    history_figure(model, result, i)
+}
+
+/// DOF `i` against time: translations in SI-prefixed metres, rotations in degrees.
+fn history_figure(model: &Model, result: &TransientResult, i: usize) -> LineFigure {
+    let map = model.dof_map();
+    let rotation = map.dofs()[i].kind.is_rotation();
+    let (factor, unit) = if rotation {
+        (std::f64::consts::PI / 180.0, "deg".to_string())
+    } else {
+        crate::units::scale_for_all(result.u.iter().map(|u| u[i]), "m")
+    };
+    let what = if rotation { "rotation" } else { "displacement" };
     LineFigure {
-        title: format!("{}: displacement of {}", model.name, model.dof_name(map.dofs()[i])),
+        title: format!("{}: {what} of {}", model.name, model.dof_name(map.dofs()[i])),
         x_label: "time t (ms)".into(),
         y_label: format!("{} ({unit})", model.dof_name(map.dofs()[i])),
         series: vec![Series {

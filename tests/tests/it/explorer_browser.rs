@@ -237,8 +237,11 @@ fn the_generic_explorer_answers_with_the_closed_form() {
         let (status, res) = get(&format!("/api/solve?tip_force={force}&length={length}"));
         assert_eq!(status, 200, "{res}");
         let p = &res["parameters"];
-        let (ei, l, f) =
-            (p["E"].as_f64().unwrap() * std::f64::consts::PI * p["radius"].as_f64().unwrap().powi(4) / 4.0, length, force);
+        let (ei, l, f) = (
+            p["E"].as_f64().unwrap() * std::f64::consts::PI * p["radius"].as_f64().unwrap().powi(4) / 4.0,
+            length,
+            force,
+        );
         let tip = res["nodes"].as_array().unwrap().iter().map(|n| n["uy"].as_f64().unwrap().abs()).fold(0.0, f64::max);
         let exact = f * l.powi(3) / (3.0 * ei);
         // Hermite beams are exact for nodal loads; the penalty method leaves ~1e-8 relative.
