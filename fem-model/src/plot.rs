@@ -101,13 +101,46 @@ pub fn svg_to_png(svg: &str, scale: f32) -> Result<Vec<u8>, String> {
 
 /// [`svg_to_png`] with the default shape rendering given (tests compare anti-aliased and crisp).
 fn render(svg: &str, scale: f32, shapes: resvg::usvg::ShapeRendering) -> Result<Vec<u8>, String> {
+    pixmap(svg, scale, shapes)?.encode_png().map_err(|e| format!("PNG encoding failed: {e}"))
+}
+
+/// Rasterises an SVG document, anti-aliased, on white: (width, height, RGBA bytes).
+pub fn svg_to_rgba(svg: &str, scale: f32) -> Result<(u32, u32, Vec<u8>), String> {
+    let p = pixmap(svg, scale, resvg::usvg::ShapeRendering::GeometricPrecision)?;
+    // Opaque on white, so premultiplied and straight alpha are the same bytes.
+    Ok((p.width(), p.height(), p.take()))
+}
+
+fn pixmap(svg: &str, scale: f32, shapes: resvg::usvg::ShapeRendering) -> Result<resvg::tiny_skia::Pixmap, String> {
     let options = resvg::usvg::Options { fontdb: font_db(), shape_rendering: shapes, ..Default::default() };
     let tree = resvg::usvg::Tree::from_str(svg, &options).map_err(|e| format!("SVG not readable: {e}"))?;
     let size = tree.size().to_int_size().scale_by(scale).ok_or("empty figure")?;
     let mut pixmap = resvg::tiny_skia::Pixmap::new(size.width(), size.height()).ok_or("figure too large")?;
     pixmap.fill(resvg::tiny_skia::Color::WHITE);
     resvg::render(&tree, resvg::tiny_skia::Transform::from_scale(scale, scale), &mut pixmap.as_mut());
-    pixmap.encode_png().map_err(|e| format!("PNG encoding failed: {e}"))
+    Ok(pixmap)
+}
+
+/// An animated GIF (looping) of `frames`, each drawn `size` pixels large and shown for
+/// `delay_cs` hundredths of a second; colours quantized per frame.
+pub fn animated_gif<F: Figure>(frames: &[F], size: (u32, u32), delay_cs: u16) -> Result<Vec<u8>, String> {
+    let (w, h) = (u16::try_from(size.0).map_err(|_| "too wide")?, u16::try_from(size.1).map_err(|_| "too tall")?);
+    let mut out = Vec::new();
+    {
+        let mut encoder = gif::Encoder::new(&mut out, w, h, &[]).map_err(|e| e.to_string())?;
+        encoder.set_repeat(gif::Repeat::Infinite).map_err(|e| e.to_string())?;
+        for f in frames {
+            let (fw, fh, mut rgba) = svg_to_rgba(&f.svg(size)?, 1.0)?;
+            if (fw, fh) != size {
+                return Err(format!("frame rendered at {fw}×{fh}, expected {}×{}", size.0, size.1));
+            }
+            // Speed 10 of 1..30: NeuQuant's usual trade of palette quality for time.
+            let mut frame = gif::Frame::from_rgba_speed(w, h, &mut rgba, 10);
+            frame.delay = delay_cs;
+            encoder.write_frame(&frame).map_err(|e| e.to_string())?;
+        }
+    }
+    Ok(out)
 }
 
 /// Registers the embedded font once per process.

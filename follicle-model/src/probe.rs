@@ -149,6 +149,44 @@ fn r_xt(model: &Model, result: &TransientResult, probe: &FollicleProbe) -> (Heat
     (map, csv)
 }
 
+/// Frames of the r(x, t) animation (at most), its size in pixels and the delay per frame
+/// (hundredths of a second: 40 frames in 6 s).
+const GIF_FRAMES: usize = 40;
+const GIF_SIZE: (u32, u32) = (640, 400);
+const GIF_DELAY_CS: u16 = 15;
+
+/// r(x) at about [`GIF_FRAMES`] evenly spaced times, on one r axis for the whole run, as an
+/// animated GIF (`r_xt.gif`).
+fn r_xt_gif(model: &Model, result: &TransientResult, probe: &FollicleProbe) -> Result<Vec<u8>, String> {
+    let (x0, x1) = probe.span();
+    let depths: Vec<f64> =
+        (0..HEATMAP_DEPTHS).map(|j| x0 + (x1 - x0) * j as f64 / (HEATMAP_DEPTHS - 1) as f64).collect();
+    let picked = thin(result.t.len(), GIF_FRAMES);
+    let curves: Vec<Vec<f64>> = picked
+        .iter()
+        .map(|&k| depths.iter().map(|&x| probe.r(&result.u[k], x).unwrap_or(0.0) * 1e6).collect())
+        .collect();
+    let (lo, hi) = curves.iter().flatten().fold((0.0_f64, 0.0_f64), |(a, b), &v| (a.min(v), b.max(v)));
+    let xs: Vec<f64> = depths.iter().map(|x| x * 1e3).collect();
+    let frames: Vec<LineFigure> = picked
+        .iter()
+        .zip(&curves)
+        .map(|(&k, r)| LineFigure {
+            title: format!("{}: r(x) at t = {:.3} ms", model.name, result.t[k] * 1e3),
+            x_label: "depth from follicle base x (mm)".into(),
+            y_label: "r (µm)".into(),
+            series: vec![
+                Series { label: String::new(), x: xs.clone(), y: r.clone(), color: PALETTE[0], width: 3 },
+                // Zero-width, unlabelled: holds the r axis at the run's range in every frame.
+                Series { label: String::new(), x: vec![xs[0], xs[0]], y: vec![lo, hi], color: PALETTE[0], width: 0 },
+            ],
+            markers: probe.landmarks.iter().map(|(n, x)| (n.clone(), x * 1e3)).collect(),
+            zero_line: true,
+        })
+        .collect();
+    fem_model::plot::animated_gif(&frames, GIF_SIZE, GIF_DELAY_CS)
+}
+
 /// Frames of the r(x, t) heat map (at most), and depths per frame.
 const HEATMAP_FRAMES: usize = 400;
 const HEATMAP_DEPTHS: usize = 101;
@@ -192,9 +230,16 @@ impl Probe for FollicleProbe {
         );
         let _ = writeln!(text, "static solution (follicle solve, held values): r = {:+.4} µm", r_static * 1e6);
         let (map, csv) = r_xt(model, result, self);
+        let mut files = vec![("r_xt.csv".into(), csv)];
+        match r_xt_gif(model, result, self) {
+            Ok(gif) => files.push(("r_xt.gif".into(), gif)),
+            Err(e) => {
+                let _ = writeln!(text, "r_xt.gif not drawn: {e}");
+            }
+        }
         ProbeReport {
             text,
-            files: vec![("r_xt.csv".into(), csv)],
+            files,
             lines: vec![("r_rs".into(), r_rs_figure(model, result, r, Some(r_static), self.x_rs))],
             maps: vec![("r_xt".into(), map)],
         }

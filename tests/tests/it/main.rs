@@ -1,6 +1,7 @@
 //! The cross-crate integration tests, one module per topic, linked into a single test binary
 //! (one link instead of one per file keeps CI's disk use and build time down).
 
+mod animations;
 mod dynamics_follicle;
 mod element_kinds;
 mod explorer_browser;
