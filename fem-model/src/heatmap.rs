@@ -23,6 +23,40 @@ pub struct HeatMap {
     pub y: Vec<f64>,
     /// Values, `z[i][j]` at (x[i], y[j]).
     pub z: Vec<Vec<f64>>,
+    /// Feasibility of each cell, `feasible[i][j]`; the feasible region's boundary is drawn as a
+    /// thick black line (empty: no outline).
+    pub feasible: Vec<Vec<bool>>,
+}
+
+/// The boundary of the feasible cells: segments between a feasible cell and an infeasible one
+/// or the plot's edge, with cell edges `xe` and `ye`.
+pub fn outline(feasible: &[Vec<bool>], xe: &[f64], ye: &[f64]) -> Vec<[(f64, f64); 2]> {
+    let at = |i: isize, j: isize| {
+        i >= 0 && j >= 0 && feasible.get(i as usize).and_then(|c| c.get(j as usize)).copied().unwrap_or(false)
+    };
+    let mut segments = Vec::new();
+    for (i, col) in feasible.iter().enumerate() {
+        for (j, _) in col.iter().enumerate() {
+            let (ii, jj) = (i as isize, j as isize);
+            if !at(ii, jj) {
+                continue;
+            }
+            let (x0, x1, y0, y1) = (xe[i], xe[i + 1], ye[j], ye[j + 1]);
+            if !at(ii - 1, jj) {
+                segments.push([(x0, y0), (x0, y1)]);
+            }
+            if !at(ii + 1, jj) {
+                segments.push([(x1, y0), (x1, y1)]);
+            }
+            if !at(ii, jj - 1) {
+                segments.push([(x0, y0), (x1, y0)]);
+            }
+            if !at(ii, jj + 1) {
+                segments.push([(x0, y1), (x1, y1)]);
+            }
+        }
+    }
+    segments
 }
 
 /// The diverging colour of `v` ∈ [−1, 1]: blue (−1), white (0), red (+1).
@@ -82,6 +116,12 @@ impl Figure for HeatMap {
                 Rectangle::new([(xe[i], ye[j]), (xe[i + 1], ye[j + 1])], diverging(v / scale).filled())
             })
         }))?;
+        if self.feasible.len() == self.x.len() {
+            let black = ShapeStyle { color: BLACK.to_rgba(), filled: false, stroke_width: 3 };
+            chart.draw_series(
+                outline(&self.feasible, &xe, &ye).into_iter().map(|s| PathElement::new(s.to_vec(), black)),
+            )?;
+        }
         let mut cb = ChartBuilder::on(&bar)
             .margin_top(60)
             .margin_bottom(64)
@@ -117,5 +157,19 @@ mod tests {
         assert_eq!(diverging(1.0), RGBColor(178, 24, 43));
         assert_eq!(diverging(-2.0), RGBColor(33, 102, 172));
         assert_eq!(edges(&[0.0, 1.0, 3.0]), vec![-0.5, 0.5, 2.0, 4.0]);
+    }
+
+    #[test]
+    fn the_outline_of_a_feasible_block_is_its_perimeter() {
+        // A 2×2 feasible block in a 3×3 grid of unit cells: 8 unit segments, perimeter 8.
+        let f = vec![vec![true, true, false], vec![true, true, false], vec![false, false, false]];
+        let e = [0.0, 1.0, 2.0, 3.0];
+        let s = outline(&f, &e, &e);
+        assert_eq!(s.len(), 8);
+        let length: f64 = s.iter().map(|[a, b]| (a.0 - b.0).abs() + (a.1 - b.1).abs()).sum();
+        assert_eq!(length, 8.0);
+        // Every segment lies on the block's boundary x = 0, x = 2, y = 0 or y = 2.
+        assert!(s.iter().all(|[a, b]| [a, b].iter().all(|p| p.0 == 0.0 || p.0 == 2.0 || p.1 == 0.0 || p.1 == 2.0)));
+        assert!(outline(&[vec![false]], &[0.0, 1.0], &[0.0, 1.0]).is_empty());
     }
 }

@@ -145,6 +145,7 @@ fn r_xt(model: &Model, result: &TransientResult, probe: &FollicleProbe) -> (Heat
         x: picked.iter().map(|&k| result.t[k] * 1e3).collect(),
         y: depths.iter().map(|x| x * 1e3).collect(),
         z: z.iter().map(|c| c.iter().map(|v| v * 1e6).collect()).collect(),
+        feasible: Vec::new(),
     };
     (map, csv)
 }

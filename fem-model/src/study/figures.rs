@@ -9,7 +9,7 @@ use super::{Study, StudyResults};
 use crate::error::ModelError;
 use crate::heatmap::HeatMap;
 use crate::plot::{Figure, LineFigure, PALETTE, Series};
-use crate::plugin::Plugin;
+use crate::plugin::{Plugin, StudyExtension as _};
 use crate::units::scale_for_all;
 
 /// Checks a figure's references against the study; the message says what to change.
@@ -145,12 +145,16 @@ fn heat_map<P: Plugin>(results: &StudyResults<'_, P>, h: &HeatMapFigure) -> Heat
     }
     // Cells of points that share (x, y) (a grid with more variables) show their mean.
     let mut sum = vec![vec![(0.0, 0usize); ys.len()]; xs.len()];
+    // A cell is feasible when every point in it is.
+    let mut feasible = vec![vec![true; ys.len()]; xs.len()];
     for p in &results.points {
         let i = xs.partition_point(|&x| x < p.vars[xi]);
         let j = ys.partition_point(|&y| y < p.vars[yi]);
         sum[i][j].0 += p.outputs[vi];
         sum[i][j].1 += 1;
+        feasible[i][j] &= p.feasible;
     }
+    let has_rules = !s.bounds.is_empty() || s.ext().has_rules();
     let values: Vec<f64> = results.points.iter().map(|p| p.outputs[vi]).collect();
     let (zf, z_label) = axis(&h.value, &s.outputs[vi].unit, &values, false);
     let log = |name: &str, v: &[f64]| {
@@ -159,8 +163,9 @@ fn heat_map<P: Plugin>(results: &StudyResults<'_, P>, h: &HeatMapFigure) -> Heat
     let (lx, ly) = (log(&h.x, &xs), log(&h.y, &ys));
     let (xf, x_label) = axis(&h.x, &s.variables[xi].unit, &xs, lx);
     let (yf, y_label) = axis(&h.y, &s.variables[yi].unit, &ys, ly);
+    let title = if h.title.is_empty() { s.description.clone() } else { h.title.clone() };
     HeatMap {
-        title: if h.title.is_empty() { s.description.clone() } else { h.title.clone() },
+        title: if has_rules { format!("{title} (feasible region outlined)") } else { title },
         x_label,
         y_label,
         z_label,
@@ -170,5 +175,6 @@ fn heat_map<P: Plugin>(results: &StudyResults<'_, P>, h: &HeatMapFigure) -> Heat
             .iter()
             .map(|row| row.iter().map(|&(t, n)| if n == 0 { f64::NAN } else { t / n as f64 / zf }).collect())
             .collect(),
+        feasible: if has_rules { feasible } else { Vec::new() },
     }
 }
