@@ -9,8 +9,8 @@
 //! `solution.json`'s `end_forces`), `kind` (an element-kind code, [`kind_code`]), and the end
 //! forces in each element's local frame (2 components each, the `from` then the `to` end):
 //! `axial_force_N`, `shear_force_N`, `moment_N_m`. A DOF the model does not number reads 0.
-//! Field data `deformation_scale` (-) is the factor the points of a deformed grid were moved
-//! by (1 for the undeformed grid).
+//! Field data `deformation_scale` is the factor the points were moved by (0 in an undeformed
+//! grid; dimensionless for displacements, m per unit for peak-normalized mode shapes).
 
 use std::fmt::Write as _;
 use std::path::Path;
