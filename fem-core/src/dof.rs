@@ -10,22 +10,42 @@ use serde::{Deserialize, Serialize};
 #[serde(transparent)]
 pub struct NodeId(pub usize);
 
-/// Kind of a nodal degree of freedom in a planar frame.
+/// Kind of a nodal degree of freedom: three translations and three rotations.
 ///
-/// The derived order (`Ux < Uy < Rz`) is the order in which the kinds of one node are numbered.
+/// The derived order (`Ux < Uy < Uz < Rx < Ry < Rz`) is the order in which the kinds of one node
+/// are numbered. A line model uses Uy and Rz, a plane frame Ux, Uy and Rz, a space frame all six.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
 pub enum DofKind {
     /// Axial translation along x, in m.
     Ux,
     /// Transverse translation along y, in m (the paper's u).
     Uy,
+    /// Translation along z, in m.
+    Uz,
+    /// Rotation about x, in rad, right-handed.
+    Rx,
+    /// Rotation about y, in rad, right-handed.
+    Ry,
     /// Rotation about z, in rad, counter-clockwise positive (the paper's θ).
     Rz,
 }
 
 impl DofKind {
     /// All kinds, in numbering order.
-    pub const ALL: [DofKind; 3] = [DofKind::Ux, DofKind::Uy, DofKind::Rz];
+    pub const ALL: [DofKind; 6] = [DofKind::Ux, DofKind::Uy, DofKind::Uz, DofKind::Rx, DofKind::Ry, DofKind::Rz];
+
+    /// Number of kinds.
+    pub const COUNT: usize = 6;
+
+    /// The translation along global axis `axis` (0: x, 1: y, 2: z).
+    pub const fn translation(axis: usize) -> DofKind {
+        [DofKind::Ux, DofKind::Uy, DofKind::Uz][axis % 3]
+    }
+
+    /// The rotation about global axis `axis` (0: x, 1: y, 2: z).
+    pub const fn rotation(axis: usize) -> DofKind {
+        [DofKind::Rx, DofKind::Ry, DofKind::Rz][axis % 3]
+    }
 
     /// Position of this kind in [`DofKind::ALL`].
     pub const fn slot(self) -> usize {
@@ -34,7 +54,7 @@ impl DofKind {
 
     /// Whether this kind is a rotation (rad) rather than a translation (m).
     pub fn is_rotation(self) -> bool {
-        matches!(self, DofKind::Rz)
+        matches!(self, DofKind::Rx | DofKind::Ry | DofKind::Rz)
     }
 
     /// SI unit of this kind's displacement.
@@ -48,6 +68,9 @@ impl fmt::Display for DofKind {
         f.write_str(match self {
             DofKind::Ux => "Ux",
             DofKind::Uy => "Uy",
+            DofKind::Uz => "Uz",
+            DofKind::Rx => "Rx",
+            DofKind::Ry => "Ry",
             DofKind::Rz => "Rz",
         })
     }

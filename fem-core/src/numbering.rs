@@ -12,15 +12,15 @@ use crate::error::CoreError;
 pub struct DofMap {
     dofs: Vec<Dof>,
     /// `table[node][kind.slot()]` is the equation index, or `NONE`.
-    table: Vec<[u32; 3]>,
+    table: Vec<[u32; DofKind::COUNT]>,
 }
 
 const NONE: u32 = u32::MAX;
 
 /// Marks every DOF the elements use in a node × kind table.
-fn used_table<E: Element>(elements: &[E]) -> Vec<[bool; 3]> {
+fn used_table<E: Element>(elements: &[E]) -> Vec<[bool; DofKind::COUNT]> {
     let nodes = elements.iter().flat_map(|e| e.dofs().iter().map(|d| d.node.0 + 1)).max().unwrap_or(0);
-    let mut used = vec![[false; 3]; nodes];
+    let mut used = vec![[false; DofKind::COUNT]; nodes];
     for e in elements {
         for d in e.dofs() {
             used[d.node.0][d.kind.slot()] = true;
@@ -51,7 +51,7 @@ impl DofMap {
     pub fn try_with_order<E: Element>(order: &[Dof], elements: &[E]) -> Result<Self, CoreError> {
         let used = used_table(elements);
         let is_used = |d: Dof| used.get(d.node.0).is_some_and(|k| k[d.kind.slot()]);
-        let mut seen = vec![[false; 3]; used.len()];
+        let mut seen = vec![[false; DofKind::COUNT]; used.len()];
         for &dof in order {
             if !is_used(dof) {
                 return Err(CoreError::UnusedDof { dof });
@@ -72,7 +72,7 @@ impl DofMap {
 
     fn from_vec(dofs: Vec<Dof>, nodes: usize) -> Self {
         assert!(dofs.len() < NONE as usize, "more than 2^32 - 1 DOFs");
-        let mut table = vec![[NONE; 3]; nodes];
+        let mut table = vec![[NONE; DofKind::COUNT]; nodes];
         for (i, d) in dofs.iter().enumerate() {
             table[d.node.0][d.kind.slot()] = i as u32;
         }

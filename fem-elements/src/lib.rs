@@ -10,6 +10,7 @@
 mod beam;
 mod dashpot;
 mod error;
+mod frame;
 mod point_mass;
 mod rigid_beam;
 mod spring;
@@ -18,6 +19,7 @@ mod tapered_beam;
 pub use beam::{EulerBernoulliBeam, hermite_deflection, hermite_mass, hermite_shape, hermite_stiffness};
 pub use dashpot::Dashpot;
 pub use error::ElementError;
+pub use frame::{AxialLink, FrameAxes, FrameBeam, FrameDim, FrameParts, FrameSection, LinkKind};
 pub use point_mass::PointMass;
 pub use rigid_beam::RigidBeam;
 pub use spring::Spring;

@@ -16,7 +16,9 @@ use crate::error::{ElementError, non_negative};
 /// stiffness or damping (Clough & Penzien, *Dynamics of Structures*, 1993, §2-1).
 #[derive(Debug, Clone, PartialEq)]
 pub struct PointMass {
-    dofs: [Dof; 2],
+    dofs: [Dof; 6],
+    /// Diagonal of the mass matrix, in the order of `dofs` (kg or kg·m²).
+    diagonal: [f64; 6],
     n_dofs: usize,
     /// Translational mass m, in kg.
     pub mass: f64,
@@ -29,12 +31,37 @@ impl PointMass {
     pub fn try_new(node: NodeId, mass: f64, rotary_inertia: f64) -> Result<Self, ElementError> {
         let mass = non_negative("point mass", "mass (kg)", mass)?;
         let rotary_inertia = non_negative("point mass", "rotary inertia (kg m^2)", rotary_inertia)?;
-        Ok(Self {
-            dofs: [Dof::new(node, DofKind::Uy), Dof::new(node, DofKind::Rz)],
-            n_dofs: if rotary_inertia > 0.0 { 2 } else { 1 },
-            mass,
-            rotary_inertia,
-        })
+        let mut dofs = [Dof::new(node, DofKind::Uy); 6];
+        dofs[1] = Dof::new(node, DofKind::Rz);
+        let mut diagonal = [0.0; 6];
+        diagonal[..2].copy_from_slice(&[mass, rotary_inertia]);
+        Ok(Self { dofs, diagonal, n_dofs: if rotary_inertia > 0.0 { 2 } else { 1 }, mass, rotary_inertia })
+    }
+
+    /// A point mass on the translations `translations` (each carrying `mass`, kg) and, when
+    /// `rotary_inertia` is given (kg·m², the same about every axis), the rotations `rotations`
+    /// of `node`: the form for plane (Ux, Uy; Rz) and space frames (Ux, Uy, Uz; Rx, Ry, Rz).
+    pub fn try_on(
+        node: NodeId,
+        translations: &[DofKind],
+        rotations: &[DofKind],
+        mass: f64,
+        rotary_inertia: Option<f64>,
+    ) -> Result<Self, ElementError> {
+        let mut p = Self::try_new(node, mass, rotary_inertia.unwrap_or(0.0))?;
+        let rotations = if rotary_inertia.is_some() { rotations } else { &[] };
+        p.n_dofs = 0;
+        for (&kind, value) in
+            translations.iter().map(|k| (k, p.mass)).chain(rotations.iter().map(|k| (k, p.rotary_inertia)))
+        {
+            if p.n_dofs == 6 {
+                break;
+            }
+            p.dofs[p.n_dofs] = Dof::new(node, kind);
+            p.diagonal[p.n_dofs] = value;
+            p.n_dofs += 1;
+        }
+        Ok(p)
     }
 }
 
@@ -59,9 +86,9 @@ impl Element for PointMass {
 
     fn mass_into(&self, m: &mut [f64], _lumping: MassLumping) {
         m.fill(0.0);
-        m[0] = self.mass;
-        if self.n_dofs == 2 {
-            m[3] = self.rotary_inertia;
+        let n = self.n_dofs;
+        for i in 0..n {
+            m[i * n + i] = self.diagonal[i];
         }
     }
 }

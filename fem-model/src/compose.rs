@@ -305,6 +305,7 @@ fn merge<S: Sections>(mut base: ModelSpec<S>, variant: ModelSpec<S>, path: &Path
         base.description = variant.description;
     }
     base.penalty = variant.penalty.or(base.penalty);
+    base.dimension = variant.dimension.or(base.dimension);
     base.sections.extend(variant.sections);
     base.dynamics = variant.dynamics.or(base.dynamics);
     base.generators = variant.generators;
@@ -317,10 +318,16 @@ fn constraint_key(c: &ConstraintSpec) -> (String, DofKind) {
     }
 }
 
-fn node_x<S>(spec: &ModelSpec<S>, name: &str, path: &Path, field: &str) -> Result<String, ModelError> {
-    spec.nodes.iter().find(|n| n.name == name).map(|n| format!("({})", n.x.text())).ok_or_else(|| {
-        invalid(path, format!("field {field}"), format!("unknown node \"{name}\"; define it before the generator"))
-    })
+/// The position expressions (x, y, z; y and z None when not given) of node `name`.
+fn node_xyz<S>(spec: &ModelSpec<S>, name: &str, path: &Path, field: &str) -> Result<[Option<String>; 3], ModelError> {
+    let t = |v: &Option<ValueSpec>| v.as_ref().map(|v| format!("({})", v.text()));
+    spec.nodes
+        .iter()
+        .find(|n| n.name == name)
+        .map(|n| [Some(format!("({})", n.x.text())), t(&n.y), t(&n.z)])
+        .ok_or_else(|| {
+            invalid(path, format!("field {field}"), format!("unknown node \"{name}\"; define it before the generator"))
+        })
 }
 
 fn text(v: &ValueSpec) -> String {
@@ -342,8 +349,16 @@ fn expand<S: Sections>(
                     format!("{count} elements: give at least 1 and at most {MAX_GENERATED}"),
                 ));
             }
-            let (xa, xb) = (node_x(spec, from, path, "from")?, node_x(spec, to, path, "to")?);
             let n = *count;
+            let (pa, pb) = (node_xyz(spec, from, path, "from")?, node_xyz(spec, to, path, "to")?);
+            // Interpolates coordinate c between the ends; None when neither end gives it.
+            let between = |c: usize, i: usize| -> Option<ValueSpec> {
+                if pa[c].is_none() && pb[c].is_none() {
+                    return None;
+                }
+                let (a, b) = (pa[c].as_deref().unwrap_or("0"), pb[c].as_deref().unwrap_or("0"));
+                Some(ValueSpec::Text(format!("{a} + ({b} - {a}) * {i} / {n}")))
+            };
             let node_name = |i: usize| -> String {
                 match i {
                     0 => from.clone(),
@@ -354,7 +369,9 @@ fn expand<S: Sections>(
             for i in 1..n {
                 spec.nodes.push(crate::spec::NodeSpec {
                     name: node_name(i),
-                    x: ValueSpec::Text(format!("{xa} + ({xb} - {xa}) * {i} / {n}")),
+                    x: between(0, i).expect("x is always given"),
+                    y: between(1, i),
+                    z: between(2, i),
                 });
             }
             for i in 0..n {
@@ -368,6 +385,9 @@ fn expand<S: Sections>(
                         youngs_modulus: youngs_modulus.clone(),
                         section: SectionSpec::Circular { radius: radius.clone() },
                         density: density.clone(),
+                        shear_modulus: None,
+                        poissons_ratio: None,
+                        orientation: None,
                     }),
                     ChainSection::General { second_moment_of_area } => ElementSpec::Beam(BeamSpec {
                         name: element_name,
@@ -375,10 +395,16 @@ fn expand<S: Sections>(
                         to: b,
                         youngs_modulus: youngs_modulus.clone(),
                         section: SectionSpec::General {
-                            second_moment_of_area: second_moment_of_area.clone(),
+                            second_moment_of_area: Some(second_moment_of_area.clone()),
                             area: None,
+                            second_moment_y: None,
+                            second_moment_z: None,
+                            torsion_constant: None,
                         },
                         density: density.clone(),
+                        shear_modulus: None,
+                        poissons_ratio: None,
+                        orientation: None,
                     }),
                     ChainSection::Tapered { radius_from, radius_to } => {
                         let (ra, rb) = (text(radius_from), text(radius_to));
@@ -391,6 +417,9 @@ fn expand<S: Sections>(
                             radius_from: r(i),
                             radius_to: r(i + 1),
                             density: density.clone(),
+                            shear_modulus: None,
+                            poissons_ratio: None,
+                            orientation: None,
                         })
                     }
                 });
@@ -412,7 +441,8 @@ fn expand<S: Sections>(
                     from: chain_nodes[i].clone(),
                     to: to.clone(),
                     stiffness: stiffness.clone(),
-                    dof: *dof,
+                    dof: Some(*dof),
+                    direction: None,
                 }));
             }
             Ok(())
@@ -445,6 +475,9 @@ fn expand<S: Sections>(
             }
             if spec.penalty.is_none() {
                 spec.penalty = other.penalty;
+            }
+            if spec.dimension.is_none() {
+                spec.dimension = other.dimension;
             }
             // The including model's numbering replaces any explicit order.
             spec.dof_order = None;

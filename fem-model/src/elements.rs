@@ -17,7 +17,8 @@ use std::fmt::Debug;
 
 use fem_core::{Dof, DofKind, Element, MassLumping, NodeId};
 use fem_elements::{
-    Dashpot, ElementError, EulerBernoulliBeam, PointMass, RigidBeam, Spring, TaperedBeam, circular_second_moment,
+    AxialLink, Dashpot, ElementError, EulerBernoulliBeam, FrameAxes, FrameBeam, FrameDim, FrameSection, LinkKind,
+    PointMass, RigidBeam, Spring, TaperedBeam, circular_second_moment,
 };
 use serde::de::VariantAccess;
 use serde::{Deserialize, Deserializer};
@@ -25,7 +26,7 @@ use serde::{Deserialize, Deserializer};
 use crate::error::ModelError;
 use crate::expr::Expr;
 use crate::plugin::{Item, NoVariants, Variants, struct_variant};
-use crate::spec::ValueSpec;
+use crate::spec::{Dimension, ValueSpec};
 
 /// Records an element's nodes and values while it compiles its fields.
 pub struct Compiler<'a> {
@@ -95,6 +96,10 @@ pub struct Inputs<'a> {
     pub nodes: &'a [NodeId],
     /// Every node's position x, in m.
     pub x: &'a [f64],
+    /// Every node's y and z, in m.
+    pub yz: &'a [[f64; 2]],
+    /// The model's dimension.
+    pub dimension: Dimension,
     /// Every node's name.
     pub node_names: &'a [String],
 }
@@ -129,6 +134,43 @@ impl Inputs<'_> {
     /// Node `i`.
     pub fn node(&self, i: usize) -> NodeId {
         self.nodes[i]
+    }
+
+    /// The position (x, y, z) of node `i` (index among the element's nodes), in m.
+    pub fn position(&self, i: usize) -> [f64; 3] {
+        let n = self.nodes[i].0;
+        let [y, z] = self.yz[n];
+        [self.x[n], y, z]
+    }
+
+    /// The frame space of a `Plane` or `Space` model; None for `Line`.
+    pub fn frame_dim(&self) -> Option<FrameDim> {
+        match self.dimension {
+            Dimension::Line => None,
+            Dimension::Plane => Some(FrameDim::Plane),
+            Dimension::Space => Some(FrameDim::Space),
+        }
+    }
+
+    /// The error of a kind or option that needs a `Plane` or `Space` model.
+    pub fn needs_frame(&self, what: &str) -> BuildError {
+        (None, format!("{what} needs `dimension: Plane` or `dimension: Space` (a Line model has no axial DOFs)"))
+    }
+
+    /// The local axes of a member from node `a` to node `b` with orientation vector `vecxz`.
+    pub fn axes(&self, dim: FrameDim, a: usize, b: usize, vecxz: [f64; 3]) -> Result<FrameAxes, BuildError> {
+        let (pa, pb) = (self.position(a), self.position(b));
+        FrameAxes::try_new(dim, pa, pb, vecxz).map_err(|e| {
+            let names = (&self.node_names[self.nodes[a].0], &self.node_names[self.nodes[b].0]);
+            if pa == pb {
+                (
+                    None,
+                    format!("nodes \"{}\" and \"{}\" coincide at {pa:?} m; a member needs a length", names.0, names.1),
+                )
+            } else {
+                (Some("orientation"), format!("{e}; the default orientation is (0, 0, 1), the global z axis"))
+            }
+        })
     }
 
     /// The length from node `a` to node `b` (indices among the element's nodes), which must be
@@ -174,6 +216,12 @@ pub trait Kind {
     fn compile(spec: &Self::Spec, c: &mut Compiler) -> Result<Self::Def, ModelError>;
     /// Builds the element from its evaluated inputs.
     fn build(def: &Self::Def, inputs: &Inputs) -> Result<AnyElement, BuildError>;
+    /// Whether this element's matrices use its nodes' positions (default [`Kind::POSITIONED`];
+    /// a spring along the line between its nodes does, one along a DOF does not).
+    fn uses_positions(def: &Self::Def) -> bool {
+        let _ = def;
+        Self::POSITIONED
+    }
 }
 
 macro_rules! any_element {
@@ -208,6 +256,8 @@ any_element! {
     Beam(EulerBernoulliBeam),
     Rigid(RigidBeam),
     Tapered(TaperedBeam),
+    Frame(FrameBeam),
+    Link(AxialLink),
     Spring(Spring),
     Dashpot(Dashpot),
     PointMass(PointMass),
@@ -255,7 +305,7 @@ macro_rules! element_kinds {
             }
             /// Whether the element's matrices use its nodes' positions.
             pub fn positioned(&self) -> bool {
-                match self { $(KindDef::$variant(_) => $kind::POSITIONED,)* }
+                match self { $(KindDef::$variant(d) => $kind::uses_positions(d),)* }
             }
             /// The kind's name as written in the file.
             pub fn kind_name(&self) -> &'static str {
@@ -279,6 +329,7 @@ element_kinds! {
     Beam => BeamKind,
     RigidBeam => RigidBeamKind,
     TaperedBeam => TaperedBeamKind,
+    Bar => BarKind,
     Spring => SpringKind,
     Dashpot => DashpotKind,
     PointMass => PointMassKind,
@@ -293,22 +344,141 @@ impl<'de> Deserialize<'de> for ElementSpec {
     }
 }
 
+/// The fields a frame member has in Space: shear modulus (or Poisson's ratio) and orientation.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FrameFields {
+    shear_modulus: Option<usize>,
+    poissons_ratio: Option<usize>,
+    orientation: Option<[usize; 3]>,
+}
+
+impl FrameFields {
+    fn compile(
+        c: &mut Compiler,
+        g: &Option<ValueSpec>,
+        nu: &Option<ValueSpec>,
+        orientation: &Option<[ValueSpec; 3]>,
+    ) -> Result<Self, ModelError> {
+        if g.is_some() && nu.is_some() {
+            return Err(c.error("shear_modulus", "give either shear_modulus or poissons_ratio, not both".into()));
+        }
+        let orientation = match orientation {
+            None => None,
+            Some([x, y, z]) => {
+                Some([c.value("orientation x", x)?, c.value("orientation y", y)?, c.value("orientation z", z)?])
+            }
+        };
+        Ok(Self {
+            shear_modulus: c.optional("shear_modulus", g)?,
+            poissons_ratio: c.optional("poissons_ratio", nu)?,
+            orientation,
+        })
+    }
+
+    /// The orientation vector (default the global z axis).
+    fn orientation(&self, i: &Inputs) -> [f64; 3] {
+        self.orientation.map_or([0.0, 0.0, 1.0], |v| v.map(|k| i.get(k)))
+    }
+
+    /// G in Pa for Young's modulus `e`: from `shear_modulus`, or E / (2 (1 + ν)); 0 in the
+    /// plane (unused); in space required unless `rigid` (then ν = 0.3).
+    fn shear_modulus(&self, i: &Inputs, dim: FrameDim, e: f64, rigid: bool) -> Result<f64, BuildError> {
+        if dim == FrameDim::Plane {
+            return Ok(0.0);
+        }
+        match (self.shear_modulus, self.poissons_ratio) {
+            (Some(g), _) => i.positive(g, "Pa"),
+            (None, Some(nu)) => {
+                let nu = i.get(nu);
+                if !(nu > -1.0 && nu < 0.5) {
+                    return Err((
+                        Some("poissons_ratio"),
+                        format!("poissons_ratio = {nu} is invalid; it must be in (-1, 0.5)"),
+                    ));
+                }
+                Ok(e / (2.0 * (1.0 + nu)))
+            }
+            (None, None) if rigid => Ok(e / 2.6),
+            (None, None) => Err((
+                None,
+                "a beam in a Space model needs `shear_modulus` (Pa) or `poissons_ratio` for its torsion".into(),
+            )),
+        }
+    }
+
+    /// The frame section from the section's constants: A and Iz needed, in Space Iy and J too
+    /// (for a rigid stand-in, missing Iy = Iz and J = Iy + Iz).
+    fn section(
+        &self,
+        i: &Inputs,
+        dim: FrameDim,
+        e: f64,
+        p: SectionProps,
+        density: f64,
+        rigid: bool,
+    ) -> Result<FrameSection, BuildError> {
+        let need = |v: Option<f64>, what: &str| {
+            v.ok_or_else(|| {
+                (
+                    Some("section"),
+                    format!(
+                        "a frame member in a {dim:?} model needs the section's {what}; add it to the `General` section"
+                    ),
+                )
+            })
+        };
+        let area = need(p.area, "`area` (m^2)")?;
+        let iz = need(p.iz, "`second_moment_z` or `second_moment_of_area` (m^4)")?;
+        let (iy, j) = match dim {
+            FrameDim::Plane => (iz, 0.0),
+            FrameDim::Space if rigid => {
+                let iy = p.iy.unwrap_or(iz);
+                (iy, p.torsion_constant.unwrap_or(iy + iz))
+            }
+            FrameDim::Space => (
+                need(p.iy, "`second_moment_y` or `second_moment_of_area` (m^4)")?,
+                need(p.torsion_constant, "`torsion_constant` (m^4)")?,
+            ),
+        };
+        Ok(FrameSection {
+            youngs_modulus: e,
+            shear_modulus: self.shear_modulus(i, dim, e, rigid)?,
+            area,
+            iy,
+            iz,
+            torsion_constant: j,
+            density,
+        })
+    }
+}
+
 /// A beam cross-section.
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub enum SectionSpec {
-    /// Solid circle of the given radius (m): I = π R⁴ / 4, A = π R².
+    /// Solid circle of the given radius (m): A = π R², I = Iy = Iz = π R⁴ / 4, J = π R⁴ / 2.
     Circular {
         /// Radius, in m.
         radius: ValueSpec,
     },
-    /// Any section, given by its second moment of area (m⁴).
+    /// Any section, given by its constants. `second_moment_of_area` sets both Iy and Iz; a
+    /// `Line` beam needs I (or Iz), a `Plane` one A and I (or Iz), a `Space` one A, Iy, Iz, J.
     General {
-        /// Second moment of area I, in m⁴.
-        second_moment_of_area: ValueSpec,
-        /// Cross-section area A, in m² (needed only with a beam `density`).
+        /// Second moment of area I, in m⁴ (both bending planes).
+        #[serde(default)]
+        second_moment_of_area: Option<ValueSpec>,
+        /// Cross-section area A, in m² (needed for a beam `density`, and in Plane and Space).
         #[serde(default)]
         area: Option<ValueSpec>,
+        /// Second moment about the local y axis, in m⁴ (bending in the local x–z plane).
+        #[serde(default)]
+        second_moment_y: Option<ValueSpec>,
+        /// Second moment about the local z axis, in m⁴ (bending in the local x–y plane).
+        #[serde(default)]
+        second_moment_z: Option<ValueSpec>,
+        /// Saint-Venant torsion constant J, in m⁴ (Space).
+        #[serde(default)]
+        torsion_constant: Option<ValueSpec>,
     },
 }
 
@@ -317,43 +487,104 @@ pub enum SectionSpec {
 pub enum SectionDef {
     /// Radius.
     Circular(usize),
-    /// I and optional A.
-    General(usize, Option<usize>),
+    /// I, A, Iy, Iz, J (each optional).
+    General([Option<usize>; 5]),
+}
+
+/// A section's constants (SI); None where not given.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct SectionProps {
+    /// Area A, in m².
+    pub area: Option<f64>,
+    /// Iy, in m⁴.
+    pub iy: Option<f64>,
+    /// Iz, in m⁴ (the Line and Plane beams' I).
+    pub iz: Option<f64>,
+    /// Torsion constant J, in m⁴.
+    pub torsion_constant: Option<f64>,
 }
 
 impl SectionDef {
     fn compile(s: &SectionSpec, c: &mut Compiler) -> Result<Self, ModelError> {
         Ok(match s {
             SectionSpec::Circular { radius } => SectionDef::Circular(c.value("radius", radius)?),
-            SectionSpec::General { second_moment_of_area, area } => {
-                SectionDef::General(c.value("second_moment_of_area", second_moment_of_area)?, c.optional("area", area)?)
+            SectionSpec::General {
+                second_moment_of_area,
+                area,
+                second_moment_y,
+                second_moment_z,
+                torsion_constant,
+            } => {
+                if second_moment_of_area.is_some() && (second_moment_y.is_some() || second_moment_z.is_some()) {
+                    return Err(c.error(
+                        "second_moment_of_area",
+                        "give either second_moment_of_area (both planes) or second_moment_y / second_moment_z".into(),
+                    ));
+                }
+                if second_moment_of_area.is_none() && second_moment_z.is_none() {
+                    return Err(c.error(
+                        "second_moment_of_area",
+                        "a General section needs second_moment_of_area or second_moment_z (m^4)".into(),
+                    ));
+                }
+                SectionDef::General([
+                    c.optional("second_moment_of_area", second_moment_of_area)?,
+                    c.optional("area", area)?,
+                    c.optional("second_moment_y", second_moment_y)?,
+                    c.optional("second_moment_z", second_moment_z)?,
+                    c.optional("torsion_constant", torsion_constant)?,
+                ])
             }
         })
     }
 
-    /// (I in m⁴, A in m², 0 when not given).
-    fn properties(self, i: &Inputs) -> Result<(f64, f64), BuildError> {
+    /// Whether the section gives its area.
+    fn has_area(self) -> bool {
+        !matches!(self, SectionDef::General([_, None, ..]))
+    }
+
+    /// The section's constants.
+    fn props(self, i: &Inputs) -> Result<SectionProps, BuildError> {
         match self {
             SectionDef::Circular(r) => {
                 let r = i.positive(r, "m")?;
-                Ok((circular_second_moment(r), std::f64::consts::PI * r * r))
+                let second = circular_second_moment(r);
+                Ok(SectionProps {
+                    area: Some(std::f64::consts::PI * r * r),
+                    iy: Some(second),
+                    iz: Some(second),
+                    torsion_constant: Some(2.0 * second),
+                })
             }
-            SectionDef::General(s, a) => {
-                Ok((i.get(s), a.map(|a| i.non_negative(a, "m^2")).transpose()?.unwrap_or(0.0)))
+            SectionDef::General([both, a, y, z, j]) => {
+                let get = |k: Option<usize>| k.map(|k| i.get(k));
+                Ok(SectionProps {
+                    area: a.map(|a| i.non_negative(a, "m^2")).transpose()?,
+                    iy: get(both).or(get(y)),
+                    iz: get(both).or(get(z)),
+                    torsion_constant: get(j),
+                })
             }
         }
     }
+
+    /// (I in m⁴, A in m², 0 when not given) for a Line beam.
+    fn properties(self, i: &Inputs) -> Result<(f64, f64), BuildError> {
+        let p = self.props(i)?;
+        Ok((p.iz.unwrap_or(0.0), p.area.unwrap_or(0.0)))
+    }
 }
 
-/// Fields of `Beam`: an Euler–Bernoulli beam between two nodes (length from their x).
+/// Fields of `Beam`: an Euler–Bernoulli beam between two nodes (length from their positions;
+/// in Plane and Space a frame member with axial stiffness, and torsion in Space).
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct BeamSpec {
     /// Unique element name.
     pub name: String,
-    /// Start node (smaller x).
+    /// Start node (in a Line model, the one with the smaller x).
     pub from: String,
-    /// End node (larger x).
+    /// End node (in a Line model, the one with the larger x).
     pub to: String,
     /// Young's modulus, in Pa.
     pub youngs_modulus: ValueSpec,
@@ -362,14 +593,24 @@ pub struct BeamSpec {
     /// Mass density ρ, in kg/m³ (default: massless). The beam's mass per length is ρA.
     #[serde(default)]
     pub density: Option<ValueSpec>,
+    /// Shear modulus G, in Pa (Space; or give `poissons_ratio`).
+    #[serde(default)]
+    pub shear_modulus: Option<ValueSpec>,
+    /// Poisson's ratio ν (Space; G = E / (2 (1 + ν))).
+    #[serde(default)]
+    pub poissons_ratio: Option<ValueSpec>,
+    /// Orientation vector in the local x–z plane (Space; like OpenSees's `vecxz`), default
+    /// (0, 0, 1).
+    #[serde(default)]
+    pub orientation: Option<[ValueSpec; 3]>,
 }
 
 /// The Euler–Bernoulli beam kind.
 #[derive(Debug)]
 pub struct BeamKind;
 
-/// Compiled beam: (E, section, density) value indices.
-pub type BeamDef = (usize, SectionDef, Option<usize>);
+/// Compiled beam: (E, section, density, frame fields) value indices.
+pub type BeamDef = (usize, SectionDef, Option<usize>, FrameFields);
 
 impl Kind for BeamKind {
     const POSITIONED: bool = true;
@@ -386,7 +627,7 @@ impl Kind for BeamKind {
         c.node("to", &s.to)?;
         let e = c.value("youngs_modulus", &s.youngs_modulus)?;
         let section = SectionDef::compile(&s.section, c)?;
-        if s.density.is_some() && matches!(section, SectionDef::General(_, None)) {
+        if s.density.is_some() && !section.has_area() {
             return Err(c.error(
                 "density",
                 "a beam with a density needs its cross-section area: use `Circular(radius: ...)` or add `area: ...` \
@@ -394,33 +635,52 @@ impl Kind for BeamKind {
                     .into(),
             ));
         }
-        Ok((e, section, c.optional("density", &s.density)?))
+        let density = c.optional("density", &s.density)?;
+        let frame = FrameFields::compile(c, &s.shear_modulus, &s.poissons_ratio, &s.orientation)?;
+        Ok((e, section, density, frame))
     }
-    fn build(&(e, section, density): &BeamDef, i: &Inputs) -> Result<AnyElement, BuildError> {
+    fn build(&(e, section, density, frame): &BeamDef, i: &Inputs) -> Result<AnyElement, BuildError> {
+        let rho = density.map(|d| i.non_negative(d, "kg/m^3")).transpose()?.unwrap_or(0.0);
+        if let Some(dim) = i.frame_dim() {
+            let s = frame.section(i, dim, i.get(e), section.props(i)?, rho, false)?;
+            let axes = i.axes(dim, 0, 1, frame.orientation(i))?;
+            let beam = FrameBeam::try_uniform(dim, i.node(0), i.node(1), axes, &s).map_err(element_error)?;
+            return Ok(AnyElement::Frame(beam));
+        }
         let (second_moment, area) = section.properties(i)?;
         let beam = EulerBernoulliBeam::try_new(i.node(0), i.node(1), i.length(0, 1)?, i.get(e), second_moment)
             .map_err(element_error)?;
-        let mu = density.map(|d| i.non_negative(d, "kg/m^3")).transpose()?.unwrap_or(0.0) * area;
-        Ok(AnyElement::Beam(beam.try_with_mass_per_length(mu).map_err(element_error)?))
+        Ok(AnyElement::Beam(beam.try_with_mass_per_length(rho * area).map_err(element_error)?))
     }
 }
 
-/// Fields of `RigidBeam`: a stiff beam standing for a rigid body, EI = rigid_factor × E·I.
+/// Fields of `RigidBeam`: a stiff beam standing for a rigid body, EI = rigid_factor × E·I (in
+/// Plane and Space every stiffness, EA, EI and GJ, is multiplied by rigid_factor).
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RigidBeamSpec {
     /// Unique element name.
     pub name: String,
-    /// Start node (smaller x).
+    /// Start node (in a Line model, the one with the smaller x).
     pub from: String,
-    /// End node (larger x).
+    /// End node (in a Line model, the one with the larger x).
     pub to: String,
     /// Reference Young's modulus, in Pa.
     pub youngs_modulus: ValueSpec,
     /// Reference cross-section.
     pub section: SectionSpec,
-    /// Multiplier of the reference EI (dimensionless).
+    /// Multiplier of the reference stiffness (dimensionless).
     pub rigid_factor: ValueSpec,
+    /// Reference shear modulus G, in Pa (Space; default E / 2.6, i.e. ν = 0.3: only its
+    /// largeness matters for a rigid stand-in).
+    #[serde(default)]
+    pub shear_modulus: Option<ValueSpec>,
+    /// Reference Poisson's ratio ν (Space), instead of `shear_modulus`.
+    #[serde(default)]
+    pub poissons_ratio: Option<ValueSpec>,
+    /// Orientation vector (Space; as for `Beam`).
+    #[serde(default)]
+    pub orientation: Option<[ValueSpec; 3]>,
 }
 
 /// The rigid (stiff) beam kind.
@@ -430,7 +690,7 @@ pub struct RigidBeamKind;
 impl Kind for RigidBeamKind {
     const POSITIONED: bool = true;
     type Spec = RigidBeamSpec;
-    type Def = (usize, SectionDef, usize);
+    type Def = (usize, SectionDef, usize, FrameFields);
     fn name(s: &RigidBeamSpec) -> &str {
         &s.name
     }
@@ -442,9 +702,18 @@ impl Kind for RigidBeamKind {
         c.node("to", &s.to)?;
         let e = c.value("youngs_modulus", &s.youngs_modulus)?;
         let section = SectionDef::compile(&s.section, c)?;
-        Ok((e, section, c.value("rigid_factor", &s.rigid_factor)?))
+        let factor = c.value("rigid_factor", &s.rigid_factor)?;
+        Ok((e, section, factor, FrameFields::compile(c, &s.shear_modulus, &s.poissons_ratio, &s.orientation)?))
     }
-    fn build(&(e, section, factor): &Self::Def, i: &Inputs) -> Result<AnyElement, BuildError> {
+    fn build(&(e, section, factor, frame): &Self::Def, i: &Inputs) -> Result<AnyElement, BuildError> {
+        if let Some(dim) = i.frame_dim() {
+            let s = frame.section(i, dim, i.get(e), section.props(i)?, 0.0, true)?;
+            let axes = i.axes(dim, 0, 1, frame.orientation(i))?;
+            let beam = FrameBeam::try_uniform(dim, i.node(0), i.node(1), axes, &s)
+                .and_then(|b| b.try_stiffened(i.get(factor)))
+                .map_err(element_error)?;
+            return Ok(AnyElement::Frame(beam));
+        }
         let reference = i.get(e) * section.properties(i)?.0;
         let beam = RigidBeam::try_new(i.node(0), i.node(1), i.length(0, 1)?, reference, i.get(factor));
         Ok(AnyElement::Rigid(beam.map_err(element_error)?))
@@ -457,9 +726,9 @@ impl Kind for RigidBeamKind {
 pub struct TaperedBeamSpec {
     /// Unique element name.
     pub name: String,
-    /// Start node (smaller x).
+    /// Start node (in a Line model, the one with the smaller x).
     pub from: String,
-    /// End node (larger x).
+    /// End node (in a Line model, the one with the larger x).
     pub to: String,
     /// Young's modulus, in Pa.
     pub youngs_modulus: ValueSpec,
@@ -470,6 +739,15 @@ pub struct TaperedBeamSpec {
     /// Mass density ρ, in kg/m³ (default: massless).
     #[serde(default)]
     pub density: Option<ValueSpec>,
+    /// Shear modulus G, in Pa (Space; or `poissons_ratio`).
+    #[serde(default)]
+    pub shear_modulus: Option<ValueSpec>,
+    /// Poisson's ratio ν (Space).
+    #[serde(default)]
+    pub poissons_ratio: Option<ValueSpec>,
+    /// Orientation vector (Space; as for `Beam`).
+    #[serde(default)]
+    pub orientation: Option<[ValueSpec; 3]>,
 }
 
 /// The tapered beam kind.
@@ -479,7 +757,7 @@ pub struct TaperedBeamKind;
 impl Kind for TaperedBeamKind {
     const POSITIONED: bool = true;
     type Spec = TaperedBeamSpec;
-    type Def = [Option<usize>; 4];
+    type Def = ([Option<usize>; 4], FrameFields);
     fn name(s: &TaperedBeamSpec) -> &str {
         &s.name
     }
@@ -489,27 +767,141 @@ impl Kind for TaperedBeamKind {
     fn compile(s: &TaperedBeamSpec, c: &mut Compiler) -> Result<Self::Def, ModelError> {
         c.node("from", &s.from)?;
         c.node("to", &s.to)?;
-        Ok([
+        let values = [
             Some(c.value("youngs_modulus", &s.youngs_modulus)?),
             Some(c.value("radius_from", &s.radius_from)?),
             Some(c.value("radius_to", &s.radius_to)?),
             c.optional("density", &s.density)?,
-        ])
+        ];
+        Ok((values, FrameFields::compile(c, &s.shear_modulus, &s.poissons_ratio, &s.orientation)?))
     }
-    fn build(&[e, ra, rb, density]: &Self::Def, i: &Inputs) -> Result<AnyElement, BuildError> {
-        let v = |k: Option<usize>| i.get(k.expect("compiled"));
+    fn build(([e, ra, rb, density], frame): &Self::Def, i: &Inputs) -> Result<AnyElement, BuildError> {
+        let v = |k: &Option<usize>| i.get(k.expect("compiled"));
+        let rho = density.map(|d| i.non_negative(d, "kg/m^3")).transpose()?.unwrap_or(0.0);
+        if let Some(dim) = i.frame_dim() {
+            let g = frame.shear_modulus(i, dim, v(e), false)?;
+            let axes = i.axes(dim, 0, 1, frame.orientation(i))?;
+            let beam = FrameBeam::try_tapered(dim, i.node(0), i.node(1), axes, v(e), g, [v(ra), v(rb)], rho)
+                .map_err(element_error)?;
+            return Ok(AnyElement::Frame(beam));
+        }
         let beam =
             TaperedBeam::try_new(i.node(0), i.node(1), i.length(0, 1)?, v(e), v(ra), v(rb)).map_err(element_error)?;
-        let rho = density.map(|d| i.non_negative(d, "kg/m^3")).transpose()?.unwrap_or(0.0);
         Ok(AnyElement::Tapered(beam.try_with_density(rho).map_err(element_error)?))
     }
 }
 
-fn default_uy() -> DofKind {
-    DofKind::Uy
+/// Fields of `Bar`: an axial-only member (a truss bar or a tendon), Plane and Space.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BarSpec {
+    /// Unique element name.
+    pub name: String,
+    /// First node.
+    pub from: String,
+    /// Second node.
+    pub to: String,
+    /// Young's modulus, in Pa.
+    pub youngs_modulus: ValueSpec,
+    /// Cross-section area A, in m².
+    pub area: ValueSpec,
+    /// Mass density ρ, in kg/m³ (default: massless).
+    #[serde(default)]
+    pub density: Option<ValueSpec>,
 }
 
-/// Fields of `Spring` and `Dashpot`: a two-node element on the same DOF of both nodes.
+/// The bar kind: stiffness EA/L along the line between its nodes.
+#[derive(Debug)]
+pub struct BarKind;
+
+impl Kind for BarKind {
+    const POSITIONED: bool = true;
+    type Spec = BarSpec;
+    type Def = (usize, usize, Option<usize>);
+    fn name(s: &BarSpec) -> &str {
+        &s.name
+    }
+    fn rename(s: &mut BarSpec, f: &mut dyn FnMut(&mut String)) {
+        [&mut s.name, &mut s.from, &mut s.to].into_iter().for_each(f);
+    }
+    fn compile(s: &BarSpec, c: &mut Compiler) -> Result<Self::Def, ModelError> {
+        c.node("from", &s.from)?;
+        c.node("to", &s.to)?;
+        let e = c.value("youngs_modulus", &s.youngs_modulus)?;
+        Ok((e, c.value("area", &s.area)?, c.optional("density", &s.density)?))
+    }
+    fn build(&(e, a, density): &Self::Def, i: &Inputs) -> Result<AnyElement, BuildError> {
+        let dim = i.frame_dim().ok_or_else(|| i.needs_frame("a Bar"))?;
+        let axes = i.axes(dim, 0, 1, [0.0, 0.0, 1.0]).or_else(|_| i.axes(dim, 0, 1, [1.0, 0.0, 0.0]))?;
+        let (l, n) = (axes.length, axes.rotation.row(0));
+        let (e, area) = (i.positive(e, "Pa")?, i.positive(a, "m^2")?);
+        let rho = density.map(|d| i.non_negative(d, "kg/m^3")).transpose()?.unwrap_or(0.0);
+        let bar = AxialLink::try_new(dim, LinkKind::Bar, i.node(0), i.node(1), [n[0], n[1], n[2]], e * area / l)
+            .and_then(|b| b.try_with_mass(rho * area * l))
+            .map_err(element_error)?;
+        Ok(AnyElement::Link(bar))
+    }
+}
+
+/// The direction along which a `Spring` or `Dashpot` acts, instead of a single `dof`.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub enum DirectionSpec {
+    /// Along the line from `from` to `to` (the nodes must not coincide).
+    BetweenNodes,
+    /// Along this vector (x, y, z; any length, normalised): works for a zero-length element.
+    Vector(ValueSpec, ValueSpec, ValueSpec),
+}
+
+/// A compiled spring axis.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum AxisDef {
+    /// The same DOF of both nodes.
+    Dof(DofKind),
+    /// Along the line between the nodes.
+    BetweenNodes,
+    /// Along a vector (value indices).
+    Vector([usize; 3]),
+}
+
+impl AxisDef {
+    fn compile(dof: Option<DofKind>, d: &Option<DirectionSpec>, c: &mut Compiler) -> Result<Self, ModelError> {
+        Ok(match (dof, d) {
+            (Some(_), Some(_)) => {
+                return Err(c.error("direction", "give either `dof` or `direction`, not both".into()));
+            }
+            (dof, None) => AxisDef::Dof(dof.unwrap_or(DofKind::Uy)),
+            (None, Some(DirectionSpec::BetweenNodes)) => AxisDef::BetweenNodes,
+            (None, Some(DirectionSpec::Vector(x, y, z))) => {
+                AxisDef::Vector([c.value("direction x", x)?, c.value("direction y", y)?, c.value("direction z", z)?])
+            }
+        })
+    }
+
+    /// Builds a spring (`kind` Spring) or dashpot of `value` along this axis.
+    fn build(self, kind: LinkKind, value: f64, i: &Inputs) -> Result<AnyElement, BuildError> {
+        let direction = match self {
+            AxisDef::Dof(dof) => {
+                let (a, b) = (Dof::new(i.node(0), dof), Dof::new(i.node(1), dof));
+                return match kind {
+                    LinkKind::Dashpot => Dashpot::try_new(a, b, value).map(AnyElement::Dashpot),
+                    _ => Spring::try_new(a, b, value).map(AnyElement::Spring),
+                }
+                .map_err(element_error);
+            }
+            AxisDef::BetweenNodes => {
+                let (pa, pb) = (i.position(0), i.position(1));
+                [pb[0] - pa[0], pb[1] - pa[1], pb[2] - pa[2]]
+            }
+            AxisDef::Vector(v) => v.map(|k| i.get(k)),
+        };
+        let dim = i.frame_dim().ok_or_else(|| i.needs_frame("a spring or dashpot along a `direction`"))?;
+        let link = AxialLink::try_new(dim, kind, i.node(0), i.node(1), direction, value);
+        Ok(AnyElement::Link(link.map_err(|e| (Some("direction"), format!("{e}")))?))
+    }
+}
+
+/// Fields of `Spring`: a two-node spring on the same DOF of both nodes, or along a direction.
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct SpringSpec {
@@ -519,11 +911,15 @@ pub struct SpringSpec {
     pub from: String,
     /// Second node.
     pub to: String,
-    /// Stiffness, in N/m (N·m/rad for `dof: Rz`).
+    /// Stiffness, in N/m (N·m/rad for a rotation DOF).
     pub stiffness: ValueSpec,
-    /// Which DOF the spring connects (default Uy, the transverse translation).
-    #[serde(default = "default_uy")]
-    pub dof: DofKind,
+    /// Which DOF the spring connects (default Uy, the transverse translation; Rx, Ry, Rz for a
+    /// rotational spring).
+    #[serde(default)]
+    pub dof: Option<DofKind>,
+    /// Instead of `dof`: the direction of an axial spring (Plane and Space).
+    #[serde(default)]
+    pub direction: Option<DirectionSpec>,
 }
 
 /// The linear spring kind (Eq. 3 of the paper).
@@ -533,7 +929,7 @@ pub struct SpringKind;
 impl Kind for SpringKind {
     const POSITIONED: bool = false;
     type Spec = SpringSpec;
-    type Def = (DofKind, usize);
+    type Def = (AxisDef, usize);
     fn name(s: &SpringSpec) -> &str {
         &s.name
     }
@@ -543,15 +939,19 @@ impl Kind for SpringKind {
     fn compile(s: &SpringSpec, c: &mut Compiler) -> Result<Self::Def, ModelError> {
         c.node("from", &s.from)?;
         c.node("to", &s.to)?;
-        Ok((s.dof, c.value("stiffness", &s.stiffness)?))
+        let axis = AxisDef::compile(s.dof, &s.direction, c)?;
+        Ok((axis, c.value("stiffness", &s.stiffness)?))
     }
-    fn build(&(dof, k): &Self::Def, i: &Inputs) -> Result<AnyElement, BuildError> {
-        let spring = Spring::try_new(Dof::new(i.node(0), dof), Dof::new(i.node(1), dof), i.get(k));
-        Ok(AnyElement::Spring(spring.map_err(element_error)?))
+    fn build(&(axis, k): &Self::Def, i: &Inputs) -> Result<AnyElement, BuildError> {
+        axis.build(LinkKind::Spring, i.get(k), i)
+    }
+    fn uses_positions(&(axis, _): &Self::Def) -> bool {
+        axis == AxisDef::BetweenNodes
     }
 }
 
-/// Fields of `Dashpot`: a linear viscous damper between the same DOF of two nodes.
+/// Fields of `Dashpot`: a linear viscous damper between the same DOF of two nodes, or along a
+/// direction.
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct DashpotSpec {
@@ -561,11 +961,14 @@ pub struct DashpotSpec {
     pub from: String,
     /// Second node.
     pub to: String,
-    /// Damping coefficient, in N·s/m (N·m·s/rad for `dof: Rz`).
+    /// Damping coefficient, in N·s/m (N·m·s/rad for a rotation DOF).
     pub damping: ValueSpec,
     /// Which DOF the dashpot connects (default Uy).
-    #[serde(default = "default_uy")]
-    pub dof: DofKind,
+    #[serde(default)]
+    pub dof: Option<DofKind>,
+    /// Instead of `dof`: the direction of an axial dashpot (Plane and Space).
+    #[serde(default)]
+    pub direction: Option<DirectionSpec>,
 }
 
 /// The dashpot kind (dynamics only).
@@ -575,7 +978,7 @@ pub struct DashpotKind;
 impl Kind for DashpotKind {
     const POSITIONED: bool = false;
     type Spec = DashpotSpec;
-    type Def = (DofKind, usize);
+    type Def = (AxisDef, usize);
     fn name(s: &DashpotSpec) -> &str {
         &s.name
     }
@@ -585,12 +988,14 @@ impl Kind for DashpotKind {
     fn compile(s: &DashpotSpec, c: &mut Compiler) -> Result<Self::Def, ModelError> {
         c.node("from", &s.from)?;
         c.node("to", &s.to)?;
-        Ok((s.dof, c.value("damping", &s.damping)?))
+        let axis = AxisDef::compile(s.dof, &s.direction, c)?;
+        Ok((axis, c.value("damping", &s.damping)?))
     }
-    fn build(&(dof, c): &Self::Def, i: &Inputs) -> Result<AnyElement, BuildError> {
-        let damping = i.non_negative(c, "N s/m")?;
-        let dashpot = Dashpot::try_new(Dof::new(i.node(0), dof), Dof::new(i.node(1), dof), damping);
-        Ok(AnyElement::Dashpot(dashpot.map_err(element_error)?))
+    fn build(&(axis, c): &Self::Def, i: &Inputs) -> Result<AnyElement, BuildError> {
+        axis.build(LinkKind::Dashpot, i.non_negative(c, "N s/m")?, i)
+    }
+    fn uses_positions(&(axis, _): &Self::Def) -> bool {
+        axis == AxisDef::BetweenNodes
     }
 }
 
@@ -602,10 +1007,11 @@ pub struct PointMassSpec {
     pub name: String,
     /// The node.
     pub node: String,
-    /// Mass, in kg.
+    /// Mass, in kg (on Uy in a Line model, on every translation in Plane and Space).
     pub mass: ValueSpec,
-    /// Rotary inertia about z, in kg·m² (if absent the element uses only Uy; if given, Uy and Rz
-    /// whatever its value, so that a parameter set to 0 does not change the DOFs).
+    /// Rotary inertia, in kg·m² (about z; in Space about each axis). If absent the element uses
+    /// only translations; if given, the rotations too whatever its value, so that a parameter
+    /// set to 0 does not change the DOFs.
     #[serde(default)]
     pub rotary_inertia: Option<ValueSpec>,
 }
@@ -630,9 +1036,17 @@ impl Kind for PointMassKind {
     }
     fn build(&(m, j): &Self::Def, i: &Inputs) -> Result<AnyElement, BuildError> {
         let mass = i.non_negative(m, "kg")?;
-        let p = match j {
-            None => PointMass::try_new(i.node(0), mass, 0.0),
-            Some(j) => PointMass::try_with_rotation(i.node(0), mass, i.non_negative(j, "kg m^2")?),
+        let j = j.map(|j| i.non_negative(j, "kg m^2")).transpose()?;
+        let p = match (i.frame_dim(), j) {
+            (Some(dim), j) => {
+                let rotations: &[DofKind] = match dim {
+                    FrameDim::Plane => &[DofKind::Rz],
+                    FrameDim::Space => &[DofKind::Rx, DofKind::Ry, DofKind::Rz],
+                };
+                PointMass::try_on(i.node(0), dim.translation_kinds(), rotations, mass, j)
+            }
+            (None, None) => PointMass::try_new(i.node(0), mass, 0.0),
+            (None, Some(j)) => PointMass::try_with_rotation(i.node(0), mass, j),
         };
         Ok(AnyElement::PointMass(p.map_err(element_error)?))
     }

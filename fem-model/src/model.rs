@@ -21,7 +21,7 @@ use crate::error::ModelError;
 use crate::expr::Expr;
 use crate::params::{Parameters, compile_value};
 use crate::plugin::{NoPlugin, Plugin};
-use crate::spec::{ConstraintSpec, LoadSpec, ModelSpec, SCHEMA_VERSION, TimeSpec, ValueSpec};
+use crate::spec::{ConstraintSpec, Dimension, LoadSpec, ModelSpec, SCHEMA_VERSION, TimeSpec, ValueSpec};
 
 /// How Dirichlet constraints are imposed.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum, serde::Serialize)]
@@ -124,6 +124,12 @@ pub struct Model {
     params: Parameters,
     node_names: Vec<String>,
     node_x: Vec<Expr>,
+    /// y and z of every node (`Expr::Number(0.0)` when not given).
+    node_yz: Vec<[Expr; 2]>,
+    /// Line, Plane or Space.
+    dimension: Dimension,
+    /// Every node's position at the base parameter values, in m.
+    base_positions: Vec<[f64; 3]>,
     elements: Vec<ElementDef>,
     constraints: Vec<ConstraintDef>,
     loads: Vec<(Dof, Expr, TimeDef)>,
@@ -149,8 +155,10 @@ pub struct Model {
 pub struct Instance {
     /// Parameter values, in the order of [`Model::parameters`].
     pub parameters: Vec<f64>,
-    /// Node positions, in m.
+    /// Node positions along x, in m.
     pub node_x: Vec<f64>,
+    /// Node positions along y and z, in m (all 0 in a `Line` model).
+    pub node_yz: Vec<[f64; 2]>,
     /// The elements, in file order.
     pub elements: Vec<AnyElement>,
     /// Prescribed values of the constraints, in m or rad, in file order.
@@ -172,10 +180,19 @@ impl Clone for Instance {
     fn clone_from(&mut self, source: &Self) {
         self.parameters.clone_from(&source.parameters);
         self.node_x.clone_from(&source.node_x);
+        self.node_yz.clone_from(&source.node_yz);
         self.elements.clone_from(&source.elements);
         self.prescribed.clone_from(&source.prescribed);
         self.loads.clone_from(&source.loads);
         self.penalty = source.penalty;
+    }
+}
+
+impl Instance {
+    /// The position (x, y, z) of `node`, in m.
+    pub fn position(&self, node: NodeId) -> [f64; 3] {
+        let [y, z] = self.node_yz.get(node.0).copied().unwrap_or_default();
+        [self.node_x[node.0], y, z]
     }
 }
 
@@ -309,6 +326,8 @@ impl Model {
         let mut node_index: HashMap<String, NodeId> = HashMap::new();
         let mut node_names = Vec::new();
         let mut node_x = Vec::new();
+        let mut node_yz = Vec::new();
+        let dimension = spec.dimension.unwrap_or_default();
         for n in &spec.nodes {
             if node_index.insert(n.name.clone(), NodeId(node_names.len())).is_some() {
                 return Err(invalid(
@@ -318,6 +337,21 @@ impl Model {
             }
             let label = format!("node \"{}\"{}", n.name, from(&format!("node {}", n.name)));
             node_x.push(value(&n.x, format!("{label} field x"))?);
+            let coordinate = |v: &Option<ValueSpec>, field: &str, allowed: bool| match v {
+                None => Ok(Expr::Number(0.0)),
+                Some(_) if !allowed => Err(invalid(
+                    format!("{label} field {field}"),
+                    format!(
+                        "a {dimension:?} model has no {field} coordinate; remove it or declare `dimension: {}`",
+                        if field == "y" { "Plane" } else { "Space" }
+                    ),
+                )),
+                Some(v) => value(v, format!("{label} field {field}")),
+            };
+            node_yz.push([
+                coordinate(&n.y, "y", dimension != Dimension::Line)?,
+                coordinate(&n.z, "z", dimension == Dimension::Space)?,
+            ]);
             labels.nodes.push(label);
             node_names.push(n.name.clone());
         }
@@ -414,6 +448,9 @@ impl Model {
             params,
             node_names: node_names.clone(),
             node_x,
+            node_yz,
+            dimension,
+            base_positions: Vec::new(),
             elements,
             constraints,
             loads,
@@ -430,9 +467,11 @@ impl Model {
         let base = model.evaluate(&[])?;
         let mut elements = Vec::new();
         {
-            let mut xs = Vec::new();
+            let (mut xs, mut yz) = (Vec::new(), Vec::new());
             model.node_positions_into(&base, &mut xs)?;
-            model.build_elements_into(&base, &xs, &mut elements)?;
+            model.node_yz_into(&base, &mut yz)?;
+            model.base_positions = xs.iter().zip(&yz).map(|(&x, &[y, z])| [x, y, z]).collect();
+            model.build_elements_into(&base, &xs, &yz, &mut elements)?;
         }
         let map = match &spec.dof_order {
             None => DofMap::from_elements(&elements),
@@ -530,6 +569,17 @@ impl Model {
         compile_value(v, &lookup, &known).map_err(|m| self.invalid(location.to_string(), m))
     }
 
+    /// Line, Plane or Space.
+    pub fn dimension(&self) -> Dimension {
+        self.dimension
+    }
+
+    /// The position (x, y, z) of `node` at the model's base parameter values, in m ([0, 0, 0]
+    /// for an unknown node id). At other values see [`Instance::position`].
+    pub fn node_position(&self, node: NodeId) -> [f64; 3] {
+        self.base_positions.get(node.0).copied().unwrap_or_default()
+    }
+
     /// The node positions (x, in m) at parameter `values`.
     pub fn node_positions(&self, values: &[f64]) -> Result<Vec<f64>, ModelError> {
         let mut xs = Vec::new();
@@ -557,6 +607,9 @@ impl Model {
         let symbol = match self.map.dofs()[i].kind {
             DofKind::Ux => "ux",
             DofKind::Uy => "u",
+            DofKind::Uz => "uz",
+            DofKind::Rx => "θx",
+            DofKind::Ry => "θy",
             DofKind::Rz => "θ",
         };
         format!("{symbol}{}", i + 1)
@@ -605,17 +658,23 @@ impl Model {
         }
     }
 
-    /// Rebuilds `out` with the elements at `values`, node positions `xs` (m).
-    fn build_elements_into(&self, values: &[f64], xs: &[f64], out: &mut Vec<AnyElement>) -> Result<(), ModelError> {
+    /// Rebuilds `out` with the elements at `values`, node positions `xs` and `yz` (m).
+    fn build_elements_into(
+        &self,
+        values: &[f64],
+        xs: &[f64],
+        yz: &[[f64; 2]],
+        out: &mut Vec<AnyElement>,
+    ) -> Result<(), ModelError> {
         out.clear();
         for i in 0..self.elements.len() {
-            out.push(self.build_element(i, values, xs)?);
+            out.push(self.build_element(i, values, xs, yz)?);
         }
         Ok(())
     }
 
-    /// Element `i` at parameter `values` and node positions `xs` (m).
-    fn build_element(&self, i: usize, values: &[f64], xs: &[f64]) -> Result<AnyElement, ModelError> {
+    /// Element `i` at parameter `values` and node positions `xs`, `yz` (m).
+    fn build_element(&self, i: usize, values: &[f64], xs: &[f64], yz: &[[f64; 2]]) -> Result<AnyElement, ModelError> {
         let def = &self.elements[i];
         let loc = || self.labels.elements[i].clone();
         // At most a handful of fields per element: a stack buffer, no allocation per point.
@@ -631,7 +690,15 @@ impl Model {
         for (v, (field, expr)) in vals.iter_mut().zip(fields) {
             *v = self.eval_field(expr, values, || format!("{} field {field}", loc()))?;
         }
-        let inputs = Inputs { values: vals, fields, nodes: &def.compiled.nodes, x: xs, node_names: &self.node_names };
+        let inputs = Inputs {
+            values: vals,
+            fields,
+            nodes: &def.compiled.nodes,
+            x: xs,
+            yz,
+            dimension: self.dimension,
+            node_names: &self.node_names,
+        };
         def.kind.build(&inputs).map_err(|(field, message)| match field {
             Some(f) => self.invalid(format!("{} field {f}", loc()), message),
             None => self.invalid(loc(), message),
@@ -642,6 +709,17 @@ impl Model {
         out.clear();
         for (i, x) in self.node_x.iter().enumerate() {
             out.push(self.eval_field(x, values, || format!("{} field x", self.labels.nodes[i]))?);
+        }
+        Ok(())
+    }
+
+    /// y and z of every node at `values` (only evaluated when the model declares any).
+    fn node_yz_into(&self, values: &[f64], out: &mut Vec<[f64; 2]>) -> Result<(), ModelError> {
+        out.clear();
+        for (i, [y, z]) in self.node_yz.iter().enumerate() {
+            let field =
+                |e: &Expr, f: &str| self.eval_field(e, values, || format!("{} field {f}", self.labels.nodes[i]));
+            out.push([field(y, "y")?, field(z, "z")?]);
         }
         Ok(())
     }
@@ -659,7 +737,8 @@ impl Model {
         out.parameters.clear();
         out.parameters.extend_from_slice(values);
         self.node_positions_into(values, &mut out.node_x)?;
-        self.build_elements_into(values, &out.node_x, &mut out.elements)?;
+        self.node_yz_into(values, &mut out.node_yz)?;
+        self.build_elements_into(values, &out.node_x, &out.node_yz, &mut out.elements)?;
         self.rhs_into(values, out)
     }
 
@@ -706,9 +785,10 @@ impl Model {
         out.parameters.extend_from_slice(values);
         if node_x_varies {
             self.node_positions_into(values, &mut out.node_x)?;
+            self.node_yz_into(values, &mut out.node_yz)?;
         }
         for &e in varying {
-            out.elements[e] = self.build_element(e, values, &out.node_x)?;
+            out.elements[e] = self.build_element(e, values, &out.node_x, &out.node_yz)?;
         }
         self.rhs_into(values, out)
     }
@@ -847,11 +927,19 @@ impl Model {
                 let def = &self.elements[i];
                 let mut varies = false;
                 def.expressions(&mut |e| varies |= depends(e));
-                varies || def.positioned_nodes().is_some_and(|nodes| nodes.iter().any(|n| depends(&self.node_x[n.0])))
+                varies
+                    || def
+                        .positioned_nodes()
+                        .is_some_and(|nodes| nodes.iter().any(|n| self.position_depends(*n, &depends)))
             })
             .collect();
-        let node_x_varies = self.node_x.iter().any(depends);
+        let node_x_varies = (0..self.node_x.len()).any(|n| self.position_depends(NodeId(n), &depends));
         (marked, elements, node_x_varies)
+    }
+
+    /// Whether any coordinate of `node` satisfies `depends`.
+    fn position_depends(&self, node: NodeId, depends: &dyn Fn(&Expr) -> bool) -> bool {
+        depends(&self.node_x[node.0]) || self.node_yz[node.0].iter().any(depends)
     }
 
     fn describe_core(&self, e: &CoreError) -> String {

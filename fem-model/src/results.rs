@@ -6,8 +6,10 @@
 //!   spring is stretched (its `to` node moved further along the DOF than its `from` node);
 //! - a reaction is the force (N) or moment (N·m) the constraint applies to the model;
 //! - element end forces are the forces and moments the nodes apply to the element, in the
-//!   element's local frame (for the straight x-axis beams of a `Line` model: shear along y,
-//!   moment about z), K_e·u_e.
+//!   element's local frame, K_l·u_l (for the straight x-axis beams of a `Line` model: shear
+//!   along y, moment about z; for `Plane` and `Space` frames: axial along the member's local x,
+//!   shear along local y, moment about local z, and in Space torsion about local x and the
+//!   second pair, shear along local z and moment about local y).
 
 use fem_core::{Dof, DofKind, Element};
 use serde::Serialize;
@@ -52,6 +54,15 @@ pub struct EndForces {
     pub shear: [f64; 2],
     /// Moment at the two ends, in N·m.
     pub moment: [f64; 2],
+    /// Space frames only: torsion about local x at the two ends, in N·m.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub torsion: Option<[f64; 2]>,
+    /// Space frames only: shear along local z at the two ends, in N.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub shear_z: Option<[f64; 2]>,
+    /// Space frames only: moment about local y at the two ends, in N·m.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub moment_y: Option<[f64; 2]>,
 }
 
 /// Which end of an element.
@@ -106,6 +117,19 @@ pub fn spring_forces(model: &Model, solution: &Solution) -> Vec<SpringForce> {
 
 /// The force in element `e` if it is a spring (tension positive), else None.
 pub fn spring_force(model: &Model, solution: &Solution, e: usize) -> Option<SpringForce> {
+    if let AnyElement::Link(l) = &solution.instance.elements[e] {
+        if l.kind != fem_elements::LinkKind::Spring {
+            return None;
+        }
+        let u = element_values(model, solution, l.dofs());
+        let elongation = l.elongation(&u);
+        return Some(SpringForce {
+            name: model.elements()[e].name.clone(),
+            stiffness: l.value,
+            elongation,
+            force: l.value * elongation,
+        });
+    }
     let AnyElement::Spring(s) = &solution.instance.elements[e] else { return None };
     let dofs = s.dofs();
     let u = |dof| dof_value(model, solution, dof).expect("a spring's DOFs are numbered");
@@ -150,19 +174,72 @@ pub fn reaction_at(model: &Model, solution: &Solution, dof: Dof) -> Option<f64> 
     found
 }
 
+/// The values (m, rad) of `dofs` in a solution, 0 for a DOF the model does not number.
+fn element_values(model: &Model, solution: &Solution, dofs: &[Dof]) -> Vec<f64> {
+    let (map, d) = (model.dof_map(), &solution.solution.displacements);
+    dofs.iter().map(|&dof| map.index(dof).map_or(0.0, |i| d[i])).collect()
+}
+
+/// End forces of an oriented element (frame member or axial link) in its local frame.
+fn oriented_end_forces(name: String, element: &AnyElement, u: &[f64]) -> Option<EndForces> {
+    let mut out = EndForces {
+        name,
+        axial: [0.0; 2],
+        shear: [0.0; 2],
+        moment: [0.0; 2],
+        torsion: None,
+        shear_z: None,
+        moment_y: None,
+    };
+    match element {
+        AnyElement::Frame(f) => {
+            let q = f.local_end_forces(u);
+            let h = q.len() / 2;
+            let pair = |k: usize| [q[k], q[h + k]];
+            out.axial = pair(0);
+            out.shear = pair(1);
+            if h == 3 {
+                out.moment = pair(2);
+            } else {
+                out.shear_z = Some(pair(2));
+                out.torsion = Some(pair(3));
+                out.moment_y = Some(pair(4));
+                out.moment = pair(5);
+            }
+        }
+        // The force s·n·(u_b − u_a) pulls node b back and node a forward: −N at a, N at b
+        // along the link (for a dashpot the static force is 0).
+        AnyElement::Link(l) if l.kind != fem_elements::LinkKind::Dashpot => {
+            let n = l.value * l.elongation(u);
+            out.axial = [-n, n];
+        }
+        AnyElement::Link(_) => {}
+        _ => return None,
+    }
+    Some(out)
+}
+
 /// End forces of element `index` (K_e·u_e, local frame; see the module doc).
 pub fn end_forces(model: &Model, solution: &Solution, index: usize) -> EndForces {
     let element = &solution.instance.elements[index];
     let dofs = element.dofs();
     let n = dofs.len();
-    let map = model.dof_map();
-    let d = &solution.solution.displacements;
-    let u: Vec<f64> = dofs.iter().map(|&dof| map.index(dof).map_or(0.0, |i| d[i])).collect();
+    let u = element_values(model, solution, dofs);
+    if let Some(f) = oriented_end_forces(model.elements()[index].name.clone(), element, &u) {
+        return f;
+    }
     let mut k = vec![0.0; n * n];
     element.stiffness_into(&mut k);
     let f: Vec<f64> = (0..n).map(|i| (0..n).map(|j| k[i * n + j] * u[j]).sum()).collect();
-    let mut out =
-        EndForces { name: model.elements()[index].name.clone(), axial: [0.0; 2], shear: [0.0; 2], moment: [0.0; 2] };
+    let mut out = EndForces {
+        name: model.elements()[index].name.clone(),
+        axial: [0.0; 2],
+        shear: [0.0; 2],
+        moment: [0.0; 2],
+        torsion: None,
+        shear_z: None,
+        moment_y: None,
+    };
     // The first half of an element's DOFs belongs to its first node (all two-node elements
     // list their DOFs node by node); a one-node element has only a `from` end.
     let first = dofs.first().map(|d| d.node);
@@ -172,6 +249,8 @@ pub fn end_forces(model: &Model, solution: &Solution, index: usize) -> EndForces
             DofKind::Ux => out.axial[end] += value,
             DofKind::Uy => out.shear[end] += value,
             DofKind::Rz => out.moment[end] += value,
+            // Only oriented elements (handled above) use the other kinds.
+            DofKind::Uz | DofKind::Rx | DofKind::Ry => {}
         }
     }
     out

@@ -53,7 +53,11 @@ pub struct ModelSpec<S = NoSections> {
     pub remove: Vec<String>,
     /// Named parameters, referred to by name from everything below.
     pub parameters: Vec<ParameterSpec>,
-    /// Nodes, each with a position along the x axis.
+    /// `Line` (default: nodes on the x axis, beams bending in x–y, DOFs Uy and Rz), `Plane`
+    /// (frames in the x–y plane, DOFs Ux, Uy, Rz) or `Space` (all six DOFs). None: inherited
+    /// from an extended model, else `Line`.
+    pub dimension: Option<Dimension>,
+    /// Nodes, each with a position (x, y, z).
     pub nodes: Vec<NodeSpec>,
     /// Optional explicit global DOF order; by default DOFs are numbered node by node in the order
     /// of `nodes`, and within a node in the order Ux, Uy, Rz.
@@ -108,6 +112,7 @@ pub const MODEL_FIELDS: &[&str] = &[
     "description",
     "extends",
     "remove",
+    "dimension",
     "parameters",
     "nodes",
     "dof_order",
@@ -150,6 +155,7 @@ impl<'de, S: Sections> serde::de::Visitor<'de> for ModelVisitor<S> {
                 "description" => spec.description = map.next_value()?,
                 "extends" => spec.extends = map.next_value()?,
                 "remove" => spec.remove = map.next_value()?,
+                "dimension" => spec.dimension = Some(map.next_value()?),
                 "parameters" => spec.parameters = map.next_value()?,
                 "nodes" => spec.nodes = map.next_value()?,
                 "dof_order" => spec.dof_order = map.next_value()?,
@@ -234,6 +240,18 @@ pub struct ParameterSpec {
     pub source: String,
 }
 
+/// The space a model lives in: which DOFs its nodes carry and how its elements are oriented.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub enum Dimension {
+    /// Nodes on the x axis; beams carry transverse bending only (DOFs Uy, Rz), no axial DOFs.
+    #[default]
+    Line,
+    /// Frames in the x–y plane: DOFs Ux, Uy, Rz; members at any angle in the plane.
+    Plane,
+    /// Frames in space: DOFs Ux, Uy, Uz, Rx, Ry, Rz.
+    Space,
+}
+
 /// A node.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, rename = "Node")]
@@ -242,6 +260,12 @@ pub struct NodeSpec {
     pub name: String,
     /// Position along the x axis, in m.
     pub x: ValueSpec,
+    /// Position along y, in m (default 0; must be 0 in a `Line` model).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub y: Option<ValueSpec>,
+    /// Position along z, in m (default 0; must be 0 in `Line` and `Plane` models).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub z: Option<ValueSpec>,
 }
 
 pub use crate::elements::{ElementSpec, SectionSpec};

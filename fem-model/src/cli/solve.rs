@@ -3,8 +3,6 @@
 use std::fmt::Write as _;
 use std::path::PathBuf;
 
-use fem_core::DofKind;
-
 use super::{OutputArgs, parse_override};
 use crate::error::ModelError;
 use crate::model::{BcMethod, Model, Solution};
@@ -98,7 +96,7 @@ fn summary(model: &Model, solution: &Solution, report: &SolveReport, extras: &So
     let _ = writeln!(s, "  {:>5}  {:<6} {:>9}  {:>16}", "DOF", "node", format!("x ({x_unit})"), "value");
     for (i, dof) in map.dofs().iter().enumerate() {
         let value = match dof.kind {
-            DofKind::Rz => format!("{:+.5} deg", d[i].to_degrees()),
+            k if k.is_rotation() => format!("{:+.5} deg", d[i].to_degrees()),
             _ => format!("{:+.4} {u_unit}", d[i] / uf),
         };
         let x = solution.instance.node_x[dof.node.0] / xf;
