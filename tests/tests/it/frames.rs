@@ -347,3 +347,41 @@ fn zero_length_spring_along_a_direction() {
     let err = Model::from_ron(&between, "links.ron").unwrap_err().to_string();
     assert!(err.contains("direction"), "{err}");
 }
+
+#[test]
+fn the_follicle_as_a_plane_model_with_axial_dofs_restrained_gives_the_same_r_of_x() {
+    // luo2021.ron declared `dimension: Plane` (no explicit Eq. 1 order: it has no Ux), with Ux
+    // fixed at every beam node. The horizontal members' axial and bending parts are uncoupled
+    // exactly (direction cosines 1 and 0), so r(x) agrees to the rounding of the two solves.
+    use follicle_model::Follicle;
+    use follicle_model::profile::FollicleResult;
+    let path = integration_tests::model_path("luo2021.ron");
+    let line_text = std::fs::read_to_string(&path).unwrap();
+    let start = line_text.find("dof_order: [").expect("the shipped model spells out Eq. 1");
+    let end = start + line_text[start..].find("],").unwrap() + 2;
+    let fixes: String = ["W1", "W2", "W3", "W4", "W5", "F1", "F2", "F3", "F4"]
+        .iter()
+        .map(|n| format!("Fix(node: \"{n}\", dof: Ux), "))
+        .collect();
+    let plane_text = format!("{}{}", &line_text[..start], &line_text[end..])
+        .replacen("name: \"luo2021\",", "name: \"luo2021-plane\", dimension: Plane,", 1)
+        .replacen("constraints: [", &format!("constraints: [{fixes}"), 1);
+    let p = path.display().to_string();
+    let line = Model::from_ron_with::<Follicle>(&line_text, &p).unwrap();
+    let plane = Model::from_ron_with::<Follicle>(&plane_text, &p).unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(plane.dof_map().len(), line.dof_map().len() + 9, "one Ux per beam node");
+    for bc in [BcMethod::Penalty, BcMethod::Elimination] {
+        let r = |m: &Model| {
+            let s = m.solve(&[], bc).unwrap();
+            FollicleResult::try_new(m, &s).unwrap().profile
+        };
+        let (a, b) = (r(&line), r(&plane));
+        assert_eq!(a.x, b.x);
+        let scale = a.r.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
+        assert!(scale > 0.0);
+        for (ra, rb) in a.r.iter().zip(&b.r) {
+            // Rounding of two solves of the same bending system in different DOF orders.
+            assert!((ra - rb).abs() <= 1e-9 * scale, "{bc:?}: r {ra} vs {rb}");
+        }
+    }
+}
