@@ -66,7 +66,7 @@ impl FrameAxes {
         };
         let y = v.cross(&x);
         let n = y.norm();
-        if !(n > 1e-9 * v.norm()) {
+        if n.is_nan() || n <= 1e-9 * v.norm() {
             return Err(ElementError {
                 element: Self::NAME,
                 field: "orientation vector (vecxz)",

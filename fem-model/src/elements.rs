@@ -256,7 +256,8 @@ any_element! {
     Beam(EulerBernoulliBeam),
     Rigid(RigidBeam),
     Tapered(TaperedBeam),
-    Frame(FrameBeam),
+    // Boxed: a frame member's matrices (~1 kB) would otherwise size every element.
+    Frame(Box<FrameBeam>),
     Link(AxialLink),
     Spring(Spring),
     Dashpot(Dashpot),
@@ -645,7 +646,7 @@ impl Kind for BeamKind {
             let s = frame.section(i, dim, i.get(e), section.props(i)?, rho, false)?;
             let axes = i.axes(dim, 0, 1, frame.orientation(i))?;
             let beam = FrameBeam::try_uniform(dim, i.node(0), i.node(1), axes, &s).map_err(element_error)?;
-            return Ok(AnyElement::Frame(beam));
+            return Ok(AnyElement::Frame(Box::new(beam)));
         }
         let (second_moment, area) = section.properties(i)?;
         let beam = EulerBernoulliBeam::try_new(i.node(0), i.node(1), i.length(0, 1)?, i.get(e), second_moment)
@@ -712,7 +713,7 @@ impl Kind for RigidBeamKind {
             let beam = FrameBeam::try_uniform(dim, i.node(0), i.node(1), axes, &s)
                 .and_then(|b| b.try_stiffened(i.get(factor)))
                 .map_err(element_error)?;
-            return Ok(AnyElement::Frame(beam));
+            return Ok(AnyElement::Frame(Box::new(beam)));
         }
         let reference = i.get(e) * section.properties(i)?.0;
         let beam = RigidBeam::try_new(i.node(0), i.node(1), i.length(0, 1)?, reference, i.get(factor));
@@ -783,7 +784,7 @@ impl Kind for TaperedBeamKind {
             let axes = i.axes(dim, 0, 1, frame.orientation(i))?;
             let beam = FrameBeam::try_tapered(dim, i.node(0), i.node(1), axes, v(e), g, [v(ra), v(rb)], rho)
                 .map_err(element_error)?;
-            return Ok(AnyElement::Frame(beam));
+            return Ok(AnyElement::Frame(Box::new(beam)));
         }
         let beam =
             TaperedBeam::try_new(i.node(0), i.node(1), i.length(0, 1)?, v(e), v(ra), v(rb)).map_err(element_error)?;
