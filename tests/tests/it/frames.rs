@@ -385,3 +385,66 @@ fn the_follicle_as_a_plane_model_with_axial_dofs_restrained_gives_the_same_r_of_
         }
     }
 }
+
+/// A clamped circular cantilever of `n` elements along the unit vector `dir` (Space).
+fn space_cantilever(n: usize, l: f64, dir: [f64; 3], lumping: &str) -> String {
+    let nodes: String = (0..=n)
+        .map(|k| {
+            let s = l * k as f64 / n as f64;
+            format!("Node(name: \"n{k}\", x: {:e}, y: {:e}, z: {:e}),", s * dir[0], s * dir[1], s * dir[2])
+        })
+        .collect();
+    let elements: String = (0..n)
+        .map(|k| {
+            format!(
+                "Beam(name: \"b{k}\", from: \"n{k}\", to: \"n{}\", youngs_modulus: {E:e}, section: Circular(radius: 0.01), \
+                 density: 7800, poissons_ratio: 0.3, orientation: (0.3, -0.5, 0.8)),",
+                k + 1
+            )
+        })
+        .collect();
+    format!(
+        "Model(schema_version: 1, name: \"cantilever3d\", dimension: Space, nodes: [{nodes}], elements: [{elements}],
+         constraints: [{}], dynamics: Dynamics(mass_lumping: {lumping}))",
+        fix_all("n0", &["Ux", "Uy", "Uz", "Rx", "Ry", "Rz"])
+    )
+}
+
+#[test]
+fn an_oblique_space_cantilever_has_the_euler_bernoulli_bending_frequency_twice() {
+    // f₁ = (1.8751²/2π) √(EI/(ρA L⁴)), twice (Iy = Iz), whatever the member's direction.
+    let (l, r, rho) = (1.0_f64, 0.01_f64, 7800.0_f64);
+    let dir = {
+        let v = [0.48_f64, -0.6, 0.64];
+        let n = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+        v.map(|c| c / n)
+    };
+    let (a, i) = (std::f64::consts::PI * r * r, std::f64::consts::PI * r.powi(4) / 4.0);
+    let beta = 1.875_104_068_711_961_f64;
+    let f1 = beta * beta / (2.0 * std::f64::consts::PI) * (E * i / (rho * a * l.powi(4))).sqrt();
+    // Consistent mass converges as h⁴ (20 elements: ~1e-8), lumped as h² (~1e-3).
+    for (lumping, tol) in [("Consistent", 1e-6), ("Lumped", 5e-3)] {
+        let model = Model::from_ron(&space_cantilever(20, l, dir, lumping), "c.ron").unwrap();
+        let (_, modes) = fem_model::dynamics::modal(&model, &model.evaluate(&[]).unwrap(), 3).unwrap();
+        for k in 0..2 {
+            let f = modes.frequencies_hz[k];
+            assert!(close(f, f1, tol), "{lumping} mode {k}: {f} Hz vs {f1} Hz");
+        }
+        assert!(modes.frequencies_hz[2] > 5.0 * f1, "next: second bending or torsion");
+    }
+}
+
+#[test]
+fn dof_table_names_all_six_kinds_with_si_units() {
+    let model = Model::from_ron(&l_frame(2.0, 1.2, [1.0, 2.0, -3.0], IDENTITY), "l.ron").unwrap();
+    let sol = model.solve(&[], BcMethod::Elimination).unwrap();
+    let report = fem_model::output::SolveReport::new(&model, &sol, BcMethod::Elimination);
+    let json = serde_json::to_value(&report).unwrap();
+    let table = json["dof_table"].as_array().unwrap();
+    for (kind, unit) in [("Ux", "m"), ("Uy", "m"), ("Uz", "m"), ("Rx", "rad"), ("Ry", "rad"), ("Rz", "rad")] {
+        let row = table.iter().find(|r| r["dof"] == format!("T {kind}")).unwrap_or_else(|| panic!("T {kind}"));
+        assert_eq!(row["unit"], unit);
+        assert!(row["value"].as_f64().unwrap().is_finite());
+    }
+    assert!(json["end_forces"][0]["torsion"].is_array(), "space members report torsion");
+}
