@@ -194,8 +194,11 @@ pub struct FrameSection {
 /// Mass (μ = ρA, kg/m): consistent = the axial bar mass μL/6·[2 1; 1 2], the Hermite bending mass
 /// in each plane, and in space the torsional inertia ρJL/6·[2 1; 1 2] (ρJ: polar mass moment per
 /// length; exact for a circle, an approximation otherwise); rotary inertia of the section in
-/// bending is neglected (Euler–Bernoulli). Lumped = μL/2 on every translation of each node,
-/// ρJL/2 on the twist (space), no bending rotary inertia.
+/// bending is neglected (Euler–Bernoulli). Lumped = each node's half of the mass on every
+/// global translation, written directly (isotropic, so no transformation and no rounding), and
+/// no rotary inertia: the rotations are massless and modal analysis condenses them out, as for
+/// the line beam. (A lumped twist inertia ρJL/2 would give an oblique member a singular 3×3
+/// rotation block, ρJL/2·x xᵀ, with no massless DOF to condense.)
 #[derive(Debug, Clone, PartialEq)]
 pub struct FrameBeam {
     dofs: Vec<Dof>,
@@ -410,7 +413,20 @@ impl Element for FrameBeam {
     fn mass_into(&self, m: &mut [f64], lumping: MassLumping) {
         match lumping {
             MassLumping::Consistent => self.global_into(&self.consistent, m),
-            MassLumping::Lumped => self.global_into(&self.lumped, m),
+            MassLumping::Lumped => {
+                m.fill(0.0);
+                let n = self.dofs.len();
+                let per_node = n / 2;
+                for (node, mass) in [self.lumped.axial[(0, 0)], self.lumped.axial[(1, 1)]].into_iter().enumerate() {
+                    for k in 0..3 {
+                        let i = node * per_node + k;
+                        // Plane nodes have two translations (Ux, Uy) before Rz.
+                        if self.dim == FrameDim::Space || k < 2 {
+                            m[i * n + i] = mass;
+                        }
+                    }
+                }
+            }
         }
     }
 }
@@ -639,6 +655,32 @@ mod tests {
             let t = [0.0, 1.0, 0.0, 0.0, 1.0, 0.0];
             let e: f64 = (0..6).map(|i| (0..6).map(|j| t[i] * m[j * 6 + i] * t[j]).sum::<f64>()).sum();
             assert!((e - 2.0).abs() < 1e-14, "{lumping:?}");
+        }
+    }
+
+    #[test]
+    fn mass_matrices_are_positive_and_carry_the_total_mass() {
+        let axes = FrameAxes::try_new(FrameDim::Space, [0.0; 3], [0.3, -0.2, 0.1], [0.3, -0.5, 0.8]).unwrap();
+        let b = FrameBeam::try_uniform(FrameDim::Space, NodeId(0), NodeId(1), axes, &section()).unwrap();
+        let total = 7800.0 * 1e-3 * axes.length;
+        for lumping in [MassLumping::Consistent, MassLumping::Lumped] {
+            let mut m = vec![0.0; 144];
+            b.mass_into(&mut m, lumping);
+            let mat = nalgebra::DMatrix::from_column_slice(12, 12, &m);
+            let eig = mat.clone().symmetric_eigen().eigenvalues;
+            let min = eig.iter().fold(f64::INFINITY, |a, &v| a.min(v));
+            if lumping == MassLumping::Consistent {
+                assert!(min > 0.0, "{lumping:?}: {eig}");
+            } else {
+                assert!(min >= -1e-15, "{lumping:?}: {eig}");
+            }
+            for axis in 0..3 {
+                let mut t = nalgebra::DVector::zeros(12);
+                t[axis] = 1.0;
+                t[6 + axis] = 1.0;
+                let e = (t.transpose() * &mat * &t)[(0, 0)];
+                assert!((e - total).abs() <= 1e-12 * total, "{lumping:?} axis {axis}: {e} vs {total}");
+            }
         }
     }
 
