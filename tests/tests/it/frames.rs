@@ -448,3 +448,33 @@ fn dof_table_names_all_six_kinds_with_si_units() {
     }
     assert!(json["end_forces"][0]["torsion"].is_array(), "space members report torsion");
 }
+
+#[test]
+fn geometry_errors_say_what_to_change() {
+    let base =
+        "Model(schema_version: 1, name: \"e\", DIM nodes: [Node(name: \"A\", x: 0), Node(name: \"B\", x: 1, COORD)],
+        elements: [Beam(name: \"ab\", from: \"A\", to: \"B\", youngs_modulus: 2e11, section: Circular(radius: 0.01))],
+        constraints: [Fix(node: \"A\", dof: Uy)])";
+    let err = |dim: &str, coord: &str| {
+        let text = base.replace("DIM", dim).replace("COORD", coord);
+        Model::from_ron(&text, "e.ron").unwrap_err().to_string()
+    };
+    // A y coordinate in a Line model, a z in a Plane model: name the field and the fix.
+    let e = err("", "y: 1");
+    assert!(e.contains("node \"B\" field y") && e.contains("dimension: Plane"), "{e}");
+    let e = err("dimension: Plane,", "z: 1");
+    assert!(e.contains("field z") && e.contains("dimension: Space"), "{e}");
+    // A Space beam without a shear modulus; a member parallel to its orientation vector.
+    let e = err("dimension: Space,", "y: 0");
+    assert!(e.contains("shear_modulus") && e.contains("poissons_ratio"), "{e}");
+    let parallel = base
+        .replace("DIM", "dimension: Space,")
+        .replace("x: 1, COORD", "x: 0, z: 1")
+        .replace("Circular(radius: 0.01)", "Circular(radius: 0.01), poissons_ratio: 0.3");
+    let e = Model::from_ron(&parallel, "e.ron").unwrap_err().to_string();
+    assert!(e.contains("orientation"), "{e}");
+    // Ux of a Line beam node still has no such DOF (a Line model has no axial DOFs).
+    let line = base.replace("DIM", "").replace(", COORD", "").replace("dof: Uy", "dof: Ux");
+    let e = Model::from_ron(&line, "e.ron").unwrap_err().to_string();
+    assert!(e.contains("A Ux has no such DOF"), "{e}");
+}
