@@ -26,7 +26,7 @@ use crate::results::end_forces_of;
 
 /// A node's position in m, `[x, y, z]`: the one place the export reads node coordinates.
 pub fn node_position(instance: &Instance, node: usize) -> [f64; 3] {
-    [instance.node_x[node], 0.0, 0.0]
+    instance.position(fem_core::NodeId(node))
 }
 
 /// A named data array: `components` values per tuple, tuples in point or cell order.
@@ -43,8 +43,7 @@ pub struct Field {
 }
 
 /// The code of the `kind` cell array: the position of the element's kind in the model file's
-/// list of kinds ([`ElementSpec`]'s names: 0 `Beam`, 1 `RigidBeam`, 2 `TaperedBeam`,
-/// 3 `Spring`, 4 `Dashpot`, 5 `PointMass`).
+/// list of kinds ([`ElementSpec::NAMES`], in declaration order).
 pub fn kind_code(model: &Model, element: usize) -> usize {
     let name = model.elements()[element].kind.kind_name();
     ElementSpec::NAMES.iter().position(|k| *k == name).unwrap_or(ElementSpec::NAMES.len())
@@ -60,6 +59,9 @@ pub fn nodal_fields(model: &Model, u: &[f64]) -> [Field; 2] {
         match dof.kind {
             DofKind::Ux => disp[3 * node] = u[i],
             DofKind::Uy => disp[3 * node + 1] = u[i],
+            DofKind::Uz => disp[3 * node + 2] = u[i],
+            DofKind::Rx => rot[3 * node] = u[i],
+            DofKind::Ry => rot[3 * node + 1] = u[i],
             DofKind::Rz => rot[3 * node + 2] = u[i],
         }
     }

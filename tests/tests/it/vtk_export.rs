@@ -2,6 +2,7 @@
 //! back with an independent VTK XML parser (the `vtkio` crate) and their contents checked
 //! against closed forms and conservation laws, not against the program's own printout.
 
+use fem_model::plugin::Variants as _;
 use std::path::{Path, PathBuf};
 
 use clap::Parser;
@@ -109,11 +110,12 @@ fn solve_exports_the_plate_with_displacements_and_forces() {
     // Elimination solves the plate to rounding (2e-14 of P, README); 1e-9 relative leaves room
     // for the 17-digit decimal round trip and nothing else.
     assert!((u[3 * gap + 1] - w_load).abs() < 1e-9 * w_load.abs(), "{} vs {w_load}", u[3 * gap + 1]);
-    // Screw cells (kind 3 = Spring): their end shear forces are ±k Δu, the closed-form screw
+    // Screw cells (the code of `Spring` among the file's kinds): their end shear forces are ±k Δu, the closed-form screw
     // forces, and they balance the load.
     let kind = array(&model.data.cell, "kind");
     let shear = array(&model.data.cell, "shear_force_N");
-    let springs: Vec<usize> = (0..cells.len()).filter(|&c| kind[c] == 3.0).collect();
+    let spring_code = fem_model::elements::ElementSpec::NAMES.iter().position(|k| *k == "Spring").unwrap() as f64;
+    let springs: Vec<usize> = (0..cells.len()).filter(|&c| kind[c] == spring_code).collect();
     assert_eq!(springs.len(), 3);
     let mut exported: Vec<f64> = springs.iter().map(|&c| shear[2 * c].abs()).collect();
     let mut expected = vec![s1.abs(), s2.abs(), s3.abs()];
