@@ -13,6 +13,7 @@ use crate::dof::Dof;
 use crate::element::{Element, MatrixKind};
 use crate::error::CoreError;
 use crate::numbering::DofMap;
+use crate::precision::DoubleDouble;
 
 /// A square compressed-sparse-column pattern with sorted row indices and a stored diagonal.
 ///
@@ -390,6 +391,38 @@ impl Assembler {
         // (measured 0.09 s instead of 0.115 s for the 2e6-DOF beam's 112 MB).
         let mut values = self.zero_values();
         self.assemble_into(elements, kind, &mut values)?;
+        Ok(values)
+    }
+}
+
+impl Assembler {
+    /// Assembles the stiffness of `elements` in double-double
+    /// ([`Element::stiffness_extended_into`]), each sum correctly rounded to ~32 digits: the
+    /// slow path for systems too ill-conditioned for f64. Same elements and errors as
+    /// [`Assembler::assemble_into`].
+    pub fn assemble_extended<E: Element>(&self, elements: &[E]) -> Result<Vec<DoubleDouble>, CoreError> {
+        if elements.len() != self.n_elements() {
+            return Err(CoreError::LengthMismatch {
+                what: "elements",
+                got: elements.len(),
+                expected: self.n_elements(),
+            });
+        }
+        let mut values = vec![DoubleDouble::ZERO; self.pattern.nnz()];
+        let mut local = vec![DoubleDouble::ZERO; self.max_local * self.max_local];
+        for (e, element) in elements.iter().enumerate() {
+            let slots = &self.scatter[self.offsets[e]..self.offsets[e + 1]];
+            let buf = &mut local[..slots.len()];
+            element.stiffness_extended_into(buf);
+            for (&p, &v) in slots.iter().zip(buf.iter()) {
+                // The accurate sum: entries of neighbouring elements cancel (±6EI/L² of beams).
+                let sum = values[p as usize].add_accurate(v);
+                if !sum.is_finite() {
+                    return Err(CoreError::NonFiniteElement { element: e, matrix: MatrixKind::Stiffness });
+                }
+                values[p as usize] = sum;
+            }
+        }
         Ok(values)
     }
 }

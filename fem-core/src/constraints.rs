@@ -19,6 +19,7 @@ use crate::assembly::SparsePattern;
 use crate::dof::Dof;
 use crate::error::CoreError;
 use crate::numbering::DofMap;
+use crate::precision::{DoubleDouble, Scalar};
 
 /// A prescribed value for one DOF, in m or rad.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -64,6 +65,71 @@ pub trait ConstraintStrategy: Debug + Send + Sync {
 
     /// Writes full displacements `u` and constraint reactions from the factored solution `x`.
     fn expand_into(&self, x: &[f64], k: &[f64], f: &[f64], prescribed: &[f64], u: &mut [f64], reactions: &mut [f64]);
+
+    /// [`ConstraintStrategy::reduce_matrix_into`] in double-double.
+    fn reduce_matrix_extended_into(&self, k: &[DoubleDouble], a: &mut [DoubleDouble]);
+
+    /// [`ConstraintStrategy::reduce_rhs_into`] in double-double.
+    fn reduce_rhs_extended_into(&self, k: &[DoubleDouble], f: &[f64], prescribed: &[f64], b: &mut [DoubleDouble]);
+
+    /// [`ConstraintStrategy::expand_into`] in double-double (`u` and `reactions` too), the
+    /// caller rounding the results.
+    fn expand_extended_into(
+        &self,
+        x: &[DoubleDouble],
+        k: &[DoubleDouble],
+        f: &[f64],
+        prescribed: &[f64],
+        u: &mut [DoubleDouble],
+        reactions: &mut [DoubleDouble],
+    );
+}
+
+/// The strategies' arithmetic, written once for f64 and double-double ([`Scalar`]).
+trait Reduce {
+    fn reduce_matrix<T: Scalar>(&self, k: &[T], a: &mut [T]);
+    fn reduce_rhs<T: Scalar>(&self, k: &[T], f: &[f64], prescribed: &[f64], b: &mut [T]);
+    fn expand<T: Scalar>(&self, x: &[T], k: &[T], f: &[f64], prescribed: &[f64], u: &mut [T], reactions: &mut [T]);
+}
+
+/// The [`ConstraintStrategy`] value methods of a [`Reduce`] type, in both precisions.
+macro_rules! value_methods {
+    () => {
+        fn reduce_matrix_into(&self, k: &[f64], a: &mut [f64]) {
+            self.reduce_matrix(k, a)
+        }
+        fn reduce_rhs_into(&self, k: &[f64], f: &[f64], prescribed: &[f64], b: &mut [f64]) {
+            self.reduce_rhs(k, f, prescribed, b)
+        }
+        fn expand_into(
+            &self,
+            x: &[f64],
+            k: &[f64],
+            f: &[f64],
+            prescribed: &[f64],
+            u: &mut [f64],
+            reactions: &mut [f64],
+        ) {
+            self.expand(x, k, f, prescribed, u, reactions)
+        }
+        fn reduce_matrix_extended_into(&self, k: &[DoubleDouble], a: &mut [DoubleDouble]) {
+            self.reduce_matrix(k, a)
+        }
+        fn reduce_rhs_extended_into(&self, k: &[DoubleDouble], f: &[f64], prescribed: &[f64], b: &mut [DoubleDouble]) {
+            self.reduce_rhs(k, f, prescribed, b)
+        }
+        fn expand_extended_into(
+            &self,
+            x: &[DoubleDouble],
+            k: &[DoubleDouble],
+            f: &[f64],
+            prescribed: &[f64],
+            u: &mut [DoubleDouble],
+            reactions: &mut [DoubleDouble],
+        ) {
+            self.expand(x, k, f, prescribed, u, reactions)
+        }
+    };
 }
 
 /// Checks that the constrained DOFs are numbered and distinct; returns their equation indices.
@@ -105,9 +171,9 @@ impl ReactionRows {
         Self { constrained, terms }
     }
 
-    fn reactions_into(&self, k: &[f64], f: &[f64], u: &[f64], reactions: &mut [f64]) {
+    fn reactions_into<T: Scalar>(&self, k: &[T], f: &[f64], u: &[T], reactions: &mut [T]) {
         for (r, &i) in reactions.iter_mut().zip(&self.constrained) {
-            *r = -f[i];
+            *r = T::from(-f[i]);
         }
         for &(p, c, j) in &self.terms {
             reactions[c] += k[p] * u[j];
@@ -164,21 +230,26 @@ impl ConstraintStrategy for Penalty {
         &self.identity
     }
 
-    fn reduce_matrix_into(&self, k: &[f64], a: &mut [f64]) {
+    value_methods!();
+}
+
+impl Reduce for Penalty {
+    fn reduce_matrix<T: Scalar>(&self, k: &[T], a: &mut [T]) {
         a.copy_from_slice(k);
         for &p in &self.diagonal_positions {
-            a[p] += self.beta;
+            a[p] += T::from(self.beta);
         }
     }
 
-    fn reduce_rhs_into(&self, _k: &[f64], f: &[f64], prescribed: &[f64], b: &mut [f64]) {
-        b.copy_from_slice(f);
+    fn reduce_rhs<T: Scalar>(&self, _k: &[T], f: &[f64], prescribed: &[f64], b: &mut [T]) {
+        b.iter_mut().zip(f).for_each(|(b, &f)| *b = T::from(f));
         for (&i, &value) in self.rows.constrained.iter().zip(prescribed) {
-            b[i] += self.beta * value;
+            // β ū in the working precision (the product of two f64 is exact in double-double).
+            b[i] += T::from(self.beta) * T::from(value);
         }
     }
 
-    fn expand_into(&self, x: &[f64], k: &[f64], f: &[f64], _prescribed: &[f64], u: &mut [f64], reactions: &mut [f64]) {
+    fn expand<T: Scalar>(&self, x: &[T], k: &[T], f: &[f64], _prescribed: &[f64], u: &mut [T], reactions: &mut [T]) {
         u.copy_from_slice(x);
         self.rows.reactions_into(k, f, u, reactions);
     }
@@ -274,7 +345,11 @@ impl ConstraintStrategy for Elimination {
         &self.free
     }
 
-    fn reduce_matrix_into(&self, k: &[f64], a: &mut [f64]) {
+    value_methods!();
+}
+
+impl Reduce for Elimination {
+    fn reduce_matrix<T: Scalar>(&self, k: &[T], a: &mut [T]) {
         let mut rest = a;
         for &(start, len) in &self.runs {
             let (dst, tail) = rest.split_at_mut(len as usize);
@@ -283,21 +358,21 @@ impl ConstraintStrategy for Elimination {
         }
     }
 
-    fn reduce_rhs_into(&self, k: &[f64], f: &[f64], prescribed: &[f64], b: &mut [f64]) {
+    fn reduce_rhs<T: Scalar>(&self, k: &[T], f: &[f64], prescribed: &[f64], b: &mut [T]) {
         for (b, &i) in b.iter_mut().zip(&self.free) {
-            *b = f[i];
+            *b = T::from(f[i]);
         }
         for &(p, r, c) in &self.coupling {
-            b[r as usize] -= k[p as usize] * prescribed[c as usize];
+            b[r as usize] -= k[p as usize] * T::from(prescribed[c as usize]);
         }
     }
 
-    fn expand_into(&self, x: &[f64], k: &[f64], f: &[f64], prescribed: &[f64], u: &mut [f64], reactions: &mut [f64]) {
+    fn expand<T: Scalar>(&self, x: &[T], k: &[T], f: &[f64], prescribed: &[f64], u: &mut [T], reactions: &mut [T]) {
         for (&i, &xi) in self.free.iter().zip(x) {
             u[i] = xi;
         }
         for (&i, &value) in self.rows.constrained.iter().zip(prescribed) {
-            u[i] = value;
+            u[i] = T::from(value);
         }
         self.rows.reactions_into(k, f, u, reactions);
     }

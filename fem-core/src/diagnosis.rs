@@ -6,6 +6,7 @@ use crate::dof::Dof;
 use crate::error::CoreError;
 use crate::linalg::mechanism::extreme_stiffness_ratios;
 use crate::linalg::{DENSE_DIAGNOSIS_LIMIT, FactorError, mechanism_rows};
+use crate::precision::Precision;
 
 /// A factored system and where it came from.
 pub(crate) struct Failed<'a> {
@@ -47,7 +48,9 @@ impl Failed<'_> {
         let dofs = rows.into_iter().map(dof).collect();
         match failure {
             FactorError::NotPositiveDefinite { .. } => CoreError::SingularSystem { dofs },
-            FactorError::Inaccurate { condition, .. } => CoreError::InaccurateFactorization { condition, dofs },
+            FactorError::Inaccurate { condition, .. } => {
+                CoreError::InaccurateFactorization { condition, dofs, precision: Precision::F64 }
+            }
         }
     }
 }

@@ -1,6 +1,7 @@
 //! The element interface shared by every analysis.
 
 use crate::dof::Dof;
+use crate::precision::DoubleDouble;
 
 /// How an element's mass is distributed over its DOFs.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
@@ -46,6 +47,17 @@ pub trait Element {
     /// Writes the local stiffness matrix into `k` (overwriting it).
     fn stiffness_into(&self, k: &mut [f64]);
 
+    /// Writes the local stiffness matrix in double-double (~32 digits) into `k`, for systems
+    /// too ill-conditioned for f64 (see [`crate::StaticSolver::solve_elements_into`]). Default:
+    /// the f64 matrix of [`Element::stiffness_into`], promoted (exact, but carrying its f64
+    /// rounding). Elements whose rounding matters (beams, whose entries must cancel to a small
+    /// rigid-body residue) compute it from their f64 parameters in double-double.
+    fn stiffness_extended_into(&self, k: &mut [DoubleDouble]) {
+        let mut rounded = vec![0.0; k.len()];
+        self.stiffness_into(&mut rounded);
+        k.iter_mut().zip(rounded).for_each(|(x, v)| *x = DoubleDouble::from(v));
+    }
+
     /// Writes the local mass matrix into `m` (overwriting it). Default: zero.
     fn mass_into(&self, m: &mut [f64], lumping: MassLumping) {
         let _ = lumping;
@@ -74,6 +86,9 @@ impl<E: Element + ?Sized> Element for &E {
     fn stiffness_into(&self, k: &mut [f64]) {
         (**self).stiffness_into(k)
     }
+    fn stiffness_extended_into(&self, k: &mut [DoubleDouble]) {
+        (**self).stiffness_extended_into(k)
+    }
     fn mass_into(&self, m: &mut [f64], lumping: MassLumping) {
         (**self).mass_into(m, lumping)
     }
@@ -88,6 +103,9 @@ impl<E: Element + ?Sized> Element for Box<E> {
     }
     fn stiffness_into(&self, k: &mut [f64]) {
         (**self).stiffness_into(k)
+    }
+    fn stiffness_extended_into(&self, k: &mut [DoubleDouble]) {
+        (**self).stiffness_extended_into(k)
     }
     fn mass_into(&self, m: &mut [f64], lumping: MassLumping) {
         (**self).mass_into(m, lumping)

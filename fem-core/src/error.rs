@@ -2,6 +2,7 @@
 
 use crate::dof::Dof;
 use crate::element::MatrixKind;
+use crate::precision::Precision;
 
 /// Everything that can go wrong in numbering, assembly, constraint handling and solving.
 ///
@@ -65,12 +66,12 @@ pub enum CoreError {
         dofs: Vec<Dof>,
     },
     /// The factorization completed but is too inaccurate to solve the system or to tell whether
-    /// it has a mechanism: its softest mode has less energy than f64 can resolve (iterative
-    /// refinement does not converge). Typically a mesh far too fine (a chain of N Hermite beam
-    /// elements has a scaled condition number of about 2 N⁴; refined solves succeed up to
-    /// N ≈ 10⁴, 2e16, and fail from ~1.5·10⁴), or a mechanism hidden by such ill-conditioning.
+    /// it has a mechanism: its softest mode has less energy than `precision` can resolve
+    /// (iterative refinement does not converge). Typically a mesh far too fine (a chain of N
+    /// Hermite beam elements has a scaled condition number of about 2 N⁴: f64 solves up to
+    /// N ≈ 10⁴, double-double well beyond 10⁵), or a mechanism hidden by such ill-conditioning.
     #[error(
-        "the system is too ill-conditioned for f64 (scaled condition number at least {condition:.1e}): the factorization cannot resolve the softest mode, which moves {}, so it cannot tell a well-posed system from a mechanism; use fewer elements (a chain of N beam elements has a condition number of about 2·N⁴) or check that these DOFs are supported",
+        "the system is too ill-conditioned for {precision} (scaled condition number at least {condition:.1e}): the factorization cannot resolve the softest mode, which moves {}, so it cannot tell a well-posed system from a mechanism; use fewer elements (a chain of N beam elements has a condition number of about 2·N⁴) or check that these DOFs are supported",
         list(dofs)
     )]
     InaccurateFactorization {
@@ -78,6 +79,8 @@ pub enum CoreError {
         condition: f64,
         /// The DOFs that move most in the softest mode found, largest first.
         dofs: Vec<Dof>,
+        /// The arithmetic that could not resolve it.
+        precision: Precision,
     },
     /// A matrix or vector entry is NaN or infinite.
     #[error("non-finite value in {what}; check the element parameters")]

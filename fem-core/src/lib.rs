@@ -73,6 +73,7 @@ mod error;
 mod linalg;
 mod modal;
 mod numbering;
+mod precision;
 mod solve;
 mod transient;
 
@@ -88,5 +89,6 @@ pub use linalg::{
 };
 pub use modal::{Modes, try_modes};
 pub use numbering::DofMap;
+pub use precision::{DoubleDouble, Precision};
 pub use solve::{StaticSolution, StaticSolver};
 pub use transient::{Excitation, Integrator, TimeFunction, TransientSolver};

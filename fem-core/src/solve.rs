@@ -3,14 +3,16 @@
 
 use std::sync::Arc;
 
-use crate::assembly::SparsePattern;
+use crate::assembly::{Assembler, SparsePattern};
 use crate::condense::Condensation;
 use crate::constraints::{ConstraintMethod, ConstraintStrategy, Elimination, Penalty};
 use crate::diagnosis::Failed;
 use crate::dof::Dof;
+use crate::element::Element;
 use crate::error::CoreError;
 use crate::linalg::{CholeskySolver, FactorError};
 use crate::numbering::DofMap;
+use crate::precision::{DoubleDouble, Precision};
 
 /// The result of a static solve, on the full DOF numbering.
 #[derive(Debug, Clone, PartialEq, Default)]
@@ -134,6 +136,88 @@ impl StaticSolver {
         self.strategy.expand_into(&self.b, k, f, prescribed, &mut out.displacements, &mut out.reactions);
         if out.displacements.iter().chain(&out.reactions).any(|v| !v.is_finite()) {
             return Err(self.failure(k, FactorError::NotPositiveDefinite { row: None }));
+        }
+        Ok(())
+    }
+
+    /// As [`StaticSolver::solve_into`] for the `elements` that `k` was assembled from by
+    /// `assembler`, with the precision chosen by need: f64 first (existing models keep its speed
+    /// and numbers); if f64 cannot resolve the system ([`CoreError::InaccurateFactorization`])
+    /// and the profile backend is in use, the stiffness is assembled again in double-double
+    /// ([`Assembler::assemble_extended`]) and solved in that precision
+    /// ([`StaticSolver::solve_extended_into`]). Returns the precision of the solution.
+    pub fn solve_elements_into<E: Element>(
+        &mut self,
+        assembler: &Assembler,
+        elements: &[E],
+        k: &[f64],
+        f: &[f64],
+        prescribed: &[f64],
+        out: &mut StaticSolution,
+    ) -> Result<Precision, CoreError> {
+        match self.solve_into(k, f, prescribed, out) {
+            Ok(()) => Ok(Precision::F64),
+            Err(CoreError::InaccurateFactorization { .. }) if self.cholesky.uses_profile_backend() => {
+                let extended = assembler.assemble_extended(elements)?;
+                self.solve_extended_into(&extended, f, prescribed, out)?;
+                Ok(Precision::DoubleDouble)
+            }
+            Err(e) => Err(e),
+        }
+    }
+
+    /// Solves in double-double for full stiffness values `k` in that precision (from
+    /// [`Assembler::assemble_extended`]): factorization, iterative refinement and the mechanism
+    /// check as in f64, one precision up (~32 digits), with no condensation; displacements and
+    /// reactions are rounded to f64 at the end. Some 10 to 30 times the time of an f64 solve.
+    /// Errors as [`StaticSolver::solve_into`]; [`CoreError::InaccurateFactorization`] then
+    /// reports [`Precision::DoubleDouble`]. On faer's sparse backend (systems without a narrow
+    /// profile) there is no double-double factorization: [`CoreError::InvalidAnalysis`].
+    pub fn solve_extended_into(
+        &mut self,
+        k: &[DoubleDouble],
+        f: &[f64],
+        prescribed: &[f64],
+        out: &mut StaticSolution,
+    ) -> Result<(), CoreError> {
+        check_len("matrix values", k.len(), self.full_nnz)?;
+        check_len("load vector", f.len(), self.dofs.len())?;
+        check_len("prescribed values", prescribed.len(), self.n_constraints)?;
+        if f.iter().chain(prescribed).any(|v| !v.is_finite()) || k.iter().any(|v| !v.is_finite()) {
+            return Err(CoreError::NonFinite { what: "the stiffness, loads or prescribed values".into() });
+        }
+        let m = self.strategy.pattern();
+        let mut a = vec![DoubleDouble::ZERO; m.nnz()];
+        let mut b = vec![DoubleDouble::ZERO; m.n()];
+        self.strategy.reduce_matrix_extended_into(k, &mut a);
+        self.strategy.reduce_rhs_extended_into(k, f, prescribed, &mut b);
+        let Some(result) = self.cholesky.factor_and_solve_extended(&a, &mut b) else {
+            return Err(CoreError::InvalidAnalysis {
+                message: "no double-double factorization for this system: it has no narrow profile (only chains and \
+                          other banded systems have one)"
+                    .into(),
+            });
+        };
+        let rounded: Vec<f64> = k.iter().map(|v| v.0).collect();
+        if let Err(failure) = result {
+            // The diagnosis names DOFs from the rounded values (the pattern is what matters).
+            self.a.iter_mut().zip(&a).for_each(|(x, v)| *x = v.0);
+            return Err(match self.failure(&rounded, failure) {
+                CoreError::InaccurateFactorization { condition, dofs, .. } => {
+                    CoreError::InaccurateFactorization { condition, dofs, precision: Precision::DoubleDouble }
+                }
+                other => other,
+            });
+        }
+        let mut u = vec![DoubleDouble::ZERO; self.dofs.len()];
+        let mut reactions = vec![DoubleDouble::ZERO; self.n_constraints];
+        self.strategy.expand_extended_into(&b, k, f, prescribed, &mut u, &mut reactions);
+        out.displacements.clear();
+        out.displacements.extend(u.iter().map(|v| v.0));
+        out.reactions.clear();
+        out.reactions.extend(reactions.iter().map(|v| v.0));
+        if out.displacements.iter().chain(&out.reactions).any(|v| !v.is_finite()) {
+            return Err(self.failure(&rounded, FactorError::NotPositiveDefinite { row: None }));
         }
         Ok(())
     }

@@ -1,6 +1,6 @@
 //! The planar Euler–Bernoulli beam element (the paper's Eq. 2).
 
-use fem_core::{Dof, DofKind, Element, MassLumping, NodeId};
+use fem_core::{Dof, DofKind, DoubleDouble, Element, MassLumping, NodeId};
 use nalgebra::{Matrix4, Vector4, matrix};
 
 use crate::error::{ElementError, non_negative, positive};
@@ -155,9 +155,27 @@ impl Element for EulerBernoulliBeam {
         k.copy_from_slice(self.local_stiffness().as_slice());
     }
 
+    /// Eq. 2 evaluated in double-double from the f64 E, I and L (EI exact), so that the rigid
+    /// translation and rotation of the element leave a residue of ~1e-32, not f64's ~1e-16,
+    /// relative to the entries: what a chain of 10⁵ elements needs.
+    fn stiffness_extended_into(&self, k: &mut [DoubleDouble]) {
+        k.copy_from_slice(&hermite_stiffness_extended(self.youngs_modulus, self.second_moment_of_area, self.length));
+    }
+
     fn mass_into(&self, m: &mut [f64], lumping: MassLumping) {
         m.copy_from_slice(self.local_mass(lumping).as_slice());
     }
+}
+
+/// The Eq. 2 matrix in double-double for modulus `e` (Pa), second moment `i` (m⁴) and length
+/// `l` (m), column-major (it is symmetric): EI = e·i is exact in double-double, and each entry
+/// is within a few units of 2⁻¹⁰⁶ of its exact value for these f64 inputs.
+pub fn hermite_stiffness_extended(e: f64, i: f64, l: f64) -> [DoubleDouble; 16] {
+    let d = DoubleDouble::from;
+    let l = d(l);
+    let c = d(e) * d(i) / (l * l * l);
+    let (a, b, p, q) = (c * d(12.0), c * d(6.0) * l, c * d(4.0) * l * l, c * d(2.0) * l * l);
+    [a, b, -a, b, b, p, -b, q, -a, -b, a, -b, b, q, -b, p]
 }
 
 #[cfg(test)]
@@ -166,6 +184,29 @@ mod tests {
 
     fn beam(l: f64, ei: f64) -> EulerBernoulliBeam {
         EulerBernoulliBeam::try_new(NodeId(0), NodeId(1), l, ei, 1.0).unwrap()
+    }
+
+    #[test]
+    fn the_extended_matrix_rounds_to_the_f64_one_and_keeps_rigid_modes_to_double_double() {
+        // E·I is not exact in f64; the extended entries must round to the f64 matrix's within
+        // its own rounding (a few ulps), and the rigid rotation [0, 1, L, 1] must leave a
+        // residue of double-double rounding (≤ 1e-30 of the entries), which f64 cannot.
+        let (l, e, i) = (1e-5, 3.3e9, 7.7e-17);
+        let b = EulerBernoulliBeam::try_new(NodeId(0), NodeId(1), l, e, i).unwrap();
+        let k = b.local_stiffness();
+        let x = hermite_stiffness_extended(e, i, l);
+        let scale = k.abs().max();
+        for (p, v) in x.iter().enumerate() {
+            assert!((v.0 - k.as_slice()[p]).abs() <= 1e-15 * scale, "entry {p}");
+        }
+        let mode = [0.0, 1.0, l, 1.0].map(DoubleDouble::from);
+        for r in 0..4 {
+            let mut sum = DoubleDouble::ZERO;
+            for c in 0..4 {
+                sum = sum.add_accurate(x[4 * c + r] * mode[c]);
+            }
+            assert!(sum.0.abs() <= 1e-30 * scale, "row {r}: {sum:?}");
+        }
     }
 
     #[test]

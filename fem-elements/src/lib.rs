@@ -15,7 +15,9 @@ mod rigid_beam;
 mod spring;
 mod tapered_beam;
 
-pub use beam::{EulerBernoulliBeam, hermite_deflection, hermite_mass, hermite_shape, hermite_stiffness};
+pub use beam::{
+    EulerBernoulliBeam, hermite_deflection, hermite_mass, hermite_shape, hermite_stiffness, hermite_stiffness_extended,
+};
 pub use dashpot::Dashpot;
 pub use error::ElementError;
 pub use point_mass::PointMass;

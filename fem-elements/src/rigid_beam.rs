@@ -54,4 +54,8 @@ impl Element for RigidBeam {
     fn stiffness_into(&self, k: &mut [f64]) {
         self.beam.stiffness_into(k)
     }
+
+    fn stiffness_extended_into(&self, k: &mut [fem_core::DoubleDouble]) {
+        self.beam.stiffness_extended_into(k)
+    }
 }

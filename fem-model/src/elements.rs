@@ -194,6 +194,9 @@ macro_rules! any_element {
             fn stiffness_into(&self, k: &mut [f64]) {
                 match self { $(AnyElement::$variant(e) => e.stiffness_into(k),)* }
             }
+            fn stiffness_extended_into(&self, k: &mut [fem_core::DoubleDouble]) {
+                match self { $(AnyElement::$variant(e) => e.stiffness_extended_into(k),)* }
+            }
             fn mass_into(&self, m: &mut [f64], lumping: MassLumping) {
                 match self { $(AnyElement::$variant(e) => e.mass_into(m, lumping),)* }
             }

@@ -1049,8 +1049,17 @@ impl ModelSolver<'_> {
             self.solver = Some((beta, s));
         }
         let (_, solver) = self.solver.as_mut().expect("set above");
+        // f64, or double-double when f64 cannot resolve the system (a very fine mesh).
         solver
-            .solve_into(&self.k, &instance.loads, &instance.prescribed, &mut out.solution)
+            .solve_elements_into(
+                &model.assembler,
+                &instance.elements,
+                &self.k,
+                &instance.loads,
+                &instance.prescribed,
+                &mut out.solution,
+            )
+            .map(|_| ())
             .map_err(|e| model.core_error(e))
     }
 }

@@ -8,13 +8,16 @@
 //! - [`mechanism`]: the mechanism check (start direction, scaled Rayleigh quotient, the
 //!   threshold rule, [`mechanism_rows`], extreme stiffness ratios);
 //! - [`compensated`]: residuals and Rayleigh quotients in twice the working precision, for the
-//!   check's slow path and iterative refinement.
+//!   check's slow path and iterative refinement;
+//! - [`extended`]: factor, refinement and check in double-double, for systems f64 cannot
+//!   resolve (on the profile backend's structure).
 //!
-//! Within the layer, `sparse` uses the four others, `mechanism` uses `compensated`, and
-//! nothing uses `sparse`.
+//! Within the layer, `sparse` uses the five others, `extended` uses `skyline`, `mechanism` and
+//! `compensated`, `mechanism` uses `compensated`, and nothing uses `sparse`.
 
 pub(crate) mod compensated;
 pub(crate) mod dense;
+pub(crate) mod extended;
 pub(crate) mod mechanism;
 pub(crate) mod skyline;
 pub(crate) mod sparse;

@@ -11,6 +11,7 @@
 //! LDLᵀ form of his COLSOL).
 
 use crate::assembly::SparsePattern;
+use crate::precision::DoubleDouble;
 
 /// A profile factorization A = UᵀDU (U unit upper triangular, D diagonal) on a fixed pattern and
 /// DOF order.
@@ -271,6 +272,90 @@ impl Skyline {
         substitute_pair(&self.start, &self.u, w1, w2);
         for ((p, q), &old) in w1.iter().zip(w2.iter()).zip(order) {
             (b1[old], b2[old]) = (*p, *q);
+        }
+    }
+}
+
+/// The double-double counterpart of [`Skyline`]'s factor (same profile and order), for systems
+/// too ill-conditioned for f64. Plain indexed loops: this runs once per solve that needs it,
+/// never in a sweep's loop.
+impl Skyline {
+    /// Factors the double-double matrix with values `a` (on the pattern given at construction)
+    /// into `u` (resized to the profile; 1/d_j in each diagonal slot, as [`Skyline::factor`]).
+    /// On a pivot that is not positive returns `Err(row)` with the original row.
+    pub(crate) fn factor_extended(&self, a: &[DoubleDouble], u: &mut Vec<DoubleDouble>) -> Result<(), usize> {
+        let start = |j: usize| self.start[j] as usize;
+        u.clear();
+        u.resize(self.u.len(), DoubleDouble::ZERO);
+        match &self.source {
+            Source::Entries(source) => {
+                for (u, &s) in u.iter_mut().zip(source) {
+                    *u = if s == u32::MAX { DoubleDouble::ZERO } else { a[s as usize] };
+                }
+            }
+            Source::Columns(positions) => {
+                for (j, &p) in positions.iter().enumerate() {
+                    let len = start(j + 1) - start(j);
+                    u[start(j)..start(j + 1)].copy_from_slice(&a[p as usize..p as usize + len]);
+                }
+            }
+        }
+        let n = self.start.len() - 1;
+        // The same recurrences as `factor` (column j of the profile holds rows first_j..=j).
+        for j in 0..n {
+            let (cj, fj) = (start(j), j + 1 - (start(j + 1) - start(j)));
+            for i in fj + 1..j {
+                let (ci, fi) = (start(i), i + 1 - (start(i + 1) - start(i)));
+                let mut g = u[cj + i - fj];
+                for k in fi.max(fj)..i {
+                    g -= u[ci + k - fi] * u[cj + k - fj];
+                }
+                u[cj + i - fj] = g;
+            }
+            let mut d = u[start(j + 1) - 1];
+            for i in fj..j {
+                let g = u[cj + i - fj];
+                let uij = g * u[start(i + 1) - 1];
+                d -= uij * g;
+                u[cj + i - fj] = uij;
+            }
+            if !(d.0 > 0.0 && d.is_finite()) {
+                return Err(self.order.as_ref().map_or(j, |o| o[j]));
+            }
+            u[start(j + 1) - 1] = d.recip();
+        }
+        Ok(())
+    }
+
+    /// Solves A x = b in place after a successful [`Skyline::factor_extended`] into `u`.
+    pub(crate) fn solve_extended(&self, u: &[DoubleDouble], b: &mut [DoubleDouble]) {
+        let start = |j: usize| self.start[j] as usize;
+        let mut x: Vec<DoubleDouble> = match &self.order {
+            Some(order) => order.iter().map(|&old| b[old]).collect(),
+            None => b.to_vec(),
+        };
+        let n = x.len();
+        let column = |j: usize| (&u[start(j)..start(j + 1) - 1], j + 1 - (start(j + 1) - start(j)));
+        for j in 0..n {
+            let (col, fj) = column(j);
+            let (done, rest) = x.split_at_mut(j);
+            for (&ukj, &xk) in col.iter().zip(&done[fj..]) {
+                rest[0] -= ukj * xk;
+            }
+        }
+        for (j, xj) in x.iter_mut().enumerate() {
+            *xj = *xj * u[start(j + 1) - 1];
+        }
+        for j in (0..n).rev() {
+            let (col, fj) = column(j);
+            let (above, rest) = x.split_at_mut(j);
+            for (xk, &ukj) in above[fj..].iter_mut().zip(col) {
+                *xk -= ukj * rest[0];
+            }
+        }
+        match &self.order {
+            Some(order) => order.iter().zip(&x).for_each(|(&old, &v)| b[old] = v),
+            None => b.copy_from_slice(&x),
         }
     }
 }

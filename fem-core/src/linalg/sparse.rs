@@ -14,12 +14,13 @@ use faer::{Conj, MatMut, Par, Side};
 
 use crate::assembly::SparsePattern;
 use crate::error::CoreError;
-use crate::linalg::compensated;
 use crate::linalg::mechanism::{
     FactorError, MAX_REFINEMENT_STEPS, REFINED_TOLERANCE, accept_threshold, scaled_rayleigh_quotient, start_direction,
     verdict,
 };
 use crate::linalg::skyline::Skyline;
+use crate::linalg::{compensated, extended};
+use crate::precision::DoubleDouble;
 
 /// A Cholesky-type factorization of a symmetric positive-definite matrix on a fixed pattern
 /// (LDLᵀ in the profile backend, LLᵀ in the sparse one).
@@ -330,6 +331,20 @@ impl CholeskySolver {
         }
         self.slow = s;
         converged
+    }
+
+    /// Factors, checks and solves the double-double matrix `a` on this solver's pattern
+    /// ([`crate::linalg::extended`]), `b` becoming the refined x. `None` on faer's sparse
+    /// backend, which has no double-double counterpart here (2-D and 3-D meshes).
+    pub(crate) fn factor_and_solve_extended(
+        &self,
+        a: &[DoubleDouble],
+        b: &mut [DoubleDouble],
+    ) -> Option<Result<(), FactorError>> {
+        match &self.backend {
+            Backend::Skyline(skyline) => Some(extended::factor_and_solve(skyline, &self.pattern, a, b)),
+            Backend::Sparse { .. } => None,
+        }
     }
 
     /// Solves A x = b in place (`b` becomes x). Requires a successful [`CholeskySolver::factor`];
