@@ -69,7 +69,7 @@ pub enum CoreError {
     /// it has a mechanism: its softest mode has less energy than `precision` can resolve
     /// (iterative refinement does not converge). Typically a mesh far too fine (a chain of N
     /// Hermite beam elements has a scaled condition number of about 2 N⁴: f64 solves up to
-    /// N ≈ 10⁴, double-double well beyond 10⁵), or a mechanism hidden by such ill-conditioning.
+    /// N ≈ 10⁴, double-double up to N ≈ 10⁶), or a mechanism hidden by such ill-conditioning.
     #[error(
         "the system is too ill-conditioned for {precision} (scaled condition number at least {condition:.1e}): the factorization cannot resolve the softest mode, which moves {}, so it cannot tell a well-posed system from a mechanism; use fewer elements (a chain of N beam elements has a condition number of about 2·N⁴) or check that these DOFs are supported",
         list(dofs)

@@ -38,6 +38,20 @@
 //! pinned, hinged and floating chains of that size as mechanisms; from ~1.5·10⁴ elements f64
 //! cannot resolve a beam's softest mode, and such systems are refused as too ill-conditioned.
 //!
+//! # Precision by need
+//!
+//! [`StaticSolver::solve_elements_into`] solves in f64 first; only when f64 reports
+//! [`CoreError::InaccurateFactorization`] (and the profile backend is in use) does it assemble
+//! the stiffness again in double-double ([`DoubleDouble`], ~32 digits, from each element's
+//! [`Element::stiffness_extended_into`]) and repeat factorization, refinement and mechanism check
+//! in that precision ([`StaticSolver::solve_extended_into`]). Models f64 resolves keep its speed
+//! and its numbers bit for bit; a clamped chain of 10⁵ Hermite elements (scaled condition
+//! ~2·10²⁰) then solves to rounding (measured 2e-16 at the tip), and pinned, hinged and floating
+//! chains of that size are still mechanisms. The refinement's stagnation grows like N⁴ (3e-11 at
+//! 10⁶ elements, which still solve to 2e-12) and passes its 1e-10 tolerance near 2·10⁶ elements;
+//! beyond, double-double too reports [`CoreError::InaccurateFactorization`], naming
+//! [`Precision::DoubleDouble`].
+//!
 //! Units are SI throughout: m, rad, N, N·m, Pa. The core knows nothing about any particular model.
 //!
 //! ```

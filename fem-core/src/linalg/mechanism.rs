@@ -44,9 +44,12 @@
 //! inverse-iteration step no longer resolves the softest mode; from ~10⁵ the ρ of a fine
 //! cantilever (5e-21) lies below ν, among the energies that rounding gives a mechanism, so no
 //! test on the assembled f64 matrix can tell the two apart. Such systems are refused, as
-//! [`FactorError::Inaccurate`] or, for some meshes, as a mechanism; they would need the
-//! stiffness matrix itself in more than f64 precision (for a non-uniform mesh of 10⁴ elements
-//! the rounding of the assembled entries alone already moves the tip deflection by 3e-2).
+//! [`FactorError::Inaccurate`] or, for some meshes, as a mechanism; they need the stiffness
+//! matrix itself in more than f64 precision (for a non-uniform mesh of 10⁴ elements the rounding
+//! of the assembled entries alone already moves the tip deflection by 3e-2). The double-double
+//! path ([`crate::linalg::extended`]) is that: the same check one precision up, which the static
+//! solver takes on [`FactorError::Inaccurate`] (not on a mechanism, nor on extreme stiffness
+//! ratios, which stay refused as they are).
 
 use faer::Side;
 

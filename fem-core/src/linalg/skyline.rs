@@ -344,7 +344,7 @@ impl Skyline {
             }
         }
         for (j, xj) in x.iter_mut().enumerate() {
-            *xj = *xj * u[start(j + 1) - 1];
+            *xj *= u[start(j + 1) - 1];
         }
         for j in (0..n).rev() {
             let (col, fj) = column(j);
