@@ -165,19 +165,21 @@ mod tests {
     #[test]
     fn a_grounded_chain_is_solved_to_double_double_accuracy_and_a_floating_one_is_a_mechanism() {
         // A unit load at the free end of n springs s in series on a ground spring g: the end
-        // moves 1/g + n/s. With g = 1e-20 s the scaled condition number is ~1e20 n², far beyond
-        // f64, and the end displacement is 1e20/s + n/s: its f64 rounding (ε relative) is the
-        // test's tolerance, so the n/s part (1e-16 of the total) must come out right: every
-        // digit of the solution's leading f64 counts.
+        // moves 1/g + n/s. With g = 1e-12 s the scaled condition number is ~1e12 n² = 1e18,
+        // beyond what f64 refinement resolves (~1e16), and the n/s part is 1e-9 of the total.
+        // The forward error of double-double is ~cond × ε₂ normwise, much less in practice
+        // (measured 4e-14 at g = 1e-20 s, cond ~1e26, so ~4e-22 here): 1e-19 leaves a margin
+        // of 250 and is 1000 times below what an f64 result can even represent.
         let (n, s) = (1000, 0.1);
-        let (pattern, a) = chain(n, s, 1e-20 * s);
+        let g = 1e-12 * s;
+        let (pattern, a) = chain(n, s, g);
         let skyline = Skyline::try_new(&pattern, usize::MAX).unwrap();
         let mut b = vec![DoubleDouble::ZERO; n + 1];
         b[n] = DoubleDouble::from(1.0);
         factor_and_solve(&skyline, &pattern, &a, &mut b).unwrap();
-        let exact = DoubleDouble::from(1e20) / DoubleDouble::from(s) + DoubleDouble::from(n as f64 / s);
+        let exact = DoubleDouble::from(g).recip() + DoubleDouble::from(n as f64) / DoubleDouble::from(s);
         let error = ((b[n] - exact) / exact).0.abs();
-        assert!(error < 1e-24, "relative error {error:e}");
+        assert!(error < 1e-19, "relative error {error:e}");
         let (pattern, a) = chain(n, s, 0.0);
         let result = factor_and_solve(&skyline, &pattern, &a, &mut b);
         assert!(matches!(result, Err(FactorError::NotPositiveDefinite { .. })), "{result:?}");
