@@ -41,7 +41,8 @@
 //! # Precision by need
 //!
 //! [`StaticSolver::solve_elements_into`] solves in f64 first; only when f64 reports
-//! [`CoreError::InaccurateFactorization`] (and the profile backend is in use) does it assemble
+//! [`CoreError::InaccurateFactorization`] or a mechanism, [`CoreError::SingularSystem`] (which
+//! must then be confirmed), and the profile backend is in use, does it assemble
 //! the stiffness again in double-double ([`DoubleDouble`], ~32 digits, from each element's
 //! [`Element::stiffness_extended_into`]) and repeat factorization, refinement and mechanism check
 //! in that precision ([`StaticSolver::solve_extended_into`]). Models f64 resolves keep its speed

@@ -143,6 +143,7 @@ impl StaticSolver {
     /// As [`StaticSolver::solve_into`] for the `elements` that `k` was assembled from by
     /// `assembler`, with the precision chosen by need: f64 first (existing models keep its speed
     /// and numbers); if f64 cannot resolve the system ([`CoreError::InaccurateFactorization`])
+    /// or finds a mechanism ([`CoreError::SingularSystem`], which double-double must confirm)
     /// and the profile backend is in use, the stiffness is assembled again in double-double
     /// ([`Assembler::assemble_extended`]) and solved in that precision
     /// ([`StaticSolver::solve_extended_into`]). Returns the precision of the solution.
@@ -157,7 +158,12 @@ impl StaticSolver {
     ) -> Result<Precision, CoreError> {
         match self.solve_into(k, f, prescribed, out) {
             Ok(()) => Ok(Precision::F64),
-            Err(CoreError::InaccurateFactorization { .. }) if self.cholesky.uses_profile_backend() => {
+            // A mechanism in f64 is confirmed in double-double too: for a non-uniform fine mesh
+            // (10⁵ elements) the f64 entries' rounding alone can make the softest mode's energy
+            // look like a mechanism's. Only error paths pay for this.
+            Err(CoreError::InaccurateFactorization { .. } | CoreError::SingularSystem { .. })
+                if self.cholesky.uses_profile_backend() =>
+            {
                 let extended = assembler.assemble_extended(elements)?;
                 self.solve_extended_into(&extended, f, prescribed, out)?;
                 Ok(Precision::DoubleDouble)

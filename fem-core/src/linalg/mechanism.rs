@@ -48,8 +48,8 @@
 //! matrix itself in more than f64 precision (for a non-uniform mesh of 10⁴ elements the rounding
 //! of the assembled entries alone already moves the tip deflection by 3e-2). The double-double
 //! path ([`crate::linalg::extended`]) is that: the same check one precision up, which the static
-//! solver takes on [`FactorError::Inaccurate`] (not on a mechanism, nor on extreme stiffness
-//! ratios, which stay refused as they are).
+//! solver takes on [`FactorError::Inaccurate`] and, to confirm it, on a mechanism (not on
+//! extreme stiffness ratios, which stay refused as they are).
 
 use faer::Side;
 

@@ -8,6 +8,7 @@ mod fig6_shapes;
 mod fig7_external_support;
 mod fig8_rs_stiffness;
 mod fig9a_relaxed;
+mod fine_mesh_model;
 mod generic_study;
 mod hostile_mutations;
 mod luo2021_model;
