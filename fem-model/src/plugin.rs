@@ -297,6 +297,11 @@ pub trait StudyExtension<P: Plugin>: Debug + Clone + Send + Sync {
     fn has_rules(&self) -> bool {
         false
     }
+    /// Whether [`StudyExtension::files`] or [`StudyExtension::draw`] writes anything, so that
+    /// a run must keep every point's results in memory (otherwise it only streams its rows).
+    fn needs_results(&self) -> bool {
+        false
+    }
 }
 
 /// The plain framework: no sections, no plugin study items.

@@ -4,7 +4,7 @@
 use std::io::Write as _;
 
 use fem_model::plugin::StudyExtension;
-use fem_model::study::{OutputKind, Study, StudyResults};
+use fem_model::study::{OutputKind, Study, StudyResults, numfmt};
 use fem_model::{ModelError, Solution};
 
 use crate::Follicle;
@@ -283,12 +283,12 @@ impl StudyExtension<Follicle> for FollicleStudy {
         for (index, name, at) in &self.r_outputs {
             outputs[*index] = r_at(depth_at(*at, values, x0, x1), &format!("output {name}"))?;
         }
-        let scale = r_scale(whisker, wall);
-        let n_changes = if self.record_shape || self.keeps_profiles() || !self.figures.is_empty() {
-            shape_sign_changes(whisker, wall, xs, scale)
-        } else {
-            0
-        };
+        // Only what the study asks for: the shape class (a scan of the profile) for `Shape`,
+        // profiles and figures; the scale of r for them and for `OneSign` rules.
+        let wants_shape = self.record_shape || self.keeps_profiles() || !self.figures.is_empty();
+        let wants_scale = wants_shape || self.rules.iter().any(|r| matches!(r, Rule::OneSign { .. }));
+        let scale = if wants_scale { r_scale(whisker, wall) } else { 0.0 };
+        let n_changes = if wants_shape { shape_sign_changes(whisker, wall, xs, scale) } else { 0 };
         let mut feasible = true;
         for rule in &self.rules {
             feasible &= match *rule {
@@ -321,8 +321,21 @@ impl StudyExtension<Follicle> for FollicleStudy {
 
     fn csv_fields(&self, p: &FolliclePoint, out: &mut Vec<u8>) {
         if self.record_shape {
-            write!(out, ",{},{}", p.shape, p.sign_changes).expect("in-memory write");
+            // As `write!(",{},{}", shape, sign_changes)`, without the formatting machinery.
+            out.extend_from_slice(b",S");
+            match p.shape {
+                Shape::C => *out.last_mut().expect("just pushed") = b'C',
+                Shape::S1 => out.push(b'1'),
+                Shape::S2 => out.push(b'2'),
+                Shape::Other(n) => numfmt::push_usize(out, n),
+            }
+            out.push(b',');
+            numfmt::push_usize(out, p.sign_changes);
         }
+    }
+
+    fn needs_results(&self) -> bool {
+        self.keeps_profiles() || !self.figures.is_empty()
     }
 
     fn files(&self, results: &Results<'_>) -> Vec<(String, Vec<u8>)> {

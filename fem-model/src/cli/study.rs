@@ -1,12 +1,13 @@
 //! `study FILE.ron [--out DIR] [--threads N] [--shard I/N]`
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use crate::error::ModelError;
 use crate::output::{ensure_dir, write_atomic};
 use crate::plugin::{Plugin, StudyExtension};
-use crate::study::{Study, StudyResults, figures};
+use crate::study::spec::DesignSpec;
+use crate::study::{Study, StudyResults, figures, sensitivity};
 
 /// Arguments of `study`.
 #[derive(Debug, Clone, clap::Args)]
@@ -63,47 +64,89 @@ pub fn write_outputs<P: Plugin>(
 ) -> Result<Vec<PathBuf>, ModelError> {
     ensure_dir(dir)?;
     write_atomic(&dir.join("results.csv"), &results.csv())?;
+    write_extras(results, dir)
+}
+
+/// Writes what a study draws and writes besides `results.csv` (plugin files, figures).
+fn write_extras<P: Plugin>(results: &StudyResults<'_, P>, dir: &std::path::Path) -> Result<Vec<PathBuf>, ModelError> {
     let ext = results.study.ext();
     for (name, bytes) in ext.files(results) {
         write_atomic(&dir.join(name), &bytes)?;
     }
     let mut files = figures::draw_all(results, dir)?;
     files.extend(ext.draw(results, dir)?);
+    files.extend(sensitivity::write(results, dir)?);
     Ok(files)
 }
+
+/// Most points whose results a run holds in memory for figures and plugin files (they need
+/// every point; a results.csv alone is streamed at any size).
+pub const MAX_KEPT_POINTS: usize = 1_000_000;
 
 /// Runs `study`.
 pub fn run<P: Plugin>(args: &StudyArgs) -> Result<(), ModelError> {
     let reading = Instant::now();
     let study = Study::<P>::from_file(&args.study)?;
     let grid = reading.elapsed();
-    if let Some((index, count)) = args.shard {
-        if count > study.points.len() {
-            return Err(ModelError::Invalid {
-                path: study.path.clone(),
-                location: "option --shard".into(),
-                message: format!(
-                    "{count} shards for {} points; use at most {} shards",
-                    study.points.len(),
-                    study.points.len()
-                ),
-            });
+    let total = study.points.len();
+    let threads = args.threads.map(usize::from);
+    let (range, dir) = match args.shard {
+        Some((index, count)) => {
+            if count > total {
+                return Err(ModelError::Invalid {
+                    path: study.path.clone(),
+                    location: "option --shard".into(),
+                    message: format!("{count} shards for {total} points; use at most {total} shards"),
+                });
+            }
+            let dir = args
+                .out
+                .clone()
+                .unwrap_or_else(|| PathBuf::from(format!("study-{}-shard{index}of{count}", study.name)));
+            (study.shard_range(index, count), dir)
         }
-        let range = study.shard_range(index, count);
-        let results = study.run_range(range.clone(), args.threads.map(usize::from), true)?;
-        let dir =
-            args.out.clone().unwrap_or_else(|| PathBuf::from(format!("study-{}-shard{index}of{count}", study.name)));
-        ensure_dir(&dir)?;
+        None => (0..total, args.out.clone().unwrap_or_else(|| PathBuf::from(format!("study-{}", study.name)))),
+    };
+    // A shard writes only its rows; a whole run also draws, which needs every point.
+    let saltelli = matches!(study.design, DesignSpec::Saltelli { .. });
+    let keep = args.shard.is_none() && (!study.figures.is_empty() || study.ext().needs_results() || saltelli);
+    if keep && range.len() > MAX_KEPT_POINTS {
+        return Err(ModelError::Invalid {
+            path: study.path.clone(),
+            location: "figures".into(),
+            message: format!(
+                "{} points are more than the {MAX_KEPT_POINTS} whose results the figures, profiles and sensitivity \
+                 indices may hold in memory; remove `figures` and `Profiles` to stream results.csv alone, or use \
+                 fewer points",
+                range.len()
+            ),
+        });
+    }
+    ensure_dir(&dir)?;
+    let plan = estimate(&study, range.clone(), threads)?;
+    check_disk(&dir, plan.bytes)?;
+    eprintln!(
+        "estimate   {} points on {} threads: about {} s, results.csv about {}",
+        range.len(),
+        plan.threads,
+        format_seconds(plan.seconds),
+        format_bytes(plan.bytes)
+    );
+    let solving = Instant::now();
+    let csv_path = dir.join("results.csv");
+    let summary =
+        write_streamed(&csv_path, |file| study.run_streaming(range.clone(), threads, true, keep, file, &csv_path))?;
+    let solved = solving.elapsed();
+    if let Some((index, count)) = args.shard {
         let info = ShardInfo {
             study: study.name.clone(),
             shard: index,
             of: count,
             start: range.start,
             end: range.end,
-            total: study.points.len(),
+            total,
             hash: format!("{:016x}", study.source_hash),
         };
-        write_atomic(&dir.join("results.csv"), &results.csv())?;
         write_atomic(&dir.join("shard.json"), &serde_json::to_vec_pretty(&info).expect("serializable"))?;
         return super::print(&format!(
             "study      {} ({}), shard {index}/{count}\npoints     {} of {} (grid points {}..{})\nwrote      {}/results.csv, shard.json\n",
@@ -116,27 +159,138 @@ pub fn run<P: Plugin>(args: &StudyArgs) -> Result<(), ModelError> {
             dir.display()
         ));
     }
-    let solving = Instant::now();
-    let results = study.run(args.threads.map(usize::from), true)?;
-    let solved = solving.elapsed();
-    let dir = args.out.clone().unwrap_or_else(|| PathBuf::from(format!("study-{}", study.name)));
     let writing = Instant::now();
-    let files = write_outputs(&results, &dir)?;
+    let files = match &summary.kept {
+        Some(results) => write_extras(results, &dir)?,
+        None => Vec::new(),
+    };
     let written = writing.elapsed();
-    let feasible = results.points.iter().filter(|p| p.feasible).count();
-    let mut text = format!("study      {} ({})\npoints     {}\n", study.name, study.path, results.points.len());
+    let mut text = format!("study      {} ({})\npoints     {}\n", study.name, study.path, summary.points);
     text += &format!(
-        "time       read and grid {:.2} s, solve {:.2} s, write {:.2} s\n",
+        "time       read and grid {:.2} s, solve and write results.csv {:.2} s, figures {:.2} s\n",
         grid.as_secs_f64(),
         solved.as_secs_f64(),
         written.as_secs_f64()
     );
     if !study.bounds.is_empty() || study.ext().has_rules() {
-        text += &format!("feasible   {feasible}\n");
+        text += &format!("feasible   {}\n", summary.feasible);
     }
     text += &format!("wrote      {}/results.csv\n", dir.display());
     for f in files.iter().filter(|f| f.extension().is_some_and(|e| e == "svg")) {
         text += &format!("           {}\n", f.with_extension("{svg,png}").display());
     }
     super::print(&text)
+}
+
+/// Writes `path` through a temporary file in the same folder, renamed into place only when
+/// `fill` succeeds, so that a failed or interrupted run never leaves a partial results file.
+pub fn write_streamed<T>(
+    path: &Path,
+    fill: impl FnOnce(&mut std::fs::File) -> Result<T, ModelError>,
+) -> Result<T, ModelError> {
+    let io = |source| ModelError::Io { path: path.to_path_buf(), source };
+    let mut name = path.file_name().map(|n| n.to_os_string()).unwrap_or_default();
+    name.push(format!(".tmp-{}", std::process::id()));
+    let tmp = path.with_file_name(name);
+    let result = (|| {
+        let mut file = std::fs::File::create(&tmp).map_err(io)?;
+        let value = fill(&mut file)?;
+        file.sync_all().map_err(io)?;
+        std::fs::rename(&tmp, path).map_err(io)?;
+        Ok(value)
+    })();
+    if result.is_err() {
+        let _ = std::fs::remove_file(&tmp);
+    }
+    result
+}
+
+/// What a run is expected to cost, from a probe of its first points.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Estimate {
+    /// Wall time, in s.
+    pub seconds: f64,
+    /// Size of results.csv, in bytes.
+    pub bytes: u64,
+    /// Threads the run uses.
+    pub threads: usize,
+}
+
+/// Points the estimate solves (on one thread, into memory): a few milliseconds.
+const PROBE_POINTS: usize = 2048;
+
+/// Estimates the run time and output size of `range` by solving its first points.
+pub fn estimate<P: Plugin>(
+    study: &Study<P>,
+    range: std::ops::Range<usize>,
+    threads: Option<usize>,
+) -> Result<Estimate, ModelError> {
+    let threads = threads.unwrap_or_else(rayon::current_num_threads).max(1);
+    let probe = range.start..range.end.min(range.start + PROBE_POINTS);
+    let mut sink = Vec::new();
+    let start = Instant::now();
+    let s = study.run_streaming(probe.clone(), Some(1), false, false, &mut sink, Path::new("(estimate)"))?;
+    let per_point = start.elapsed().as_secs_f64() / probe.len().max(1) as f64;
+    let header = study.csv_layout().header_line().len() as u64;
+    let per_row = (s.bytes - header) as f64 / probe.len().max(1) as f64;
+    Ok(Estimate {
+        seconds: per_point * range.len() as f64 / threads as f64,
+        bytes: header + (per_row * range.len() as f64).ceil() as u64,
+        threads,
+    })
+}
+
+/// Refuses a run whose results would not fit on the disk of `dir` (with 5 % to spare).
+fn check_disk(dir: &Path, bytes: u64) -> Result<(), ModelError> {
+    match free_bytes(dir) {
+        Some(free) if (bytes as f64) * 1.05 > free as f64 => Err(ModelError::Invalid {
+            path: dir.display().to_string(),
+            location: "option --out".into(),
+            message: format!(
+                "results.csv needs about {} but the disk has {} free; free some space, write to a larger disk \
+                 with --out, or run the study in shards (--shard I/N) on several machines",
+                format_bytes(bytes),
+                format_bytes(free)
+            ),
+        }),
+        _ => Ok(()),
+    }
+}
+
+/// Free bytes on the file system of `dir` (None where unknown).
+#[cfg(unix)]
+fn free_bytes(dir: &Path) -> Option<u64> {
+    use std::os::unix::ffi::OsStrExt as _;
+    let path = std::ffi::CString::new(dir.as_os_str().as_bytes()).ok()?;
+    let mut stat = std::mem::MaybeUninit::<libc::statvfs>::uninit();
+    // SAFETY: `path` is a valid NUL-terminated string and `stat` a buffer of the right type,
+    // which statvfs fills on success (and which is read only then).
+    let stat = unsafe {
+        if libc::statvfs(path.as_ptr(), stat.as_mut_ptr()) != 0 {
+            return None;
+        }
+        stat.assume_init()
+    };
+    #[allow(clippy::unnecessary_cast)] // the field types differ between platforms
+    Some(stat.f_bavail as u64 * stat.f_frsize as u64)
+}
+
+#[cfg(not(unix))]
+fn free_bytes(_: &Path) -> Option<u64> {
+    None
+}
+
+/// "3.2 GB", "410 kB", SI prefixes.
+pub fn format_bytes(bytes: u64) -> String {
+    let b = bytes as f64;
+    match b {
+        b if b >= 1e9 => format!("{:.1} GB", b / 1e9),
+        b if b >= 1e6 => format!("{:.1} MB", b / 1e6),
+        b if b >= 1e3 => format!("{:.0} kB", b / 1e3),
+        b => format!("{b} B"),
+    }
+}
+
+fn format_seconds(s: f64) -> String {
+    if s < 10.0 { format!("{s:.2}") } else { format!("{s:.0}") }
 }

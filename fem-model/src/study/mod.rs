@@ -20,12 +20,17 @@
 //! assert!(tip.iter().all(|v| *v > 0.0)); // an upward tip load deflects the tip up
 //! ```
 
+pub mod design;
 pub mod figures;
+pub mod numfmt;
 pub mod run;
+pub mod sensitivity;
 pub mod spec;
+pub mod stream;
 
 use std::path::{Path, PathBuf};
 
+pub use design::Points;
 use fem_core::{Dof, DofKind};
 pub use run::{PointResult, StudyResults};
 pub use spec::StudySpec;
@@ -34,10 +39,16 @@ use crate::error::ModelError;
 use crate::model::{Model, parse_ron, read_file};
 use crate::plugin::{Item, Plugin};
 use crate::results::{Component, End};
-use spec::{AxisSpec, FigureSpec, OutputSpec, RuleSpec, ValuesSpec};
+use design::{AxisValue, Range, SampledAxis, Sampling};
+use spec::{AxisSpec, DesignSpec, FigureSpec, OutputSpec, RuleSpec, ValuesSpec};
 
-/// Largest grid a study may declare (a typo such as `points: 100000` should fail fast, not hang).
+/// Most values one axis may declare (an axis's values are held in memory; a typo such as
+/// `points: 100000000` should fail fast, not allocate).
 pub const MAX_POINTS: usize = 1_000_000;
+
+/// Most points a study may have unless its file raises `max_points`: 10⁸ points take about a
+/// minute on two cores and 5–10 GB of CSV, so a larger run should be asked for explicitly.
+pub const DEFAULT_MAX_POINTS: u64 = 100_000_000;
 
 /// A grid variable: a column of the results.
 #[derive(Debug, Clone, PartialEq)]
@@ -96,9 +107,6 @@ pub struct Bounds {
     pub max: f64,
 }
 
-/// One point along one axis: its variables' values and the parameter overrides they imply.
-type AxisPoint = (Vec<f64>, Vec<(usize, f64)>);
-
 /// A validated study.
 #[derive(Debug, Clone)]
 pub struct Study<P: Plugin> {
@@ -114,8 +122,12 @@ pub struct Study<P: Plugin> {
     pub variables: Vec<Variable>,
     /// Parameters that the axes set: the CSV records their values.
     pub varied_params: Vec<usize>,
-    /// The grid, first axis slowest.
-    pub points: Vec<GridPoint>,
+    /// The grid, first axis slowest, generated point by point on demand.
+    pub points: Points,
+    /// Most points this study may run (its file's `max_points`, else [`DEFAULT_MAX_POINTS`]).
+    pub max_points: u64,
+    /// How the points were chosen (the file's `design`).
+    pub design: DesignSpec,
     /// Recorded quantities, generic and the plugin's, in file order.
     pub outputs: Vec<Output>,
     /// Generic feasibility rules.
@@ -169,6 +181,14 @@ fn values(
         }
     };
     let out = match *spec {
+        ValuesSpec::Uniform { .. } | ValuesSpec::LogUniform { .. } => {
+            return Err(invalid(
+                what.into(),
+                "Uniform and LogUniform are ranges to sample: give the study a `design` of Random or LatinHypercube, \
+                 or grid values (List, Linear, Log)"
+                    .into(),
+            ));
+        }
         ValuesSpec::List(ref v) => {
             if v.is_empty() {
                 return Err(invalid(what.into(), "the list is empty; give at least one value".into()));
@@ -215,6 +235,115 @@ fn values(
     Ok(out)
 }
 
+/// The range of an axis of a sampled design.
+fn range(spec: &ValuesSpec, what: &str, invalid: &dyn Fn(String, String) -> ModelError) -> Result<Range, ModelError> {
+    let (from, to, log) = match *spec {
+        ValuesSpec::Uniform { from, to } => (from, to, false),
+        ValuesSpec::LogUniform { from, to } => (from, to, true),
+        _ => {
+            return Err(invalid(
+                what.into(),
+                "a sampled design draws from ranges: give Uniform(from: .., to: ..) or LogUniform(from: .., to: ..)"
+                    .into(),
+            ));
+        }
+    };
+    if !(from.is_finite() && to.is_finite() && from <= to) {
+        return Err(invalid(what.into(), format!("the range [{from}, {to}] is not a finite range; give from ≤ to")));
+    }
+    if log && from <= 0.0 {
+        return Err(invalid(
+            what.into(),
+            format!("LogUniform needs positive ends, got from: {from}; use Uniform for ranges through 0"),
+        ));
+    }
+    Ok(Range { from, to, log })
+}
+
+/// The points of a `Table` design: a CSV file whose header names parameters (or the
+/// `results.csv` columns `<param>_<unit>`) and whose rows are SI values.
+fn table(
+    path: &Path,
+    file: &str,
+    model: &Model,
+    fixed: Vec<(usize, f64)>,
+    max: u64,
+    invalid: &dyn Fn(String, String) -> ModelError,
+) -> Result<Grid, ModelError> {
+    let at = |line: usize, message: String| ModelError::Invalid {
+        path: path.display().to_string(),
+        location: format!("line {line}"),
+        message,
+    };
+    let text = crate::io::read_text(path, crate::io::MAX_TABLE_BYTES)?;
+    let mut lines = text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty());
+    let (_, header) = lines.next().ok_or_else(|| {
+        invalid(
+            "design field file".into(),
+            format!("{file} is empty; give a header of parameter names and one row per point"),
+        )
+    })?;
+    let params = model.parameters();
+    let mut columns = Vec::new();
+    // Cells are never quoted back: the file may not be what the study says it is.
+    for (k, name) in header.split(',').map(str::trim).enumerate() {
+        let i = params
+            .list()
+            .iter()
+            .position(|p| p.name == name || format!("{}{}", p.name, run::unit_suffix(&p.unit)) == name)
+            .ok_or_else(|| {
+                at(
+                    1,
+                    format!(
+                        "header column {} is not a parameter of the model; name parameters ({}) or results.csv columns",
+                        k + 1,
+                        params.names().join(", ")
+                    ),
+                )
+            })?;
+        if columns.contains(&i) {
+            return Err(at(1, format!("parameter `{}` has two columns; give each once", params.list()[i].name)));
+        }
+        columns.push(i);
+    }
+    let mut rows = Vec::new();
+    for (n, line) in lines {
+        if rows.len() as u64 >= max {
+            return Err(at(
+                n + 1,
+                format!("more than this study's limit of {max} points; raise `max_points` or use fewer rows"),
+            ));
+        }
+        let mut vars = Vec::with_capacity(columns.len());
+        for (k, field) in line.split(',').enumerate() {
+            let v: f64 = field.trim().parse().map_err(|_| at(n + 1, format!("value {} is not a number", k + 1)))?;
+            if !v.is_finite() {
+                return Err(at(n + 1, format!("value {} is {v}; give a finite number", k + 1)));
+            }
+            vars.push(v);
+        }
+        if vars.len() != columns.len() {
+            return Err(at(
+                n + 1,
+                format!("{} values for {} columns; give one value per column", vars.len(), columns.len()),
+            ));
+        }
+        let overrides = columns.iter().copied().zip(vars.iter().copied()).collect();
+        rows.push(AxisValue { vars, overrides });
+    }
+    if rows.is_empty() {
+        return Err(invalid(
+            "design field file".into(),
+            format!("{file} has a header but no rows; give one row per point"),
+        ));
+    }
+    let variables = columns
+        .iter()
+        .map(|&i| Variable { name: params.list()[i].name.clone(), unit: params.list()[i].unit.clone() })
+        .collect();
+    Ok((variables, columns, Points::rows(fixed, rows)))
+}
+
 impl<P: Plugin> Study<P> {
     /// Loads and validates a study file; its `model` path is relative to the study file.
     pub fn from_file(path: impl AsRef<Path>) -> Result<Self, ModelError> {
@@ -250,7 +379,7 @@ impl<P: Plugin> Study<P> {
         check_file_name(&spec.name).map_err(|m| invalid("name".into(), m))?;
         let model_path: PathBuf = dir.join(&spec.model);
         let model = Model::load::<P>(&model_path, None).map_err(|e| e.referred_from(path, "model"))?;
-        let (variables, varied_params, points) = grid(&spec, &model, &invalid)?;
+        let (variables, varied_params, points) = grid(&spec, &model, dir, &invalid)?;
         let mut study = Study {
             name: spec.name,
             description: spec.description,
@@ -259,6 +388,8 @@ impl<P: Plugin> Study<P> {
             variables,
             varied_params,
             points,
+            max_points: spec.max_points.unwrap_or(DEFAULT_MAX_POINTS),
+            design: spec.design.clone(),
             outputs: Vec::new(),
             bounds: Vec::new(),
             figures: Vec::new(),
@@ -456,12 +587,13 @@ fn check_column_name(name: &str) -> Result<(), String> {
 }
 
 /// A study grid: its variables, the parameters they set and the points.
-type Grid = (Vec<Variable>, Vec<usize>, Vec<GridPoint>);
+type Grid = (Vec<Variable>, Vec<usize>, Points);
 
 /// The grid of a study: its variables, the parameters they set and the points.
 fn grid<O, R, F>(
     spec: &StudySpec<O, R, F>,
     model: &Model,
+    dir: &Path,
     invalid: &dyn Fn(String, String) -> ModelError,
 ) -> Result<Grid, ModelError> {
     let params = model.parameters();
@@ -480,25 +612,72 @@ fn grid<O, R, F>(
         fixed.push((i, *v));
     }
 
+    let max = spec.max_points.unwrap_or(DEFAULT_MAX_POINTS);
+    if max == 0 {
+        return Err(invalid("max_points".into(), "0 allows no point; give at least 1 (or leave it out)".into()));
+    }
+    let sampled = match spec.design {
+        DesignSpec::Grid => None,
+        DesignSpec::Random { points, seed } => Some((Sampling::Random, points, seed)),
+        DesignSpec::LatinHypercube { points, seed } => Some((Sampling::LatinHypercube, points, seed)),
+        DesignSpec::Saltelli { base, seed, .. } => {
+            let inputs: usize =
+                spec.vary.iter().map(|a| if matches!(a, AxisSpec::SumRatio { .. }) { 2 } else { 1 }).sum();
+            if base < 2 {
+                return Err(invalid("design field base".into(), format!("{base} base points; give at least 2")));
+            }
+            Some((Sampling::Saltelli(inputs), base.saturating_mul(inputs as u64 + 2), seed))
+        }
+        DesignSpec::Table { ref file } => {
+            if !spec.vary.is_empty() {
+                return Err(invalid(
+                    "vary".into(),
+                    "a Table design takes its points from the table; leave `vary` out (or empty)".into(),
+                ));
+            }
+            return table(&dir.join(file), file, model, fixed, max, invalid);
+        }
+    };
+    if let Some((sampling, points, _)) = sampled {
+        let cap = if sampling == Sampling::LatinHypercube { max.min(1 << 32) } else { max };
+        if points == 0 || points > cap || usize::try_from(points).is_err() {
+            return Err(invalid(
+                "design field points".into(),
+                format!(
+                    "{points} points: give 1 to {cap}{}",
+                    if cap == max {
+                        " (raise `max_points` for more; a Saltelli design has base × (inputs + 2) points)"
+                    } else {
+                        " (a Latin hypercube has at most 2^32)"
+                    }
+                ),
+            ));
+        }
+    }
     if spec.vary.is_empty() {
         return Err(invalid(
             "vary".into(),
             "no axes; list at least one, e.g. Param(name: \"k3\", values: Log(from: 1e5, to: 1e6, points: 11))".into(),
         ));
     }
+    let mut sampled_axes: Vec<SampledAxis> = Vec::new();
     let mut variables = Vec::new();
     let mut varied_params: Vec<usize> = Vec::new();
     // Each axis: its points as (variable values, overrides).
-    let mut axes: Vec<Vec<AxisPoint>> = Vec::new();
+    let mut axes: Vec<Vec<AxisValue>> = Vec::new();
     for (k, axis) in spec.vary.iter().enumerate() {
         match axis {
             AxisSpec::Param { name, values: v } => {
                 let loc = format!("vary[{k}] (parameter \"{name}\")");
                 let i = param(name, loc.clone())?;
-                let vals = values(v, &loc, invalid)?;
                 variables.push(Variable { name: name.clone(), unit: unit_of(i) });
                 varied_params.push(i);
-                axes.push(vals.into_iter().map(|x| (vec![x], vec![(i, x)])).collect());
+                if sampled.is_some() {
+                    sampled_axes.push(SampledAxis::Param { param: i, range: range(v, &loc, invalid)? });
+                    continue;
+                }
+                let vals = values(v, &loc, invalid)?;
+                axes.push(vals.into_iter().map(|x| AxisValue { vars: vec![x], overrides: vec![(i, x)] }).collect());
             }
             AxisSpec::SumRatio { a, b, sum, ratio } => {
                 let loc = format!("vary[{k}] (SumRatio of \"{a}\" and \"{b}\")");
@@ -506,6 +685,21 @@ fn grid<O, R, F>(
                 let ib = param(b, loc.clone())?;
                 if ia == ib {
                     return Err(invalid(loc, "`a` and `b` must be different parameters".into()));
+                }
+                if sampled.is_some() {
+                    let sum = range(sum, &format!("{loc} field sum"), invalid)?;
+                    let ratio = range(ratio, &format!("{loc} field ratio"), invalid)?;
+                    if ratio.from <= 0.0 {
+                        return Err(invalid(
+                            format!("{loc} field ratio"),
+                            format!("the ratio range starts at {}; a/b must be > 0", ratio.from),
+                        ));
+                    }
+                    variables.push(Variable { name: format!("{a}+{b}"), unit: unit_of(ia) });
+                    variables.push(Variable { name: format!("{a}/{b}"), unit: "-".into() });
+                    varied_params.extend([ia, ib]);
+                    sampled_axes.push(SampledAxis::SumRatio { a: ia, b: ib, sum, ratio });
+                    continue;
                 }
                 let sums = values(sum, &format!("{loc} field sum"), invalid)?;
                 let ratios = values(ratio, &format!("{loc} field ratio"), invalid)?;
@@ -531,7 +725,10 @@ fn grid<O, R, F>(
                 let mut pts = Vec::new();
                 for &s in &sums {
                     for &r in &ratios {
-                        pts.push((vec![s, r], vec![(ia, s * r / (1.0 + r)), (ib, s / (1.0 + r))]));
+                        pts.push(AxisValue {
+                            vars: vec![s, r],
+                            overrides: vec![(ia, s * r / (1.0 + r)), (ib, s / (1.0 + r))],
+                        });
                     }
                 }
                 axes.push(pts);
@@ -544,27 +741,30 @@ fn grid<O, R, F>(
             format!("parameter `{}` is set by two axes; vary each parameter once", params.list()[*dup.1].name),
         ));
     }
-    let total = axes.iter().try_fold(1usize, |acc, a| acc.checked_mul(a.len()));
+    if let Some((sampling, points, seed)) = sampled {
+        let points = Points::sampled(fixed, sampling, seed, points as usize, sampled_axes);
+        return Ok((variables, varied_params, points));
+    }
+    // Checked before anything is allocated per point: the points themselves are generated on
+    // demand, so only this count limits a study.
+    let total = axes.iter().try_fold(1u64, |acc, a| acc.checked_mul(a.len() as u64));
     match total {
-        Some(n) if n <= MAX_POINTS => {}
-        _ => return Err(invalid("vary".into(), format!("the grid exceeds {MAX_POINTS} points; use fewer values"))),
+        Some(n) if n <= max && usize::try_from(n).is_ok() => {}
+        _ => {
+            let sizes: Vec<String> = axes.iter().map(|a| a.len().to_string()).collect();
+            let n = axes.iter().fold(1f64, |acc, a| acc * a.len() as f64);
+            return Err(invalid(
+                "vary".into(),
+                format!(
+                    "the grid has {} = {n:.3e} points, more than this study's limit of {max}; use fewer values, \
+                     or raise the limit with `max_points: {}` if the run is meant to be that large",
+                    sizes.join(" × "),
+                    n.ceil()
+                ),
+            ));
+        }
     }
-    let mut points = vec![GridPoint { vars: Vec::new(), overrides: fixed.clone() }];
-    for axis in &axes {
-        points = points
-            .iter()
-            .flat_map(|p| {
-                axis.iter().map(move |(v, o)| {
-                    let mut q = p.clone();
-                    q.vars.extend(v);
-                    // An axis value replaces a fixed value of the same parameter.
-                    q.overrides.retain(|(i, _)| !o.iter().any(|(j, _)| j == i));
-                    q.overrides.extend(o);
-                    q
-                })
-            })
-            .collect();
-    }
+    let points = Points::grid(fixed, axes);
 
     Ok((variables, varied_params, points))
 }

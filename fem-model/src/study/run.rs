@@ -1,12 +1,11 @@
-//! Running a study: every grid point solved in parallel (rayon), results in grid order.
+//! Running a study in memory: every grid point solved in parallel (rayon), results in grid
+//! order; and the `results.csv` layout shared with the streaming run ([`super::stream`]).
 
 use std::io::IsTerminal;
 
-use std::io::Write as _;
-
 use rayon::prelude::*;
 
-use super::{GridPoint, OutputKind, Study};
+use super::{GridPoint, OutputKind, Study, numfmt};
 use crate::error::ModelError;
 use crate::model::{BcMethod, Solution};
 use crate::plugin::{Plugin, StudyExtension};
@@ -43,17 +42,27 @@ pub struct StudyResults<'s, P: Plugin> {
     pub points: Vec<PointResult<P>>,
 }
 
-/// One thread's buffers: the solver and everything a point refills, so that a point allocates
-/// only its own results.
+/// One thread's buffers: the solver, the current point and everything a point refills, so that
+/// a point allocates nothing once they have grown to size.
 #[derive(Debug, Clone)]
-struct Worker<'m, W> {
+pub(crate) struct Worker<'m, W> {
     solver: crate::model::ModelSolver<'m>,
     values: Vec<f64>,
     solution: Solution,
     ext: W,
-    /// Points solved since the progress bar last heard of it.
-    unreported: u64,
+    /// The point being solved.
+    pub(crate) point: GridPoint,
+    /// Its outputs, in [`Study::outputs`] order (SI).
+    pub(crate) outputs: Vec<f64>,
+    /// Its values of [`Study::varied_params`].
+    pub(crate) params: Vec<f64>,
 }
+
+/// A worker of study `P`.
+pub(crate) type StudyWorker<'m, P> = Worker<'m, <<P as Plugin>::Study as StudyExtension<P>>::Worker>;
+
+/// What the plugin records at a point of study `P`.
+pub(crate) type PluginPoint<P> = <<P as Plugin>::Study as StudyExtension<P>>::Point;
 
 /// Most points a worker solves between progress-bar updates: the bar takes a lock, which at a
 /// point per microsecond on several threads would serialize them. Small studies update every
@@ -61,40 +70,55 @@ struct Worker<'m, W> {
 const PROGRESS_BATCH: u64 = 1024;
 
 impl<P: Plugin> Study<P> {
-    fn solve_point(
+    /// A fresh worker: the sweep solver for the varied parameters and empty buffers.
+    pub(crate) fn worker(&self) -> Result<StudyWorker<'_, P>, ModelError> {
+        Ok(Worker {
+            solver: self.model.sweep_solver(BcMethod::Penalty, &self.varied_params)?,
+            values: Vec::new(),
+            solution: Solution::default(),
+            ext: self.ext().worker(),
+            point: GridPoint { vars: Vec::new(), overrides: Vec::new() },
+            outputs: Vec::new(),
+            params: Vec::new(),
+        })
+    }
+
+    /// Solves point `i` into the worker's buffers; returns the plugin's record and whether
+    /// every feasibility rule holds.
+    pub(crate) fn solve_index(
         &self,
-        w: &mut Worker<'_, <P::Study as StudyExtension<P>>::Worker>,
-        p: &GridPoint,
-    ) -> Result<PointResult<P>, ModelError> {
+        w: &mut StudyWorker<'_, P>,
+        i: usize,
+    ) -> Result<(PluginPoint<P>, bool), ModelError> {
+        self.points.fill(i, &mut w.point);
+        self.solve_current(w).map_err(|e| self.at_point(&w.point, e))
+    }
+
+    fn solve_current(&self, w: &mut StudyWorker<'_, P>) -> Result<(PluginPoint<P>, bool), ModelError> {
         let model = &self.model;
-        model.evaluate_into(&p.overrides, &mut w.values)?;
+        model.evaluate_into(&w.point.overrides, &mut w.values)?;
         w.solver.solve_into(&w.values, &mut w.solution)?;
         let (values, solution) = (&w.values, &w.solution);
-        let mut outputs = vec![0.0; self.outputs.len()];
-        for (o, out) in self.outputs.iter().zip(outputs.iter_mut()) {
-            *out = match o.kind {
-                OutputKind::Dof(d) => results::dof_value(model, solution, d).unwrap_or(f64::NAN),
-                OutputKind::Reaction(d) => results::reaction_at(model, solution, d).unwrap_or(f64::NAN),
-                OutputKind::SpringForce(e) => results::spring_force(model, solution, e).map_or(f64::NAN, |f| f.force),
-                OutputKind::EndForce(e, end, c) => results::end_forces(model, solution, e).get(end, c),
-                OutputKind::Parameter(i) => values[i],
-                OutputKind::Plugin => 0.0,
-            };
-        }
-        let (ext, plugin_feasible) = self.ext().evaluate(&mut w.ext, self, values, solution, &mut outputs)?;
-        let feasible = plugin_feasible && self.bounds.iter().all(|b| (b.min..=b.max).contains(&outputs[b.output]));
-        Ok(PointResult {
-            vars: p.vars.clone(),
-            params: self.varied_params.iter().map(|&i| values[i]).collect(),
-            outputs,
-            feasible,
-            ext,
-        })
+        w.outputs.clear();
+        w.outputs.extend(self.outputs.iter().map(|o| match o.kind {
+            OutputKind::Dof(d) => results::dof_value(model, solution, d).unwrap_or(f64::NAN),
+            OutputKind::Reaction(d) => results::reaction_at(model, solution, d).unwrap_or(f64::NAN),
+            OutputKind::SpringForce(e) => results::spring_force(model, solution, e).map_or(f64::NAN, |f| f.force),
+            OutputKind::EndForce(e, end, c) => results::end_forces(model, solution, e).get(end, c),
+            OutputKind::Parameter(i) => values[i],
+            OutputKind::Plugin => 0.0,
+        }));
+        let (ext, plugin_feasible) = self.ext().evaluate(&mut w.ext, self, values, solution, &mut w.outputs)?;
+        let feasible = plugin_feasible && self.bounds.iter().all(|b| (b.min..=b.max).contains(&w.outputs[b.output]));
+        w.params.clear();
+        w.params.extend(self.varied_params.iter().map(|&i| values[i]));
+        Ok((ext, feasible))
     }
 
     /// Runs every grid point, on `threads` threads (None: rayon's default), with a progress bar on
     /// stderr when `progress` is set and stderr is a terminal. The results are in grid order and
-    /// identical for any thread count: each point is solved independently.
+    /// identical for any thread count: each point is solved independently. Every point's
+    /// results are held in memory; [`Study::run_streaming`] writes them as they are finished.
     pub fn run(&self, threads: Option<usize>, progress: bool) -> Result<StudyResults<'_, P>, ModelError> {
         self.run_range(0..self.points.len(), threads, progress)
     }
@@ -107,51 +131,27 @@ impl<P: Plugin> Study<P> {
         ((i - 1) * n / c) as usize..(i * n / c) as usize
     }
 
-    /// As [`Study::run`] for the grid points in `range` only.
-    pub fn run_range(
+    /// A progress bar over `len` points on stderr (hidden unless `progress` and a terminal).
+    pub(crate) fn progress_bar(&self, len: usize, progress: bool) -> indicatif::ProgressBar {
+        if !(progress && std::io::stderr().is_terminal()) {
+            return indicatif::ProgressBar::hidden();
+        }
+        let bar = indicatif::ProgressBar::new(len as u64);
+        if let Ok(style) = indicatif::ProgressStyle::with_template("{prefix} [{bar:40}] {pos}/{len} points {eta}") {
+            bar.set_style(style.progress_chars("=> "));
+        }
+        bar.set_prefix(self.name.clone());
+        bar
+    }
+
+    /// Runs `work` on a pool of `threads` threads (None: rayon's global pool).
+    pub(crate) fn in_pool<T: Send>(
         &self,
-        range: std::ops::Range<usize>,
         threads: Option<usize>,
-        progress: bool,
-    ) -> Result<StudyResults<'_, P>, ModelError> {
-        let bar = if progress && std::io::stderr().is_terminal() {
-            let bar = indicatif::ProgressBar::new(range.len() as u64);
-            if let Ok(style) = indicatif::ProgressStyle::with_template("{prefix} [{bar:40}] {pos}/{len} points {eta}") {
-                bar.set_style(style.progress_chars("=> "));
-            }
-            bar.set_prefix(self.name.clone());
-            bar
-        } else {
-            indicatif::ProgressBar::hidden()
-        };
-        let template = Worker {
-            solver: self.model.sweep_solver(BcMethod::Penalty, &self.varied_params)?,
-            values: Vec::new(),
-            solution: Solution::default(),
-            ext: self.ext().worker(),
-            unreported: 0,
-        };
-        let batch = (range.len() as u64 / 200).clamp(1, PROGRESS_BATCH);
-        let work = || -> Result<Vec<PointResult<P>>, ModelError> {
-            self.points[range.clone()]
-                .par_iter()
-                // One solver (pattern, symbolic factorization, buffers) per rayon work split.
-                .map_init(
-                    || template.clone(),
-                    |worker, p| {
-                        let r = self.solve_point(worker, p).map_err(|e| self.at_point(p, e));
-                        worker.unreported += 1;
-                        if worker.unreported == batch {
-                            bar.inc(batch);
-                            worker.unreported = 0;
-                        }
-                        r
-                    },
-                )
-                .collect()
-        };
-        let points = match threads {
-            None => work()?,
+        work: impl FnOnce() -> Result<T, ModelError> + Send,
+    ) -> Result<T, ModelError> {
+        match threads {
+            None => work(),
             Some(n) => rayon::ThreadPoolBuilder::new()
                 .num_threads(n)
                 .build()
@@ -160,8 +160,46 @@ impl<P: Plugin> Study<P> {
                     location: "--threads".into(),
                     message: format!("cannot start {n} threads: {e}"),
                 })?
-                .install(work)?,
-        };
+                .install(work),
+        }
+    }
+
+    /// As [`Study::run`] for the grid points in `range` only.
+    pub fn run_range(
+        &self,
+        range: std::ops::Range<usize>,
+        threads: Option<usize>,
+        progress: bool,
+    ) -> Result<StudyResults<'_, P>, ModelError> {
+        let range = range.start.min(self.points.len())..range.end.min(self.points.len());
+        let bar = self.progress_bar(range.len(), progress);
+        let template = self.worker()?;
+        let batch = (range.len() as u64 / 200).clamp(1, PROGRESS_BATCH);
+        let points = self.in_pool(threads, || {
+            range
+                .clone()
+                .into_par_iter()
+                // One solver (pattern, symbolic factorization, buffers) per rayon work split.
+                .map_init(
+                    || (template.clone(), 0u64),
+                    |(worker, unreported), i| {
+                        let (ext, feasible) = self.solve_index(worker, i)?;
+                        *unreported += 1;
+                        if *unreported == batch {
+                            bar.inc(batch);
+                            *unreported = 0;
+                        }
+                        Ok(PointResult {
+                            vars: worker.point.vars.clone(),
+                            params: worker.params.clone(),
+                            outputs: worker.outputs.clone(),
+                            feasible,
+                            ext,
+                        })
+                    },
+                )
+                .collect::<Result<Vec<_>, ModelError>>()
+        })?;
         bar.finish_and_clear();
         Ok(StudyResults { study: self, points })
     }
@@ -173,6 +211,74 @@ impl<P: Plugin> Study<P> {
             location: format!("grid point {}", at.join(", ")),
             message: format!("{e}; change the grid to avoid this point"),
         }
+    }
+
+    /// The columns of this study's `results.csv`.
+    pub fn csv_layout(&self) -> CsvLayout {
+        let params = self.model.parameters().list();
+        let mut header: Vec<String> =
+            self.variables.iter().map(|v| format!("{}{}", name_stem(&v.name), unit_suffix(&v.unit))).collect();
+        // Parameters set by a coupled axis are not grid variables themselves; record them too.
+        let extra: Vec<usize> = (0..self.varied_params.len())
+            .filter(|&k| !self.variables.iter().any(|v| v.name == params[self.varied_params[k]].name))
+            .collect();
+        header.extend(extra.iter().map(|&k| {
+            let p = &params[self.varied_params[k]];
+            format!("{}{}", p.name, unit_suffix(&p.unit))
+        }));
+        header.extend(self.outputs.iter().map(|o| format!("{}{}", o.name, unit_suffix(&o.unit))));
+        let ext = self.ext();
+        header.extend(ext.csv_header());
+        let has_rules = !self.bounds.is_empty() || ext.has_rules();
+        if has_rules {
+            header.push("feasible".into());
+        }
+        CsvLayout { header, extra, has_rules }
+    }
+}
+
+/// The columns of a study's `results.csv`: grid variables, the parameters a coupled axis sets,
+/// outputs, the plugin's columns and feasibility, with SI units in the header.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CsvLayout {
+    /// Column names.
+    pub header: Vec<String>,
+    /// Indices into [`Study::varied_params`] of the parameters recorded besides the variables.
+    extra: Vec<usize>,
+    /// Whether there is a `feasible` column.
+    has_rules: bool,
+}
+
+impl CsvLayout {
+    /// The header line, newline included.
+    pub fn header_line(&self) -> Vec<u8> {
+        let mut w = csv::Writer::from_writer(Vec::new());
+        w.write_record(&self.header).expect("in-memory write");
+        w.into_inner().expect("in-memory flush")
+    }
+
+    /// Appends one row. Numbers, shape names and booleans never need CSV quoting, so rows are
+    /// written straight into the buffer, as the csv writer would write them.
+    pub fn push_row<P: Plugin>(
+        &self,
+        ext: &P::Study,
+        (vars, params, outputs): (&[f64], &[f64], &[f64]),
+        point: &PluginPoint<P>,
+        feasible: bool,
+        out: &mut Vec<u8>,
+    ) {
+        let numbers = vars.iter().chain(self.extra.iter().map(|&k| &params[k])).chain(outputs);
+        for (i, &v) in numbers.enumerate() {
+            if i > 0 {
+                out.push(b',');
+            }
+            numfmt::push_f64(out, v);
+        }
+        ext.csv_fields(point, out);
+        if self.has_rules {
+            out.extend_from_slice(if feasible { b",true" } else { b",false" });
+        }
+        out.push(b'\n');
     }
 }
 
@@ -202,52 +308,22 @@ impl<P: Plugin> StudyResults<'_, P> {
     }
 
     /// The `results.csv` table: one row per point; grid variables, the parameters they set,
-    /// outputs, shape and feasibility, with SI units in the header.
+    /// outputs, shape and feasibility, with SI units in the header. The same bytes as
+    /// [`Study::run_streaming`] writes.
     pub fn csv(&self) -> Vec<u8> {
         let s = self.study;
-        let params = s.model.parameters().list();
-        let mut header: Vec<String> =
-            s.variables.iter().map(|v| format!("{}{}", name_stem(&v.name), unit_suffix(&v.unit))).collect();
-        // Parameters set by a coupled axis are not grid variables themselves; record them too.
-        let extra: Vec<usize> = (0..s.varied_params.len())
-            .filter(|&k| !s.variables.iter().any(|v| v.name == params[s.varied_params[k]].name))
-            .collect();
-        header.extend(extra.iter().map(|&k| {
-            let p = &params[s.varied_params[k]];
-            format!("{}{}", p.name, unit_suffix(&p.unit))
-        }));
-        header.extend(s.outputs.iter().map(|o| format!("{}{}", o.name, unit_suffix(&o.unit))));
+        let layout = s.csv_layout();
         let ext = s.ext();
-        header.extend(ext.csv_header());
-        let has_rules = !s.bounds.is_empty() || ext.has_rules();
-        if has_rules {
-            header.push("feasible".into());
-        }
-        let mut w = csv::Writer::from_writer(Vec::new());
-        w.write_record(&header).expect("in-memory write");
-        let mut out = w.into_inner().expect("in-memory flush");
-        // Rows are formatted in parallel chunks (formatting 1e6 rows is seconds of serial work)
-        // and joined in grid order: the bytes are those of a serial writer.
+        let mut out = layout.header_line();
+        // Rows are formatted in parallel chunks and joined in grid order: the bytes are those
+        // of a serial writer.
         let chunks: Vec<Vec<u8>> = self
             .points
             .par_chunks(4096)
             .map(|chunk| {
-                // Numbers, shape names and booleans never need CSV quoting, so rows are written
-                // straight into the buffer, as the csv writer would write them.
                 let mut out = Vec::with_capacity(chunk.len() * 80);
                 for p in chunk {
-                    let numbers = p.vars.iter().chain(extra.iter().map(|&k| &p.params[k])).chain(&p.outputs);
-                    for (i, v) in numbers.enumerate() {
-                        if i > 0 {
-                            out.push(b',');
-                        }
-                        write!(out, "{v:e}").expect("in-memory write");
-                    }
-                    ext.csv_fields(&p.ext, &mut out);
-                    if has_rules {
-                        write!(out, ",{}", p.feasible).expect("in-memory write");
-                    }
-                    out.push(b'\n');
+                    layout.push_row::<P>(ext, (&p.vars, &p.params, &p.outputs), &p.ext, p.feasible, &mut out);
                 }
                 out
             })

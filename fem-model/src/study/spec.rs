@@ -27,8 +27,17 @@ pub struct StudySpec<O = NoVariants, R = NoVariants, F = NoVariants> {
     /// Parameters held at a value other than the model's for the whole study (SI).
     #[serde(default)]
     pub fixed: Vec<(String, f64)>,
-    /// The grid axes; the grid is their Cartesian product, the first axis varying slowest.
+    /// How the points are chosen (default `Grid`: the Cartesian product of `vary`).
+    #[serde(default)]
+    pub design: DesignSpec,
+    /// The axes: for a `Grid` their values, whose Cartesian product is the grid (the first axis
+    /// varying slowest); for a sampled design their ranges. Empty for a `Table`.
+    #[serde(default)]
     pub vary: Vec<AxisSpec>,
+    /// Most points the study may have (default [`super::DEFAULT_MAX_POINTS`], 10⁸): raise it
+    /// for a larger run on purpose.
+    #[serde(default)]
+    pub max_points: Option<u64>,
     /// What to record at each grid point (besides the varied values).
     pub outputs: Vec<Item<OutputSpec, O>>,
     /// Feasibility rules; a point is feasible when it satisfies all of them.
@@ -37,6 +46,53 @@ pub struct StudySpec<O = NoVariants, R = NoVariants, F = NoVariants> {
     /// Figures to draw from the results.
     #[serde(default)]
     pub figures: Vec<Item<FigureSpec, F>>,
+}
+
+/// How a study chooses its points. Every design is reproducible from the study file: a
+/// sampled design's point `i` depends only on its seed and `i`.
+#[derive(Debug, Clone, Default, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub enum DesignSpec {
+    /// The Cartesian product of the axes' values (`List`, `Linear`, `Log`).
+    #[default]
+    Grid,
+    /// `points` independent uniform samples of the axes' ranges (`Uniform`, `LogUniform`).
+    Random {
+        /// Number of points (≥ 1).
+        points: u64,
+        /// Seed of the generator.
+        seed: u64,
+    },
+    /// A Latin hypercube of `points` samples: each axis's range cut into `points` equal strata
+    /// (in log for `LogUniform`), each stratum sampled once, strata shuffled per axis.
+    LatinHypercube {
+        /// Number of points (≥ 1, at most 2³²).
+        points: u64,
+        /// Seed of the shuffles and the jitter.
+        seed: u64,
+    },
+    /// Saltelli's design for Sobol sensitivity indices: `base` independent pairs of points
+    /// (A, B) and, for each of the k sampled inputs, A with that input taken from B:
+    /// base × (k + 2) points, whose indices `sensitivity.csv` reports.
+    Saltelli {
+        /// Number of base points N (≥ 2).
+        base: u64,
+        /// Seed of the draws.
+        seed: u64,
+        /// Bootstrap resamples for the confidence intervals (default 200).
+        #[serde(default = "default_resamples")]
+        resamples: usize,
+    },
+    /// The points of a CSV table: a header of parameter names (or the `results.csv` column
+    /// names `<param>_<unit>`), one row of SI values per point; `vary` stays empty.
+    Table {
+        /// The table, relative to the study file.
+        file: String,
+    },
+}
+
+fn default_resamples() -> usize {
+    200
 }
 
 /// A set of values along one axis.
@@ -62,6 +118,20 @@ pub enum ValuesSpec {
         to: f64,
         /// Number of values (≥ 1; 1 gives `from`).
         points: usize,
+    },
+    /// A range sampled uniformly, for a sampled design (`Random`, `LatinHypercube`).
+    Uniform {
+        /// Lower end.
+        from: f64,
+        /// Upper end (≥ `from`).
+        to: f64,
+    },
+    /// A range sampled uniformly in log10 (both ends > 0), for a sampled design.
+    LogUniform {
+        /// Lower end (> 0).
+        from: f64,
+        /// Upper end (≥ `from`).
+        to: f64,
     },
 }
 

@@ -1,0 +1,369 @@
+//! The points of a study, generated on demand: a study of 10⁸ points holds its axes' values,
+//! not 10⁸ point records. Point `i` is computed from `i` alone (mixed-radix digits of a grid),
+//! so any slice (a shard, a chunk of a streaming run) costs only its own points.
+
+use super::GridPoint;
+
+/// One value of one axis: its variables' values and the parameter overrides they imply (SI).
+#[derive(Debug, Clone, PartialEq)]
+pub struct AxisValue {
+    /// The axis's variables at this value (one, or two for a coupled axis).
+    pub vars: Vec<f64>,
+    /// The parameter overrides (index, SI value).
+    pub overrides: Vec<(usize, f64)>,
+}
+
+/// A sampled range: `from` to `to`, uniform in the value or in its log10.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Range {
+    /// Lower end (SI).
+    pub from: f64,
+    /// Upper end (SI).
+    pub to: f64,
+    /// Uniform in log10 (both ends > 0).
+    pub log: bool,
+}
+
+impl Range {
+    /// The value at `u` in [0, 1).
+    fn at(&self, u: f64) -> f64 {
+        if self.log {
+            let (a, b) = (self.from.log10(), self.to.log10());
+            10f64.powf(a + (b - a) * u).clamp(self.from, self.to)
+        } else {
+            (self.from + (self.to - self.from) * u).clamp(self.from, self.to)
+        }
+    }
+}
+
+/// One axis of a sampled design.
+#[derive(Debug, Clone, PartialEq)]
+pub enum SampledAxis {
+    /// Parameter #`param` over `range`.
+    Param {
+        /// Parameter index.
+        param: usize,
+        /// Its range.
+        range: Range,
+    },
+    /// Parameters `a`, `b` through their sum and ratio, each sampled over its range.
+    SumRatio {
+        /// Parameter index of a.
+        a: usize,
+        /// Parameter index of b.
+        b: usize,
+        /// Range of a + b.
+        sum: Range,
+        /// Range of a / b.
+        ratio: Range,
+    },
+}
+
+/// How a sampled design draws its unit coordinates.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Sampling {
+    /// Independent uniform draws.
+    Random,
+    /// A Latin hypercube: one draw per stratum and axis.
+    LatinHypercube,
+    /// Saltelli's design over this many inputs (sampled dimensions) k: base point j gives
+    /// k + 2 consecutive points, A_j, B_j and AB_j^(i) for i = 1..k (A_j with input i from B_j),
+    /// A and B independent uniform draws. See [`super::sensitivity`].
+    Saltelli(usize),
+}
+
+#[derive(Debug, Clone, PartialEq)]
+enum Kind {
+    Grid {
+        axes: Vec<Vec<AxisValue>>,
+        /// Points per step of each axis (the product of the later axes' lengths).
+        strides: Vec<usize>,
+    },
+    Sampled {
+        sampling: Sampling,
+        seed: u64,
+        axes: Vec<SampledAxis>,
+    },
+    /// Rows held in memory (a table read from a file).
+    Rows(Vec<AxisValue>),
+}
+
+/// The points of a study, in order: a grid (the Cartesian product of the axes, first axis
+/// slowest), a sampled design, or the rows of a table.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Points {
+    /// The study's fixed values that no axis overrides, applied first at every point.
+    fixed: Vec<(usize, f64)>,
+    kind: Kind,
+    /// Number of points.
+    len: usize,
+}
+
+impl Default for Points {
+    fn default() -> Self {
+        Points { fixed: Vec::new(), kind: Kind::Rows(Vec::new()), len: 0 }
+    }
+}
+
+/// Drops the fixed values of parameters that `varied` sets.
+fn unvaried(fixed: Vec<(usize, f64)>, varied: &[usize]) -> Vec<(usize, f64)> {
+    fixed.into_iter().filter(|(i, _)| !varied.contains(i)).collect()
+}
+
+impl Points {
+    /// The grid over `axes` (each non-empty; their product must fit in `usize`, which the caller
+    /// checks), with `fixed` values applied first at every point (unless an axis sets them).
+    pub(crate) fn grid(fixed: Vec<(usize, f64)>, axes: Vec<Vec<AxisValue>>) -> Self {
+        let varied: Vec<usize> = axes.iter().flat_map(|a| a[0].overrides.iter().map(|(j, _)| *j)).collect();
+        let mut strides = vec![1; axes.len()];
+        for k in (0..axes.len().saturating_sub(1)).rev() {
+            strides[k] = strides[k + 1] * axes[k + 1].len();
+        }
+        let len = axes.iter().map(Vec::len).product();
+        Points { fixed: unvaried(fixed, &varied), kind: Kind::Grid { axes, strides }, len }
+    }
+
+    /// `len` points sampled over `axes`.
+    pub(crate) fn sampled(
+        fixed: Vec<(usize, f64)>,
+        sampling: Sampling,
+        seed: u64,
+        len: usize,
+        axes: Vec<SampledAxis>,
+    ) -> Self {
+        let varied: Vec<usize> = axes
+            .iter()
+            .flat_map(|a| match *a {
+                SampledAxis::Param { param, .. } => vec![param],
+                SampledAxis::SumRatio { a, b, .. } => vec![a, b],
+            })
+            .collect();
+        Points { fixed: unvaried(fixed, &varied), kind: Kind::Sampled { sampling, seed, axes }, len }
+    }
+
+    /// The given rows (each with the same variables and overridden parameters).
+    pub(crate) fn rows(fixed: Vec<(usize, f64)>, rows: Vec<AxisValue>) -> Self {
+        let varied: Vec<usize> =
+            rows.first().map(|r| r.overrides.iter().map(|(j, _)| *j).collect()).unwrap_or_default();
+        Points { fixed: unvaried(fixed, &varied), len: rows.len(), kind: Kind::Rows(rows) }
+    }
+
+    /// Number of points.
+    pub fn len(&self) -> usize {
+        self.len
+    }
+
+    /// Whether there are no points.
+    pub fn is_empty(&self) -> bool {
+        self.len == 0
+    }
+
+    /// Point `i` (0-based), or None past the end.
+    pub fn get(&self, i: usize) -> Option<GridPoint> {
+        let mut p = GridPoint { vars: Vec::new(), overrides: Vec::new() };
+        (i < self.len).then(|| {
+            self.fill(i, &mut p);
+            p
+        })
+    }
+
+    /// Writes point `i` (< [`Points::len`]) into `p`, reusing its buffers (no allocation once
+    /// they have grown to size).
+    pub fn fill(&self, i: usize, p: &mut GridPoint) {
+        debug_assert!(i < self.len);
+        p.vars.clear();
+        p.overrides.clear();
+        p.overrides.extend_from_slice(&self.fixed);
+        let mut push = |v: &AxisValue| {
+            p.vars.extend_from_slice(&v.vars);
+            p.overrides.extend_from_slice(&v.overrides);
+        };
+        match &self.kind {
+            // Mixed-radix digits, last axis fastest.
+            Kind::Grid { axes, strides } => {
+                for (axis, &stride) in axes.iter().zip(strides) {
+                    push(&axis[(i / stride) % axis.len()]);
+                }
+            }
+            Kind::Rows(rows) => push(&rows[i]),
+            Kind::Sampled { sampling, seed, axes } => {
+                let mut dim = 0u64;
+                let mut unit = || {
+                    dim += 1;
+                    unit_coordinate(*sampling, *seed, i as u64, self.len as u64, dim - 1)
+                };
+                for axis in axes {
+                    match *axis {
+                        SampledAxis::Param { param, range } => {
+                            let x = range.at(unit());
+                            p.vars.push(x);
+                            p.overrides.push((param, x));
+                        }
+                        SampledAxis::SumRatio { a, b, sum, ratio } => {
+                            let (s, r) = (sum.at(unit()), ratio.at(unit()));
+                            p.vars.extend([s, r]);
+                            p.overrides.extend([(a, s * r / (1.0 + r)), (b, s / (1.0 + r))]);
+                        }
+                    }
+                }
+            }
+        }
+    }
+
+    /// The first point, or None when there are none.
+    pub fn first(&self) -> Option<GridPoint> {
+        self.get(0)
+    }
+
+    /// The points in order.
+    pub fn iter(&self) -> impl ExactSizeIterator<Item = GridPoint> + '_ {
+        (0..self.len).map(|i| self.get(i).expect("in range"))
+    }
+}
+
+impl<'a> IntoIterator for &'a Points {
+    type Item = GridPoint;
+    type IntoIter = Box<dyn ExactSizeIterator<Item = GridPoint> + 'a>;
+    fn into_iter(self) -> Self::IntoIter {
+        Box::new(self.iter())
+    }
+}
+
+/// SplitMix64's finaliser: a bijective 64-bit mix (Steele, Lea & Flood 2014).
+pub(crate) fn mix64(mut z: u64) -> u64 {
+    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+    z ^ (z >> 31)
+}
+
+/// A uniform draw in [0, 1) (53 bits) keyed by (seed, point, dimension, stream): counter-based,
+/// so that any point is drawn without the ones before it.
+fn draw(seed: u64, point: u64, dim: u64, stream: u64) -> f64 {
+    let h = mix64(mix64(mix64(seed ^ 0x9e37_79b9_7f4a_7c15) ^ point) ^ (dim << 8 | stream));
+    (h >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
+}
+
+/// Coordinate `dim` of point `i` of `n`, in [0, 1).
+fn unit_coordinate(sampling: Sampling, seed: u64, i: u64, n: u64, dim: u64) -> f64 {
+    match sampling {
+        Sampling::Random => draw(seed, i, dim, 0),
+        Sampling::Saltelli(k) => {
+            let (k, block) = (k as u64, k as u64 + 2);
+            let (j, role) = (i / block, i % block);
+            let from_b = role == 1 || role == 2 + dim;
+            draw(seed, j, if from_b { dim + k } else { dim }, 0)
+        }
+        Sampling::LatinHypercube => {
+            // Each axis visits every stratum once, in a keyed pseudo-random order.
+            let key = mix64(seed ^ mix64(dim + 1)) as u32;
+            let stratum = permute(i as u32, n as u32, key);
+            (f64::from(stratum) + draw(seed, i, dim, 1)) / n as f64
+        }
+    }
+}
+
+/// Element `i` of a keyed pseudo-random permutation of 0..n (n ≥ 1, i < n): Kensler's hash
+/// permutation ("Correlated Multi-Jittered Sampling", Pixar 2013), each step a bijection of
+/// the bits below the mask, with cycle walking into 0..n.
+fn permute(mut i: u32, n: u32, key: u32) -> u32 {
+    let mut w = n.wrapping_sub(1);
+    w |= w >> 1;
+    w |= w >> 2;
+    w |= w >> 4;
+    w |= w >> 8;
+    w |= w >> 16;
+    loop {
+        i ^= key;
+        i = i.wrapping_mul(0xe170_893d);
+        i ^= key >> 16;
+        i ^= (i & w) >> 4;
+        i ^= key >> 8;
+        i = i.wrapping_mul(0x0929_eb3f);
+        i ^= key >> 23;
+        i ^= (i & w) >> 1;
+        i = i.wrapping_mul(1 | key >> 27);
+        i = i.wrapping_mul(0x6935_fa69);
+        i ^= (i & w) >> 11;
+        i = i.wrapping_mul(0x74dc_b303);
+        i ^= (i & w) >> 2;
+        i = i.wrapping_mul(0x9e50_1cc3);
+        i ^= (i & w) >> 2;
+        i = i.wrapping_mul(0xc860_a3df);
+        i &= w;
+        i ^= i >> 5;
+        if i < n {
+            break;
+        }
+    }
+    ((u64::from(i) + u64::from(key)) % u64::from(n)) as u32
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_hash_permutation_is_a_permutation() {
+        for n in [1u32, 2, 3, 7, 64, 100, 1000, 4097] {
+            for key in [0u32, 1, 0xdead_beef] {
+                let mut seen = vec![false; n as usize];
+                for i in 0..n {
+                    let j = permute(i, n, key) as usize;
+                    assert!(!seen[j], "n = {n}, key = {key}: {j} twice");
+                    seen[j] = true;
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn a_latin_hypercube_fills_every_stratum_of_every_axis_once() {
+        let range = Range { from: 1e2, to: 1e7, log: true };
+        let axes = vec![
+            SampledAxis::Param { param: 0, range },
+            SampledAxis::Param { param: 1, range: Range { from: -1.0, to: 1.0, log: false } },
+        ];
+        let n = 500;
+        let p = Points::sampled(vec![], Sampling::LatinHypercube, 7, n, axes.clone());
+        for (axis, r) in [(0, range), (1, Range { from: -1.0, to: 1.0, log: false })] {
+            let mut hit = vec![0; n];
+            for q in p.iter() {
+                let x = q.vars[axis];
+                let u = if r.log { (x.log10() - 2.0) / 5.0 } else { (x + 1.0) / 2.0 };
+                hit[((u * n as f64) as usize).min(n - 1)] += 1;
+            }
+            assert!(hit.iter().all(|&h| h == 1), "axis {axis}: strata hit {:?}", &hit[..10]);
+        }
+        // Reproducible from the seed, point by point; another seed gives other points.
+        assert_eq!(p.get(123), Points::sampled(vec![], Sampling::LatinHypercube, 7, n, axes.clone()).get(123));
+        assert_ne!(p.get(123), Points::sampled(vec![], Sampling::LatinHypercube, 8, n, axes).get(123));
+    }
+
+    #[test]
+    fn random_draws_are_uniform_and_inside_the_range() {
+        let range = Range { from: 2.0, to: 5.0, log: false };
+        let p = Points::sampled(vec![], Sampling::Random, 1, 100_000, vec![SampledAxis::Param { param: 0, range }]);
+        let xs: Vec<f64> = p.iter().map(|q| q.vars[0]).collect();
+        assert!(xs.iter().all(|x| (2.0..=5.0).contains(x)));
+        // Mean of U(2, 5) is 3.5 with standard error 3/sqrt(12 * 1e5) ≈ 0.0027: 5 σ = 0.014.
+        let mean = xs.iter().sum::<f64>() / xs.len() as f64;
+        assert!((mean - 3.5).abs() < 0.014, "{mean}");
+    }
+
+    fn axis(param: usize, values: &[f64]) -> Vec<AxisValue> {
+        values.iter().map(|&x| AxisValue { vars: vec![x], overrides: vec![(param, x)] }).collect()
+    }
+
+    #[test]
+    fn grid_order_is_first_axis_slowest_and_fixed_values_yield_to_axes() {
+        let p = Points::grid(vec![(0, 9.0), (5, 7.0)], vec![axis(0, &[1.0, 2.0]), axis(1, &[10.0, 20.0, 30.0])]);
+        assert_eq!(p.len(), 6);
+        let vars: Vec<Vec<f64>> = p.iter().map(|q| q.vars).collect();
+        assert_eq!(vars[0], [1.0, 10.0]);
+        assert_eq!(vars[2], [1.0, 30.0]);
+        assert_eq!(vars[3], [2.0, 10.0]);
+        // Parameter 0 is varied, so its fixed value is dropped; parameter 5 stays, first.
+        assert_eq!(p.get(4).unwrap().overrides, [(5, 7.0), (0, 2.0), (1, 20.0)]);
+        assert_eq!(p.get(6), None);
+    }
+}
