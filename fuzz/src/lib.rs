@@ -104,7 +104,7 @@ pub fn chains_are_small(spec: &ModelSpec) -> bool {
 pub fn axes_are_small(spec: &StudySpec) -> bool {
     let small = |v: &ValuesSpec| match v {
         ValuesSpec::Linear { points, .. } | ValuesSpec::Log { points, .. } => *points <= MAX_POINTS,
-        ValuesSpec::List(_) => true,
+        ValuesSpec::List(_) | ValuesSpec::Uniform { .. } | ValuesSpec::LogUniform { .. } => true,
     };
     spec.vary.iter().all(|a| match a {
         AxisSpec::Param { values, .. } => small(values),

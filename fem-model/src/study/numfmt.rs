@@ -19,6 +19,13 @@ pub fn push_f64(out: &mut Vec<u8>, v: f64) {
         out.extend_from_slice(if v.is_sign_negative() { b"-0e0" } else { b"0e0" });
         return;
     }
+    if may_tie(v) {
+        // The shortest digits can be a tie between two neighbours only when the exact decimal
+        // value is short; ryu then rounds half to even, std half up (…391.25 → …912 vs …913).
+        use std::io::Write as _;
+        write!(out, "{v:e}").expect("in-memory write");
+        return;
+    }
     let mut buf = ryu::Buffer::new();
     let s = buf.format_finite(v).as_bytes();
     let (negative, s) = match s.split_first() {
@@ -57,6 +64,24 @@ pub fn push_f64(out: &mut Vec<u8>, v: f64) {
         out.push(b'-');
     }
     push_usize(out, e10.unsigned_abs() as usize);
+}
+
+/// Whether the exact decimal expansion of `v` (finite, non-zero) may have 18 significant digits
+/// or fewer, the only case in which its shortest round-trip digits can be a tie. v = m·2^e with
+/// m odd: for e < 0 the expansion is m·5^(−e) (no trailing zeros), at least
+/// (bits(m) − 1)·log10 2 + (−e)·log10 5 digits long; integers (e ≥ 0) are always deferred.
+fn may_tie(v: f64) -> bool {
+    let bits = v.to_bits();
+    let biased = ((bits >> 52) & 0x7ff) as i32;
+    let fraction = bits & ((1u64 << 52) - 1);
+    let (m, e) = if biased == 0 { (fraction, -1074) } else { (fraction | 1 << 52, biased - 1075) };
+    let zeros = m.trailing_zeros();
+    let (m, e) = (m >> zeros, e + zeros as i32);
+    if e >= 0 {
+        return true;
+    }
+    let m_bits = 64 - m.leading_zeros();
+    f64::from(m_bits - 1) * std::f64::consts::LOG10_2 + f64::from(-e) * 5f64.log10() < 18.5
 }
 
 fn parse_exponent(s: &[u8]) -> i32 {
