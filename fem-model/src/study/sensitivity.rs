@@ -90,9 +90,11 @@ pub fn sobol_indices(e: Evaluations<'_>, resamples: usize, seed: u64) -> Indices
             *row = (mix64(mix64(seed ^ r as u64) ^ j as u64) % n.max(1) as u64) as usize;
         }
         let (f, t) = point_estimates(e, &rows);
-        for i in 0..k {
-            boot_first[i].push(f[i]);
-            boot_total[i].push(t[i]);
+        for (b, v) in boot_first.iter_mut().zip(f) {
+            b.push(v);
+        }
+        for (b, v) in boot_total.iter_mut().zip(t) {
+            b.push(v);
         }
     }
     let interval = |v: &mut Vec<f64>| -> (f64, f64) {
@@ -298,17 +300,17 @@ mod tests {
             })
             .collect();
         let ind = sobol_indices(Evaluations { a: &fa, b: &fb, ab: &fab }, 200, 7);
-        for i in 0..3 {
+        for (i, (&s, &st)) in s.iter().zip(&st).enumerate() {
             // With N = 32768 the estimators' standard errors are about 0.005–0.01 here
             // (Saltelli et al. 2010, Fig. 2): 0.03 is three of them.
-            assert!((ind.first[i] - s[i]).abs() < 0.03, "S{} = {} (analytic {})", i + 1, ind.first[i], s[i]);
-            assert!((ind.total[i] - st[i]).abs() < 0.03, "ST{} = {} (analytic {})", i + 1, ind.total[i], st[i]);
+            assert!((ind.first[i] - s).abs() < 0.03, "S{} = {} (analytic {s})", i + 1, ind.first[i]);
+            assert!((ind.total[i] - st).abs() < 0.03, "ST{} = {} (analytic {st})", i + 1, ind.total[i]);
             // The 95 % intervals are a few standard errors wide and hold the analytic value
             // within one more standard error.
             let (lo, hi) = ind.first_ci[i];
-            assert!(lo - 0.01 <= s[i] && s[i] <= hi + 0.01, "S{}: [{lo}, {hi}]", i + 1);
+            assert!(lo - 0.01 <= s && s <= hi + 0.01, "S{}: [{lo}, {hi}]", i + 1);
             let (lo, hi) = ind.total_ci[i];
-            assert!(lo - 0.01 <= st[i] && st[i] <= hi + 0.01, "ST{}: [{lo}, {hi}]", i + 1);
+            assert!(lo - 0.01 <= st && st <= hi + 0.01, "ST{}: [{lo}, {hi}]", i + 1);
         }
     }
 }

@@ -108,8 +108,8 @@ fn sobol_indices_of_the_follicle_model() {
     assert_eq!(name, "r_rs_m");
     eprintln!("r_rs: S1 {:?}, ST {:?}", ind.first, ind.total);
     // Total indices are at least the first-order ones (up to estimator noise, ~0.05 at N = 2048).
-    for i in 0..3 {
-        assert!(ind.total[i] >= ind.first[i] - 0.05, "input {i}: {ind:?}");
+    for (i, (t, f)) in ind.total.iter().zip(&ind.first).enumerate() {
+        assert!(*t >= f - 0.05, "input {i}: {ind:?}");
     }
     assert!(ind.total[0] < 0.05, "k1 hardly matters at the RS: S_T = {}", ind.total[0]);
     assert!(ind.total[2] > ind.total[1], "k3 matters more than k2 at the RS: {:?}", ind.total);
