@@ -25,6 +25,8 @@ const BIN: &str = env!("CARGO_BIN_EXE_follicle");
 const ROOT: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/..");
 
 /// Wall time (s) and peak resident memory (bytes) of one child run.
+// The child is reaped by wait4 (which also reports its peak memory), not by `Child::wait`.
+#[allow(clippy::zombie_processes)]
 fn run(args: &[&str]) -> (f64, u64) {
     let start = Instant::now();
     let child = Command::new(BIN).args(args).stdout(std::process::Stdio::null()).spawn().expect("follicle runs");
