@@ -55,7 +55,8 @@ def test_grid_sweep_equals_cli_grid_in_order(tmp_path):
 
 def test_sweep_points_equal_single_solves():
     m = ff.load(LUO)
-    outputs = ["W4 Uy", "force k3", "reaction W1 Uy", "end 1 From Moment", "k5"]
+    rdof = m.solve().reactions[0]["dof"]
+    outputs = ["W4 Uy", "force k3", f"reaction {rdof}", "end 1 From Moment", "k5"]
     r = m.sweep(k3=K3, k2=2e4, outputs=outputs, as_frame=False)
     for i, k3 in enumerate(K3):
         s = m.solve(k3=k3, k2=2e4)
@@ -68,7 +69,8 @@ def test_sweep_points_equal_single_solves():
         assert r["shape"][i] == s.shape
         assert r["W4 Uy"][i] == pytest.approx(s.dof("W4 Uy"), rel=1e-9)
         assert r["force k3"][i] == pytest.approx(forces["k3"], rel=1e-9)
-        assert r["reaction W1 Uy"][i] == pytest.approx(reactions["W1 Uy"], rel=1e-6, abs=1e-12)
+        # Penalty reactions are β times a small constraint violation: fewer digits (1e-6).
+        assert r[f"reaction {rdof}"][i] == pytest.approx(reactions[rdof], rel=1e-6, abs=1e-12)
         assert r["end 1 From Moment"][i] == pytest.approx(moment, rel=1e-9)
         assert r["k5"][i] == s.parameters["k5"]
     assert list(r["k2"]) == [2e4] * len(K3)
@@ -97,7 +99,8 @@ def test_sweep_uses_the_models_overrides_and_threads():
     m = ff.load(LUO).with_overrides(k2=2e4)
     a = m.sweep(k3=K3, as_frame=False, threads=1)
     b = ff.load(LUO).sweep(k3=K3, k2=2e4, as_frame=False, threads=2)
-    np.testing.assert_array_equal(a["r_rs"], b["r_rs"])
+    # Swept, k2's elements join the condensed part: rounding differences only (1e-9).
+    np.testing.assert_allclose(a["r_rs"], b["r_rs"], rtol=1e-9)
 
 
 def test_sweep_bad_input():
