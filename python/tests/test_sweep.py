@@ -29,10 +29,15 @@ def cli_study(tmp_path, vary, outputs="R(name: \"r_rs\", at: Param(\"x_rs\")), S
 K3 = np.logspace(5, 6, 7)
 
 
+def ron_list(values):
+    """A RON list of floats (repr round-trips f64 exactly)."""
+    return "[" + ", ".join(repr(float(v)) for v in values) + "]"
+
+
 def test_zipped_sweep_equals_cli_study(tmp_path):
     m = ff.load(LUO)
     r = m.sweep(k3=K3, as_frame=False)
-    _, table = cli_study(tmp_path, f"Param(name: \"k3\", values: List({list(K3)}))")
+    _, table = cli_study(tmp_path, f"Param(name: \"k3\", values: List({ron_list(K3)}))")
     # The same study engine and sweep solver; the CSV prints f64 round-trip exact: equality.
     np.testing.assert_array_equal(r["k3"], np.array(table["k3_N_per_m"], float))
     np.testing.assert_array_equal(r["r_rs"], np.array(table["r_rs_m"], float))
@@ -45,7 +50,7 @@ def test_grid_sweep_equals_cli_grid_in_order(tmp_path):
     m = ff.load(LUO)
     k2 = [1e4, 3e4, 1e5]
     r = m.sweep(k3=K3[:3], k2=k2, grid=True, as_frame=False)
-    vary = f"Param(name: \"k3\", values: List({list(K3[:3])})), Param(name: \"k2\", values: List({k2}))"
+    vary = f"Param(name: \"k3\", values: List({ron_list(K3[:3])})), Param(name: \"k2\", values: List({ron_list(k2)}))"
     _, table = cli_study(tmp_path, vary)
     np.testing.assert_array_equal(r["k3"], np.array(table["k3_N_per_m"], float))
     np.testing.assert_array_equal(r["k2"], np.array(table["k2_N_per_m"], float))
