@@ -1,6 +1,6 @@
 """Sweep speed from Python against the CLI on the same study (issue #12: at least 80 %).
 
-    python python/bench_sweep.py [--points 1000000] [--repeats 3] [--binary target/release/follicle]
+    python bench/python_sweep.py [--side 1000] [--repeats 3] [--binary target/release/follicle]
 
 The study is the fine Fig 6 map, models/studies/fig6-fine.ron: a (k2, k3) grid of 1000 × 1000
 log-spaced points recording r(RS) and the shape. The CLI's time is the wall time of
