@@ -16,7 +16,8 @@ def test_load_lists_parameters_as_the_cli_uses_them():
     assert m.name == "luo2021" and m.path == "models/luo2021.ron"
     names = [p.name for p in m.parameters]
     report = cli_json("solve", "models/luo2021.ron")
-    assert names == list(report["parameters"])
+    # The JSON object is keyed by name (serde_json sorts its keys); the list is in file order.
+    assert sorted(names) == sorted(report["parameters"]) and names[0] == "E"
     for p in m.parameters:
         assert p.value == report["parameters"][p.name]
         assert isinstance(p.unit, str) and isinstance(p.source, str) and p.expression
