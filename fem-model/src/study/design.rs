@@ -141,8 +141,9 @@ impl Points {
         Points { fixed: unvaried(fixed, &varied), kind: Kind::Sampled { sampling, seed, axes }, len }
     }
 
-    /// The given rows (each with the same variables and overridden parameters).
-    pub(crate) fn rows(fixed: Vec<(usize, f64)>, rows: Vec<AxisValue>) -> Self {
+    /// The given rows (each with the same variables and overridden parameters), after the
+    /// `fixed` values (index, SI value) that no row overrides.
+    pub fn rows(fixed: Vec<(usize, f64)>, rows: Vec<AxisValue>) -> Self {
         let varied: Vec<usize> =
             rows.first().map(|r| r.overrides.iter().map(|(j, _)| *j).collect()).unwrap_or_default();
         Points { fixed: unvaried(fixed, &varied), len: rows.len(), kind: Kind::Rows(rows) }
