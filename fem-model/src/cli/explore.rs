@@ -21,8 +21,8 @@ use serde_json::{Value, json};
 use crate::error::ModelError;
 use crate::model::{BcMethod, Model, Solution};
 use crate::plugin::{Plugin, StudyExtension};
-use crate::results;
-use crate::study::{OutputKind, Study};
+use crate::study::Study;
+use crate::study::run::output_value;
 
 /// The explorer page: HTML, CSS and JavaScript in one file.
 pub const PAGE: &str = include_str!("explore.html");
@@ -201,19 +201,6 @@ impl<P: Plugin> Explorer<P> {
 
 fn fmt(v: f64) -> String {
     if v.is_infinite() { if v > 0.0 { "∞".into() } else { "−∞".into() } } else { format!("{v:e}") }
-}
-
-/// A generic study output at a solved point (NaN where the model has no such quantity, which
-/// fails any bound on it).
-fn output_value(model: &Model, solution: &Solution, values: &[f64], kind: &OutputKind) -> f64 {
-    match *kind {
-        OutputKind::Dof(d) => results::dof_value(model, solution, d).unwrap_or(f64::NAN),
-        OutputKind::Reaction(d) => results::reaction_at(model, solution, d).unwrap_or(f64::NAN),
-        OutputKind::SpringForce(e) => results::spring_force(model, solution, e).map_or(f64::NAN, |f| f.force),
-        OutputKind::EndForce(e, end, c) => results::end_forces(model, solution, e).get(end, c),
-        OutputKind::Parameter(i) => values[i],
-        OutputKind::Plugin => 0.0,
-    }
 }
 
 /// Slider range (min, max, log) around a value in `unit`: two decades either side on a log

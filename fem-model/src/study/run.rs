@@ -7,7 +7,7 @@ use rayon::prelude::*;
 
 use super::{GridPoint, OutputKind, Study, numfmt};
 use crate::error::ModelError;
-use crate::model::{BcMethod, Solution};
+use crate::model::{BcMethod, Model, Solution};
 use crate::plugin::{Plugin, StudyExtension};
 use crate::results;
 
@@ -100,14 +100,7 @@ impl<P: Plugin> Study<P> {
         w.solver.solve_into(&w.values, &mut w.solution)?;
         let (values, solution) = (&w.values, &w.solution);
         w.outputs.clear();
-        w.outputs.extend(self.outputs.iter().map(|o| match o.kind {
-            OutputKind::Dof(d) => results::dof_value(model, solution, d).unwrap_or(f64::NAN),
-            OutputKind::Reaction(d) => results::reaction_at(model, solution, d).unwrap_or(f64::NAN),
-            OutputKind::SpringForce(e) => results::spring_force(model, solution, e).map_or(f64::NAN, |f| f.force),
-            OutputKind::EndForce(e, end, c) => results::end_forces(model, solution, e).get(end, c),
-            OutputKind::Parameter(i) => values[i],
-            OutputKind::Plugin => 0.0,
-        }));
+        w.outputs.extend(self.outputs.iter().map(|o| output_value(model, solution, values, &o.kind)));
         let (ext, plugin_feasible) = self.ext().evaluate(&mut w.ext, self, values, solution, &mut w.outputs)?;
         let feasible = plugin_feasible && self.bounds.iter().all(|b| (b.min..=b.max).contains(&w.outputs[b.output]));
         w.params.clear();
@@ -332,5 +325,18 @@ impl<P: Plugin> StudyResults<'_, P> {
             out.extend_from_slice(&c);
         }
         out
+    }
+}
+
+/// A generic study output at a solved point (SI; NaN where the model has no such quantity,
+/// which fails any bound on it; 0 for a plugin output, which the plugin fills in).
+pub fn output_value(model: &Model, solution: &Solution, values: &[f64], kind: &OutputKind) -> f64 {
+    match *kind {
+        OutputKind::Dof(d) => results::dof_value(model, solution, d).unwrap_or(f64::NAN),
+        OutputKind::Reaction(d) => results::reaction_at(model, solution, d).unwrap_or(f64::NAN),
+        OutputKind::SpringForce(e) => results::spring_force(model, solution, e).map_or(f64::NAN, |f| f.force),
+        OutputKind::EndForce(e, end, c) => results::end_forces(model, solution, e).get(end, c),
+        OutputKind::Parameter(i) => values[i],
+        OutputKind::Plugin => 0.0,
     }
 }
