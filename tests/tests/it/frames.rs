@@ -478,3 +478,25 @@ fn geometry_errors_say_what_to_change() {
     let e = Model::from_ron(&line, "e.ron").unwrap_err().to_string();
     assert!(e.contains("A Ux has no such DOF"), "{e}");
 }
+
+#[test]
+fn the_shipped_space_l_frame_matches_its_closed_form() {
+    // models/examples/space-l-frame.ron: the same L-frame as above, written by hand, with a
+    // circular section (I = πR⁴/4, J = πR⁴/2) and G from Poisson's ratio. Its parameters are
+    // read back from the file so that editing them keeps the check meaningful.
+    let path = integration_tests::model_path("examples/space-l-frame.ron");
+    let model = Model::load::<fem_model::NoPlugin>(&path, None).unwrap_or_else(|e| panic!("{e}"));
+    let solution = model.solve(&[], BcMethod::Elimination).unwrap_or_else(|e| panic!("{e}"));
+    let values = model.parameters().evaluate(&[]).unwrap();
+    let param = |n: &str| values[model.parameters().index(n).unwrap_or_else(|| panic!("no parameter {n}"))];
+    let (e, nu, r) = (param("E"), param("nu"), param("radius"));
+    let (l1, l2, p) = (param("L1"), param("L2"), param("tip_force"));
+    let i = std::f64::consts::PI * r.powi(4) / 4.0;
+    let (j, g) = (2.0 * i, e / (2.0 * (1.0 + nu)));
+    let delta = p * l1.powi(3) / (3.0 * e * i) + p * l2.powi(3) / (3.0 * e * i) + p * l1 * l2 * l2 / (g * j);
+    // Exact for nodal loads up to the decimal inputs' rounding: 1e-10.
+    let uz = value(&model, &solution, "T", DofKind::Uz);
+    assert!(close(uz, -delta, 1e-10), "tip {uz} m vs {} m", -delta);
+    let rx = value(&model, &solution, "J", DofKind::Rx);
+    assert!(close(rx, -p * l2 * l1 / (g * j), 1e-10), "twist {rx} rad");
+}
