@@ -201,6 +201,7 @@ fn merge_checks_each_shard() {
     let merged = d.0.join("m");
     let ok = fem(&["merge", s1.to_str().unwrap(), s2.to_str().unwrap(), "--out", merged.to_str().unwrap()]);
     assert_eq!(ok.0, 0, "{}", ok.2);
+    std::fs::remove_dir_all(&merged).unwrap();
     // A shard of another study file with the same name and size: another content hash.
     std::fs::write(&b, std::fs::read_to_string(&b).unwrap().replace("to: 2", "to: 3")).unwrap();
     let other = shard(&b, 2, "o2");
@@ -216,8 +217,21 @@ fn merge_checks_each_shard() {
         &["merge", s1.to_str().unwrap(), s2.to_str().unwrap(), "--out", merged.to_str().unwrap()],
         &["middle of a row"],
     );
+    // A repeated row is caught by its `point` index (and would be by the row count).
     std::fs::write(&csv, format!("{text}{}", text.lines().last().unwrap()) + "\n").unwrap();
+    refused(&["merge", s1.to_str().unwrap(), s2.to_str().unwrap(), "--out", merged.to_str().unwrap()], &["grid point"]);
+    // Two rows swapped keep the count but not the order.
+    let mut lines: Vec<&str> = text.lines().collect();
+    lines.swap(1, 2);
+    std::fs::write(&csv, lines.join("\n") + "\n").unwrap();
+    refused(
+        &["merge", s1.to_str().unwrap(), s2.to_str().unwrap(), "--out", merged.to_str().unwrap()],
+        &["line 2", "grid point"],
+    );
+    // A row lost: the count.
+    std::fs::write(&csv, text.lines().take(text.lines().count() - 1).collect::<Vec<_>>().join("\n") + "\n").unwrap();
     refused(&["merge", s1.to_str().unwrap(), s2.to_str().unwrap(), "--out", merged.to_str().unwrap()], &["rows"]);
+    assert!(!merged.join("results.csv").exists(), "a refused merge leaves no results.csv");
     // A huge shard count is refused, not an empty slice.
     refused(&["study", a.to_str().unwrap(), "--shard", "1/18446744073709551615"], &["--shard", "at most 10"]);
 }

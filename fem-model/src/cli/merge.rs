@@ -1,12 +1,14 @@
 //! `merge DIR... --out DIR`: joins the outputs of `study --shard I/N`, after checking that they
-//! belong together (same study content hash) and are complete (row and column counts).
+//! belong together (same study content hash) and are complete (row and column counts, and each
+//! row's `point` index), reading them line by line.
 
+use std::io::{BufRead, BufReader, Read, Write};
 use std::path::{Path, PathBuf};
 
 use super::study::ShardInfo;
 use crate::error::ModelError;
-use crate::io::{MAX_TABLE_BYTES, read_text};
-use crate::output::{ensure_dir, write_atomic};
+use crate::io::{MAX_MODEL_BYTES, read_text};
+use crate::output::ensure_dir;
 
 /// Arguments of `merge`.
 #[derive(Debug, Clone, clap::Args)]
@@ -23,21 +25,20 @@ fn invalid(path: &Path, message: String) -> ModelError {
     ModelError::Invalid { path: path.display().to_string(), location: "merge".into(), message }
 }
 
-/// Merges shard tables into the `results.csv` a single run writes (the same bytes: the header
-/// once, then every shard's rows in grid order).
-pub fn merge(shards: &[PathBuf]) -> Result<Vec<u8>, ModelError> {
-    let mut parts: Vec<(ShardInfo, String, &PathBuf)> = Vec::new();
+/// The shards' descriptions, checked to belong together and to cover the grid once, in order.
+fn shard_infos(shards: &[PathBuf]) -> Result<Vec<(ShardInfo, &PathBuf)>, ModelError> {
+    let mut parts: Vec<(ShardInfo, &PathBuf)> = Vec::new();
     for dir in shards {
         let info_path = dir.join("shard.json");
-        let info: ShardInfo = serde_json::from_str(&read_text(&info_path, MAX_TABLE_BYTES)?)
+        let info: ShardInfo = serde_json::from_str(&read_text(&info_path, MAX_MODEL_BYTES)?)
             .map_err(|e| invalid(&info_path, format!("not a shard description: {e}")))?;
-        parts.push((info, read_text(&dir.join("results.csv"), MAX_TABLE_BYTES)?, dir));
+        parts.push((info, dir));
     }
-    parts.sort_by_key(|(info, _, _)| info.shard);
+    parts.sort_by_key(|(info, _)| info.shard);
     let first = &parts[0].0;
     let (study, count, total) = (first.study.clone(), first.of, first.total);
     // First that they belong together, then that they cover the grid once.
-    for (info, _, dir) in &parts {
+    for (info, dir) in &parts {
         if info.study != study || info.of != count || info.total != total || info.hash != first.hash {
             return Err(invalid(
                 dir,
@@ -50,8 +51,8 @@ pub fn merge(shards: &[PathBuf]) -> Result<Vec<u8>, ModelError> {
         }
     }
     let mut expected_start = 0;
-    for (k, (info, _, dir)) in parts.iter().enumerate() {
-        if info.shard != k + 1 || info.start != expected_start {
+    for (k, (info, dir)) in parts.iter().enumerate() {
+        if info.shard != k + 1 || info.start != expected_start || info.end < info.start {
             return Err(invalid(
                 dir,
                 format!("shard {} is missing or given twice; pass all {count} shard folders once", k + 1),
@@ -61,65 +62,125 @@ pub fn merge(shards: &[PathBuf]) -> Result<Vec<u8>, ModelError> {
     }
     if parts.len() != count || expected_start != total {
         return Err(invalid(
-            parts[0].2,
+            parts[0].1,
             format!("{} of {count} shards given; pass all {count} shard folders", parts.len()),
         ));
     }
-    let mut out = String::new();
-    for (k, (_, text, dir)) in parts.iter().enumerate() {
-        let (header, rows) = text.split_once('\n').unwrap_or((text.as_str(), ""));
-        if k == 0 {
-            out.push_str(header);
-            out.push('\n');
-        } else if !out.starts_with(&format!("{header}\n")) {
-            return Err(invalid(dir, "its results.csv has other columns than the first shard's".into()));
+    Ok(parts)
+}
+
+/// Merges shard tables into `out`: the `results.csv` a single run writes (the same bytes: the
+/// header once, then every shard's rows in grid order). Shards are read line by line, so memory
+/// does not grow with their size. Returns the number of rows.
+pub fn merge<W: Write>(shards: &[PathBuf], out: &mut W, label: &Path) -> Result<usize, ModelError> {
+    let parts = shard_infos(shards)?;
+    let write_err = |source| ModelError::Io { path: label.to_path_buf(), source };
+    let mut first_header: Option<String> = None;
+    let mut rows = 0;
+    for (info, dir) in &parts {
+        let path = dir.join("results.csv");
+        let mut lines = Lines::open(&path)?;
+        let header = lines.next()?.ok_or_else(|| invalid(dir, "its results.csv is empty; run the shard again".into()))?;
+        match &first_header {
+            None => {
+                out.write_all(header.as_bytes()).map_err(write_err)?;
+                first_header = Some(header.clone());
+            }
+            Some(h) if *h != header => {
+                return Err(invalid(dir, "its results.csv has other columns than the first shard's".into()));
+            }
+            Some(_) => {}
         }
-        check_rows(rows, header.split(',').count(), info_rows(&parts[k].0), dir)?;
-        out.push_str(rows);
-    }
-    Ok(out.into_bytes())
-}
-
-fn info_rows(info: &ShardInfo) -> usize {
-    info.end - info.start
-}
-
-/// A shard's rows must be complete: as many as its `shard.json` declares, each with the
-/// header's column count, the last ending in a newline (a cut file fails here).
-fn check_rows(rows: &str, columns: usize, expected: usize, dir: &Path) -> Result<(), ModelError> {
-    if !rows.is_empty() && !rows.ends_with('\n') {
-        return Err(invalid(
-            dir,
-            "its results.csv ends in the middle of a row (cut short?); run the shard again".into(),
-        ));
-    }
-    let mut n = 0;
-    for (i, row) in rows.lines().enumerate() {
-        let got = row.split(',').count();
-        if got != columns {
+        let columns = header.trim_end().split(',').count();
+        let indexed = header.starts_with("point,");
+        let mut n = 0;
+        while let Some(row) = lines.next()? {
+            check_row(&row, columns, indexed.then_some(info.start + n), n + 2, dir)?;
+            out.write_all(row.as_bytes()).map_err(write_err)?;
+            n += 1;
+        }
+        if n != info.end - info.start {
             return Err(invalid(
                 dir,
                 format!(
-                    "row {} of its results.csv has {got} columns, the header {columns}; run the shard again",
-                    i + 2
+                    "its results.csv has {n} rows but its shard.json declares {}; run the shard again",
+                    info.end - info.start
                 ),
             ));
         }
-        n += 1;
+        rows += n;
     }
-    if n != expected {
+    Ok(rows)
+}
+
+/// A text file read line by line (newline kept), every line at most [`MAX_LINE`] bytes.
+struct Lines {
+    reader: BufReader<std::fs::File>,
+    path: PathBuf,
+}
+
+/// Longest row a results.csv may have (a row of a few hundred numbers is a few kB).
+const MAX_LINE: u64 = 1 << 20;
+
+impl Lines {
+    fn open(path: &Path) -> Result<Self, ModelError> {
+        let io = |source| ModelError::Io { path: path.to_path_buf(), source };
+        let meta = std::fs::metadata(path).map_err(io)?;
+        if !meta.is_file() {
+            return Err(invalid(path, "is not a regular file; give shard folders with their results.csv".into()));
+        }
+        Ok(Lines { reader: BufReader::new(std::fs::File::open(path).map_err(io)?), path: path.to_path_buf() })
+    }
+
+    fn next(&mut self) -> Result<Option<String>, ModelError> {
+        let mut line = Vec::new();
+        let n = (&mut self.reader)
+            .take(MAX_LINE)
+            .read_until(b'\n', &mut line)
+            .map_err(|source| ModelError::Io { path: self.path.clone(), source })?;
+        if n == 0 {
+            return Ok(None);
+        }
+        if !line.ends_with(b"\n") {
+            let why = if n as u64 == MAX_LINE { "has a line longer than 1 MiB (is it a results.csv?)" } else {
+                "ends in the middle of a row (cut short?); run the shard again"
+            };
+            return Err(invalid(&self.path, why.into()));
+        }
+        String::from_utf8(line).map(Some).map_err(|_| invalid(&self.path, "is not UTF-8 text; run the shard again".into()))
+    }
+}
+
+/// A shard's row must have the header's column count and, when the table has a `point`
+/// column, the grid index the shard's slice gives it (a row repeated, lost or reordered fails).
+fn check_row(row: &str, columns: usize, point: Option<usize>, line: usize, dir: &Path) -> Result<(), ModelError> {
+    let got = row.trim_end().split(',').count();
+    if got != columns {
         return Err(invalid(
             dir,
-            format!("its results.csv has {n} rows but its shard.json declares {expected}; run the shard again"),
+            format!("line {line} of its results.csv has {got} columns, the header {columns}; run the shard again"),
         ));
+    }
+    if let Some(expected) = point {
+        let first = row.split(',').next().unwrap_or_default();
+        if first.parse::<usize>().ok() != Some(expected) {
+            return Err(invalid(
+                dir,
+                format!("line {line} of its results.csv is not grid point {expected}; run the shard again"),
+            ));
+        }
     }
     Ok(())
 }
 
 /// Runs `merge`.
 pub fn run(args: &MergeArgs) -> Result<(), ModelError> {
-    let merged = merge(&args.shards)?;
     ensure_dir(&args.out)?;
-    write_atomic(&args.out.join("results.csv"), &merged)?;
+    let path = args.out.join("results.csv");
+    super::study::write_streamed(&path, |file| {
+        let mut w = std::io::BufWriter::new(file);
+        merge(&args.shards, &mut w, &path)?;
+        w.flush().map_err(|source| ModelError::Io { path: path.clone(), source })
+    })?;
     super::print(&format!("merged     {} shards into {}/results.csv\n", args.shards.len(), args.out.display()))
 }

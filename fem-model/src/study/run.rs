@@ -209,8 +209,10 @@ impl<P: Plugin> Study<P> {
     /// The columns of this study's `results.csv`.
     pub fn csv_layout(&self) -> CsvLayout {
         let params = self.model.parameters().list();
-        let mut header: Vec<String> =
-            self.variables.iter().map(|v| format!("{}{}", name_stem(&v.name), unit_suffix(&v.unit))).collect();
+        // `point` (0-based, in grid order) joins a row to the `point` of `profiles.csv` and
+        // survives sharding: a shard's rows carry their global indices.
+        let mut header: Vec<String> = vec!["point".into()];
+        header.extend(self.variables.iter().map(|v| format!("{}{}", name_stem(&v.name), unit_suffix(&v.unit))));
         // Parameters set by a coupled axis are not grid variables themselves; record them too.
         let extra: Vec<usize> = (0..self.varied_params.len())
             .filter(|&k| !self.variables.iter().any(|v| v.name == params[self.varied_params[k]].name))
@@ -250,21 +252,20 @@ impl CsvLayout {
         w.into_inner().expect("in-memory flush")
     }
 
-    /// Appends one row. Numbers, shape names and booleans never need CSV quoting, so rows are
-    /// written straight into the buffer, as the csv writer would write them.
+    /// Appends the row of point `index`. Numbers, shape names and booleans never need CSV
+    /// quoting, so rows are written straight into the buffer, as the csv writer would write them.
     pub fn push_row<P: Plugin>(
         &self,
         ext: &P::Study,
+        index: usize,
         (vars, params, outputs): (&[f64], &[f64], &[f64]),
         point: &PluginPoint<P>,
         feasible: bool,
         out: &mut Vec<u8>,
     ) {
-        let numbers = vars.iter().chain(self.extra.iter().map(|&k| &params[k])).chain(outputs);
-        for (i, &v) in numbers.enumerate() {
-            if i > 0 {
-                out.push(b',');
-            }
+        numfmt::push_usize(out, index);
+        for &v in self.numbers(vars, params, outputs) {
+            out.push(b',');
             numfmt::push_f64(out, v);
         }
         ext.csv_fields(point, out);
@@ -272,6 +273,19 @@ impl CsvLayout {
             out.extend_from_slice(if feasible { b",true" } else { b",false" });
         }
         out.push(b'\n');
+    }
+}
+
+impl CsvLayout {
+    /// The numeric columns of a row after `point`, in header order: variables, the parameters a
+    /// coupled axis sets, outputs (SI).
+    pub fn numbers<'a>(&'a self, vars: &'a [f64], params: &'a [f64], outputs: &'a [f64]) -> impl Iterator<Item = &'a f64> {
+        vars.iter().chain(self.extra.iter().map(|&k| &params[k])).chain(outputs)
+    }
+
+    /// Whether rows end in a `feasible` column.
+    pub fn has_rules(&self) -> bool {
+        self.has_rules
     }
 }
 
@@ -313,10 +327,12 @@ impl<P: Plugin> StudyResults<'_, P> {
         let chunks: Vec<Vec<u8>> = self
             .points
             .par_chunks(4096)
-            .map(|chunk| {
-                let mut out = Vec::with_capacity(chunk.len() * 80);
-                for p in chunk {
-                    layout.push_row::<P>(ext, (&p.vars, &p.params, &p.outputs), &p.ext, p.feasible, &mut out);
+            .enumerate()
+            .map(|(c, chunk)| {
+                let chunk = chunk.iter().enumerate().map(move |(i, p)| (c * 4096 + i, p));
+                let mut out = Vec::with_capacity(chunk.len() * 88);
+                for (i, p) in chunk {
+                    layout.push_row::<P>(ext, i, (&p.vars, &p.params, &p.outputs), &p.ext, p.feasible, &mut out);
                 }
                 out
             })

@@ -129,6 +129,7 @@ impl<P: Plugin> Study<P> {
                     let w = &*w;
                     layout.push_row::<P>(
                         ext,
+                        i,
                         (&w.point.vars, &w.params, &w.outputs),
                         &point,
                         feasible,

@@ -130,11 +130,14 @@ fn a_good_study_writes_results_with_units_and_is_thread_independent() {
         study(&t.0, r#"SumRatio(a: "k5", b: "k6", sum: List([1e4]), ratio: Log(from: 0.05, to: 20.0, points: 5))"#, "");
     run_study(&path, &t.0.join("a")).unwrap();
     let a = std::fs::read_to_string(t.0.join("a/results.csv")).unwrap();
-    assert_eq!(a.lines().next().unwrap(), "k5_plus_k6_N_per_m,k5_over_k6,k5_N_per_m,k6_N_per_m,r_rs_m");
+    assert_eq!(a.lines().next().unwrap(), "point,k5_plus_k6_N_per_m,k5_over_k6,k5_N_per_m,k6_N_per_m,r_rs_m");
     assert_eq!(a.lines().count(), 6);
     // k5 + k6 = S and k5/k6 = ρ: k5 = Sρ/(1 + ρ), k6 = S/(1 + ρ); check the first row's coupling.
     let row: Vec<f64> = a.lines().nth(1).unwrap().split(',').map(|v| v.parse().unwrap()).collect();
-    assert!((row[2] + row[3] - 1e4).abs() < 1e-9 && (row[2] / row[3] - 0.05).abs() < 1e-12);
+    assert!((row[3] + row[4] - 1e4).abs() < 1e-9 && (row[3] / row[4] - 0.05).abs() < 1e-12);
+    // `point` counts the rows from 0.
+    let points: Vec<&str> = a.lines().skip(1).map(|l| l.split(',').next().unwrap()).collect();
+    assert_eq!(points, ["0", "1", "2", "3", "4"]);
     let cli = Cli::try_parse_from([
         "follicle",
         "study",
