@@ -12,7 +12,7 @@ venv="$target/py-venv"
 python3 -m venv --clear "$venv"
 py="$venv/bin/python"
 "$py" -m pip install --quiet --disable-pip-version-check ./python
-"$py" -m pip install --quiet --disable-pip-version-check pytest pandas matplotlib "dask[distributed]"
+"$py" -m pip install --quiet --disable-pip-version-check pytest pandas pyarrow matplotlib "dask[distributed]"
 # The CLI the tests compare with (already built by bench/ci_check.sh in .ci/run).
 cargo build --release -p follicle-model
 export FOLLICLE_BIN="$target/release/follicle" MPLBACKEND=Agg

@@ -284,6 +284,18 @@ pub trait StudyExtension<P: Plugin>: Debug + Clone + Send + Sync {
     }
     /// The extra fields of one row, each preceded by a comma.
     fn csv_fields(&self, _point: &Self::Point, _out: &mut Vec<u8>) {}
+    /// The types of the extra columns in `results.parquet` (default: all text).
+    fn column_types(&self) -> Vec<crate::study::ColumnType> {
+        vec![crate::study::ColumnType::Text; self.csv_header().len()]
+    }
+    /// The extra fields of one row, typed as [`Self::column_types`] says (default: the CSV
+    /// fields, as text).
+    fn fields(&self, point: &Self::Point, out: &mut Vec<crate::study::Field>) {
+        let mut bytes = Vec::new();
+        self.csv_fields(point, &mut bytes);
+        let text = String::from_utf8_lossy(&bytes);
+        out.extend(text.split(',').skip(1).map(|f| crate::study::Field::Text(f.to_string().into())));
+    }
     /// Extra files of a run (e.g. sampled profiles): (file name, bytes).
     fn files(&self, _results: &StudyResults<'_, P>) -> Vec<(String, Vec<u8>)> {
         Vec::new()

@@ -4,7 +4,7 @@
 use std::io::Write as _;
 
 use fem_model::plugin::StudyExtension;
-use fem_model::study::{OutputKind, Study, StudyResults, numfmt};
+use fem_model::study::{ColumnType, Field, OutputKind, Study, StudyResults, numfmt};
 use fem_model::{ModelError, Solution};
 
 use crate::Follicle;
@@ -345,6 +345,22 @@ impl StudyExtension<Follicle> for FollicleStudy {
             }
             out.push(b',');
             numfmt::push_usize(out, p.sign_changes);
+        }
+    }
+
+    fn column_types(&self) -> Vec<ColumnType> {
+        if self.record_shape { vec![ColumnType::Text, ColumnType::Int] } else { Vec::new() }
+    }
+
+    fn fields(&self, p: &FolliclePoint, out: &mut Vec<Field>) {
+        if self.record_shape {
+            out.push(Field::Text(match p.shape {
+                Shape::C => "C".into(),
+                Shape::S1 => "S1".into(),
+                Shape::S2 => "S2".into(),
+                Shape::Other(_) => p.shape.to_string().into(),
+            }));
+            out.push(Field::Int(p.sign_changes as i64));
         }
     }
 

@@ -340,7 +340,7 @@ pub fn study<'py>(
     for (j, name) in header.iter().enumerate() {
         let cells: Vec<&str> = rows.iter().map(|r| r.get(j).copied().unwrap_or_default()).collect();
         let numbers: Option<Vec<f64>> = cells.iter().map(|c| c.parse().ok()).collect();
-        if *name == "sign_changes" {
+        if *name == "sign_changes" || *name == "point" {
             let ints: Vec<i64> = cells.iter().map(|c| c.parse().unwrap_or(-1)).collect();
             d.set_item(*name, PyArray1::from_vec(py, ints))?;
         } else if let Some(v) = numbers {

@@ -9,14 +9,16 @@ use super::study::ShardInfo;
 use crate::error::ModelError;
 use crate::io::{MAX_MODEL_BYTES, read_text};
 use crate::output::ensure_dir;
+use crate::study::Format;
 
 /// Arguments of `merge`.
 #[derive(Debug, Clone, clap::Args)]
 pub struct MergeArgs {
-    /// Shard output folders (each with `results.csv` and `shard.json`), in any order.
+    /// Shard output folders (each with `results.csv` or `results.parquet`, and `shard.json`),
+    /// in any order.
     #[arg(required = true)]
     pub shards: Vec<PathBuf>,
-    /// Folder for the merged `results.csv` (created if needed).
+    /// Folder for the merged `results.csv` or `results.parquet` (created if needed).
     #[arg(long, value_name = "DIR")]
     pub out: PathBuf,
 }
@@ -173,14 +175,56 @@ fn check_row(row: &str, columns: usize, point: Option<usize>, line: usize, dir: 
     Ok(())
 }
 
+/// The results format of the shards: all `results.csv` or all `results.parquet`.
+fn shards_format(shards: &[PathBuf]) -> Result<Format, ModelError> {
+    let format_of = |dir: &PathBuf| match (dir.join("results.csv").is_file(), dir.join("results.parquet").is_file()) {
+        (true, false) => Ok(Format::Csv),
+        (false, true) => Ok(Format::Parquet),
+        (true, true) => Err(invalid(dir, "has both results.csv and results.parquet; keep the one its shard wrote".into())),
+        (false, false) => Err(invalid(dir, "has no results.csv or results.parquet; run the shard again".into())),
+    };
+    let first = format_of(&shards[0])?;
+    for dir in &shards[1..] {
+        if format_of(dir)? != first {
+            return Err(invalid(
+                dir,
+                format!("its results are not in the first shard's format ({}); run every shard with the same --format", first.file_name()),
+            ));
+        }
+    }
+    Ok(first)
+}
+
+/// Merges `results.parquet` shards into `out` (see [`crate::study::columnar::merge_parquet`]).
+fn merge_parquet<W: Write + Send>(shards: &[PathBuf], out: W, label: &Path) -> Result<usize, ModelError> {
+    let parts = shard_infos(shards)?;
+    let mut files = Vec::with_capacity(parts.len());
+    for (info, dir) in &parts {
+        let path = dir.join("results.parquet");
+        let file = std::fs::File::open(&path).map_err(|source| ModelError::Io { path: path.clone(), source })?;
+        files.push((file, info.start, dir.as_path()));
+    }
+    let rows: Vec<usize> = parts.iter().map(|(info, _)| info.end - info.start).collect();
+    crate::study::columnar::merge_parquet(files, &rows, out, label)
+}
+
 /// Runs `merge`.
 pub fn run(args: &MergeArgs) -> Result<(), ModelError> {
+    let format = shards_format(&args.shards)?;
     ensure_dir(&args.out)?;
-    let path = args.out.join("results.csv");
+    let path = args.out.join(format.file_name());
     super::study::write_streamed(&path, |file| {
         let mut w = std::io::BufWriter::new(file);
-        merge(&args.shards, &mut w, &path)?;
+        match format {
+            Format::Csv => merge(&args.shards, &mut w, &path)?,
+            Format::Parquet => merge_parquet(&args.shards, &mut w, &path)?,
+        };
         w.flush().map_err(|source| ModelError::Io { path: path.clone(), source })
     })?;
-    super::print(&format!("merged     {} shards into {}/results.csv\n", args.shards.len(), args.out.display()))
+    super::print(&format!(
+        "merged     {} shards into {}/{}\n",
+        args.shards.len(),
+        args.out.display(),
+        format.file_name()
+    ))
 }

@@ -7,7 +7,7 @@ use crate::error::ModelError;
 use crate::output::{ensure_dir, write_atomic};
 use crate::plugin::{Plugin, StudyExtension};
 use crate::study::spec::DesignSpec;
-use crate::study::{Study, StudyResults, figures, sensitivity};
+use crate::study::{Format, Study, StudyResults, figures, sensitivity};
 
 /// Arguments of `study`.
 #[derive(Debug, Clone, clap::Args)]
@@ -24,6 +24,10 @@ pub struct StudyArgs {
     /// `results.csv` and `shard.json` (no figures); join shards with `merge`.
     #[arg(long, value_name = "I/N", value_parser = parse_shard)]
     pub shard: Option<(usize, usize)>,
+    /// Format of the results table: `csv` (results.csv) or `parquet` (results.parquet: typed,
+    /// compressed columns with the same names, for pandas/polars).
+    #[arg(long, value_enum, default_value_t = Format::Csv)]
+    pub format: Format,
 }
 
 /// Parses `I/N` with 1 ≤ I ≤ N.
@@ -125,17 +129,29 @@ pub fn run<P: Plugin>(args: &StudyArgs) -> Result<(), ModelError> {
     ensure_dir(&dir)?;
     let plan = estimate(&study, range.clone(), threads)?;
     check_disk(&dir, plan.bytes)?;
+    let table = args.format.file_name();
+    // The Parquet file is smaller than the CSV (compressed, binary): the CSV size bounds it.
+    let bound = if args.format == Format::Csv { "about" } else { "at most about" };
     eprintln!(
-        "estimate   {} points on {} threads: about {} s, results.csv about {}",
+        "estimate   {} points on {} threads: about {} s, {table} {bound} {}",
         range.len(),
         plan.threads,
         format_seconds(plan.seconds),
         format_bytes(plan.bytes)
     );
     let solving = Instant::now();
-    let csv_path = dir.join("results.csv");
-    let summary =
-        write_streamed(&csv_path, |file| study.run_streaming(range.clone(), threads, true, keep, file, &csv_path))?;
+    let table_path = dir.join(table);
+    let summary = write_streamed(&table_path, |file| match args.format {
+        // CSV rows arrive in blocks of tens of kB: no buffer needed.
+        Format::Csv => study.run_streaming_as(Format::Csv, range.clone(), threads, true, keep, file, &table_path),
+        // The Parquet writer writes page by page, in many small pieces.
+        Format::Parquet => {
+            let mut w = std::io::BufWriter::with_capacity(1 << 20, file);
+            let s = study.run_streaming_as(Format::Parquet, range.clone(), threads, true, keep, &mut w, &table_path)?;
+            std::io::Write::flush(&mut w).map_err(|source| ModelError::Io { path: table_path.clone(), source })?;
+            Ok(s)
+        }
+    })?;
     let solved = solving.elapsed();
     if let Some((index, count)) = args.shard {
         let info = ShardInfo {
@@ -149,7 +165,7 @@ pub fn run<P: Plugin>(args: &StudyArgs) -> Result<(), ModelError> {
         };
         write_atomic(&dir.join("shard.json"), &serde_json::to_vec_pretty(&info).expect("serializable"))?;
         return super::print(&format!(
-            "study      {} ({}), shard {index}/{count}\npoints     {} of {} (grid points {}..{})\nwrote      {}/results.csv, shard.json\n",
+            "study      {} ({}), shard {index}/{count}\npoints     {} of {} (grid points {}..{})\nwrote      {}/{table}, shard.json\n",
             study.name,
             study.path,
             range.len(),
@@ -167,7 +183,7 @@ pub fn run<P: Plugin>(args: &StudyArgs) -> Result<(), ModelError> {
     let written = writing.elapsed();
     let mut text = format!("study      {} ({})\npoints     {}\n", study.name, study.path, summary.points);
     text += &format!(
-        "time       read and grid {:.2} s, solve and write results.csv {:.2} s, figures {:.2} s\n",
+        "time       read and grid {:.2} s, solve and write {table} {:.2} s, figures {:.2} s\n",
         grid.as_secs_f64(),
         solved.as_secs_f64(),
         written.as_secs_f64()
@@ -175,7 +191,7 @@ pub fn run<P: Plugin>(args: &StudyArgs) -> Result<(), ModelError> {
     if !study.bounds.is_empty() || study.ext().has_rules() {
         text += &format!("feasible   {}\n", summary.feasible);
     }
-    text += &format!("wrote      {}/results.csv\n", dir.display());
+    text += &format!("wrote      {}/{table}\n", dir.display());
     for f in files.iter().filter(|f| f.extension().is_some_and(|e| e == "svg")) {
         text += &format!("           {}\n", f.with_extension("{svg,png}").display());
     }

@@ -20,6 +20,7 @@
 //! assert!(tip.iter().all(|v| *v > 0.0)); // an upward tip load deflects the tip up
 //! ```
 
+pub mod columnar;
 pub mod design;
 pub mod figures;
 pub mod numfmt;
@@ -30,6 +31,7 @@ pub mod stream;
 
 use std::path::{Path, PathBuf};
 
+pub use columnar::{ColumnType, Field, Format};
 pub use design::Points;
 use fem_core::{Dof, DofKind};
 pub use run::{PointResult, StudyResults};

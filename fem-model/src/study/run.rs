@@ -222,13 +222,14 @@ impl<P: Plugin> Study<P> {
             format!("{}{}", p.name, unit_suffix(&p.unit))
         }));
         header.extend(self.outputs.iter().map(|o| format!("{}{}", o.name, unit_suffix(&o.unit))));
+        let numbers = header.len() - 1;
         let ext = self.ext();
         header.extend(ext.csv_header());
         let has_rules = !self.bounds.is_empty() || ext.has_rules();
         if has_rules {
             header.push("feasible".into());
         }
-        CsvLayout { header, extra, has_rules }
+        CsvLayout { header, extra, has_rules, numbers }
     }
 }
 
@@ -242,6 +243,8 @@ pub struct CsvLayout {
     extra: Vec<usize>,
     /// Whether there is a `feasible` column.
     has_rules: bool,
+    /// Numeric columns after `point`.
+    numbers: usize,
 }
 
 impl CsvLayout {
@@ -281,6 +284,11 @@ impl CsvLayout {
     /// coupled axis sets, outputs (SI).
     pub fn numbers<'a>(&'a self, vars: &'a [f64], params: &'a [f64], outputs: &'a [f64]) -> impl Iterator<Item = &'a f64> {
         vars.iter().chain(self.extra.iter().map(|&k| &params[k])).chain(outputs)
+    }
+
+    /// Numeric columns after `point` (variables, coupled parameters, outputs).
+    pub fn number_columns(&self) -> usize {
+        self.numbers
     }
 
     /// Whether rows end in a `feasible` column.

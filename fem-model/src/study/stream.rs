@@ -12,10 +12,11 @@ use std::sync::Mutex;
 
 use rayon::prelude::*;
 
+use super::columnar::{ColumnType, Columns, Format, ParquetRows};
 use super::run::{CsvLayout, PluginPoint, StudyWorker};
 use super::{PointResult, Study, StudyResults};
 use crate::error::ModelError;
-use crate::plugin::Plugin;
+use crate::plugin::{Plugin, StudyExtension as _};
 
 /// Points per ordered chunk: big enough that both threads stay busy between two writes, small
 /// enough that two chunks of rows (about 2 × 32768 × 80 B ≈ 5 MB for a typical study) are
@@ -41,9 +42,100 @@ pub struct StreamSummary<'s, P: Plugin> {
 
 /// One task's rows.
 struct Block<P: Plugin> {
-    bytes: Vec<u8>,
+    rows: Rows,
     feasible: usize,
     kept: Vec<PointResult<P>>,
+}
+
+/// A block's rows, as its format holds them.
+enum Rows {
+    Csv(Vec<u8>),
+    Columns(Columns),
+}
+
+impl<P: Plugin> Block<P> {
+    fn new(format: Format, layout: &CsvLayout, points: usize, ext: &P::Study) -> Self {
+        let rows = match format {
+            Format::Csv => Rows::Csv(Vec::with_capacity(points * 96)),
+            Format::Parquet => Rows::Columns(Columns::new(layout, &ext.column_types())),
+        };
+        Block { rows, feasible: 0, kept: Vec::new() }
+    }
+}
+
+/// A writer that counts the bytes through it.
+struct Counted<'o, W> {
+    inner: &'o mut W,
+    bytes: u64,
+}
+
+impl<W: Write> Write for Counted<'_, W> {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        let n = self.inner.write(buf)?;
+        self.bytes += n as u64;
+        Ok(n)
+    }
+
+    fn flush(&mut self) -> std::io::Result<()> {
+        self.inner.flush()
+    }
+}
+
+/// Where the rows go.
+enum Sink<'o, W: Write + Send> {
+    Csv(&'o mut W),
+    Parquet(ParquetRows<&'o mut W>),
+}
+
+impl<'o, W: Write + Send> Sink<'o, W> {
+    /// Starts the table: the CSV header, or the Parquet schema.
+    fn open(
+        format: Format,
+        out: &'o mut W,
+        layout: &CsvLayout,
+        types: Vec<ColumnType>,
+        label: &Path,
+    ) -> Result<Self, ModelError> {
+        Ok(match format {
+            Format::Csv => {
+                out.write_all(&layout.header_line()).map_err(io(label))?;
+                Sink::Csv(out)
+            }
+            Format::Parquet => Sink::Parquet(ParquetRows::new(out, layout, &types, label)?),
+        })
+    }
+
+    /// Writes one chunk's blocks, in order.
+    fn write<P: Plugin>(&mut self, blocks: &[Block<P>], label: &Path) -> Result<(), ModelError> {
+        match self {
+            Sink::Csv(out) => {
+                for b in blocks {
+                    if let Rows::Csv(bytes) = &b.rows {
+                        out.write_all(bytes).map_err(io(label))?;
+                    }
+                }
+                Ok(())
+            }
+            Sink::Parquet(p) => p.write_group(
+                blocks.iter().filter_map(|b| match &b.rows {
+                    Rows::Columns(c) => Some(c),
+                    Rows::Csv(_) => None,
+                }),
+                label,
+            ),
+        }
+    }
+
+    fn finish(self, label: &Path) -> Result<(), ModelError> {
+        match self {
+            Sink::Csv(out) => out.flush().map_err(io(label)),
+            Sink::Parquet(p) => p.finish(label),
+        }
+    }
+}
+
+fn io(label: &Path) -> impl Fn(std::io::Error) -> ModelError + '_ {
+    move |source| ModelError::Io { path: label.to_path_buf(), source }
 }
 
 impl<P: Plugin> Study<P> {
@@ -60,14 +152,29 @@ impl<P: Plugin> Study<P> {
         out: &mut W,
         label: &Path,
     ) -> Result<StreamSummary<'_, P>, ModelError> {
+        self.run_streaming_as(Format::Csv, range, threads, progress, keep, out, label)
+    }
+
+    /// As [`Self::run_streaming`], writing the results table in `format` (`results.parquet`:
+    /// one row group per chunk of [`CHUNK`] points).
+    #[allow(clippy::too_many_arguments)] // run_streaming's arguments and the format
+    pub fn run_streaming_as<W: Write + Send>(
+        &self,
+        format: Format,
+        range: Range<usize>,
+        threads: Option<usize>,
+        progress: bool,
+        keep: bool,
+        out: &mut W,
+        label: &Path,
+    ) -> Result<StreamSummary<'_, P>, ModelError> {
         let range = range.start.min(self.points.len())..range.end.min(self.points.len());
         let bar = self.progress_bar(range.len(), progress);
         let template = self.worker()?;
-        let io = |source| ModelError::Io { path: label.to_path_buf(), source };
         let layout = self.csv_layout();
-        let header = layout.header_line();
-        out.write_all(&header).map_err(io)?;
-        let mut summary = StreamSummary { points: 0, feasible: 0, bytes: header.len() as u64, kept: None };
+        let mut counted = Counted { inner: out, bytes: 0 };
+        let mut sink = Sink::open(format, &mut counted, &layout, self.ext().column_types(), label)?;
+        let mut summary = StreamSummary { points: 0, feasible: 0, bytes: 0, kept: None };
         let mut kept = Vec::new();
         self.in_pool(threads, || {
             // One worker per pool thread, created once: a task locks its thread's own worker,
@@ -76,9 +183,9 @@ impl<P: Plugin> Study<P> {
                 (0..rayon::current_num_threads()).map(|_| Mutex::new(template.clone())).collect();
             let mut pending: Option<Vec<Block<P>>> = None;
             let mut write = |blocks: Option<Vec<Block<P>>>, kept: &mut Vec<PointResult<P>>| {
-                for b in blocks.into_iter().flatten() {
-                    out.write_all(&b.bytes).map_err(io)?;
-                    summary.bytes += b.bytes.len() as u64;
+                let Some(blocks) = blocks else { return Ok(()) };
+                sink.write(&blocks, label)?;
+                for b in blocks {
                     summary.feasible += b.feasible;
                     kept.extend(b.kept);
                 }
@@ -90,8 +197,10 @@ impl<P: Plugin> Study<P> {
                 start = chunk.end;
                 let previous = pending.take();
                 // Writing the last chunk overlaps solving this one.
-                let (written, solved) =
-                    rayon::join(|| write(previous, &mut kept), || self.solve_chunk(chunk, &layout, &workers, keep));
+                let (written, solved) = rayon::join(
+                    || write(previous, &mut kept),
+                    || self.solve_chunk(chunk, (&layout, format), &workers, keep),
+                );
                 written?;
                 let solved = solved?;
                 pending = Some(solved);
@@ -99,8 +208,10 @@ impl<P: Plugin> Study<P> {
             }
             write(pending.take(), &mut kept)
         })?;
+        sink.finish(label)?;
         bar.finish_and_clear();
         summary.points = range.len();
+        summary.bytes = counted.bytes;
         if keep {
             summary.kept = Some(StudyResults { study: self, points: kept });
         }
@@ -111,7 +222,7 @@ impl<P: Plugin> Study<P> {
     fn solve_chunk(
         &self,
         chunk: Range<usize>,
-        layout: &CsvLayout,
+        (layout, format): (&CsvLayout, Format),
         workers: &[Mutex<StudyWorker<'_, P>>],
         keep: bool,
     ) -> Result<Vec<Block<P>>, ModelError> {
@@ -123,18 +234,15 @@ impl<P: Plugin> Study<P> {
                 let slot = rayon::current_thread_index().unwrap_or(0) % workers.len();
                 let mut w = workers[slot].lock().unwrap_or_else(|e| e.into_inner());
                 let points = chunk.start + b * BLOCK..(chunk.start + (b + 1) * BLOCK).min(chunk.end);
-                let mut block = Block { bytes: Vec::with_capacity(points.len() * 96), feasible: 0, kept: Vec::new() };
+                let mut block = Block::new(format, layout, points.len(), ext);
                 for i in points {
                     let (point, feasible) = self.solve_index(&mut w, i)?;
                     let w = &*w;
-                    layout.push_row::<P>(
-                        ext,
-                        i,
-                        (&w.point.vars, &w.params, &w.outputs),
-                        &point,
-                        feasible,
-                        &mut block.bytes,
-                    );
+                    let row = (&w.point.vars[..], &w.params[..], &w.outputs[..]);
+                    match &mut block.rows {
+                        Rows::Csv(bytes) => layout.push_row::<P>(ext, i, row, &point, feasible, bytes),
+                        Rows::Columns(c) => c.push::<P>(layout, ext, i, row, &point, feasible),
+                    }
                     block.feasible += usize::from(feasible);
                     if keep {
                         block.kept.push(self.kept_point(w, point, feasible));

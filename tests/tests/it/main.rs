@@ -21,6 +21,7 @@ mod reproduce_study_errors;
 mod reuse_core;
 mod reuse_models;
 mod study_designs;
+mod study_parquet;
 mod study_shards;
 mod study_streaming;
 mod sweep_solver;
