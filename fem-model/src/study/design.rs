@@ -66,6 +66,8 @@ pub enum Sampling {
     Random,
     /// A Latin hypercube: one draw per stratum and axis.
     LatinHypercube,
+    /// An Owen-scrambled Sobol sequence.
+    Sobol,
     /// Saltelli's design over this many inputs (sampled dimensions) k: base point j gives
     /// k + 2 consecutive points, A_j, B_j and AB_j^(i) for i = 1..k (A_j with input i from B_j),
     /// A and B independent uniform draws. See [`super::sensitivity`].
@@ -248,6 +250,9 @@ fn draw(seed: u64, point: u64, dim: u64, stream: u64) -> f64 {
 fn unit_coordinate(sampling: Sampling, seed: u64, i: u64, n: u64, dim: u64) -> f64 {
     match sampling {
         Sampling::Random => draw(seed, i, dim, 0),
+        // Index and dimension fit u32: checked when the study is read (≤ 2³² points, ≤ 256
+        // inputs). The seed is mixed down to the crate's 32 bits.
+        Sampling::Sobol => f64::from(sobol_burley::sample(i as u32, dim as u32, mix64(seed) as u32)),
         Sampling::Saltelli(k) => {
             let (k, block) = (k as u64, k as u64 + 2);
             let (j, role) = (i / block, i % block);
@@ -349,6 +354,35 @@ mod tests {
         // Mean of U(2, 5) is 3.5 with standard error 3/sqrt(12 * 1e5) ≈ 0.0027: 5 σ = 0.014.
         let mean = xs.iter().sum::<f64>() / xs.len() as f64;
         assert!((mean - 3.5).abs() < 0.014, "{mean}");
+    }
+
+    #[test]
+    fn scrambled_sobol_points_are_a_net_and_integrate_better_than_random() {
+        let unit = Range { from: 0.0, to: 1.0, log: false };
+        let axes = vec![SampledAxis::Param { param: 0, range: unit }, SampledAxis::Param { param: 1, range: unit }];
+        // The first 2^m points of a (scrambled) Sobol sequence are a (0, m, 2)-net in its first
+        // two dimensions: every dyadic box of area 2^-m (2^a × 2^(m-a) cells) holds exactly one
+        // point. Random points fail this for any m ≥ 2 with near certainty.
+        let m = 8;
+        let n = 1usize << m;
+        let p = Points::sampled(vec![], Sampling::Sobol, 3, n, axes.clone());
+        let pts: Vec<(f64, f64)> = p.iter().map(|q| (q.vars[0], q.vars[1])).collect();
+        for a in 0..=m {
+            let mut hit = vec![0; n];
+            for &(x, y) in &pts {
+                let (i, j) = ((x * (1 << a) as f64) as usize, (y * (1 << (m - a)) as f64) as usize);
+                hit[(i << (m - a)) | j] += 1;
+            }
+            assert!(hit.iter().all(|&h| h == 1), "2^{a} × 2^{} boxes: not one point each", m - a);
+        }
+        // ∫∫ x y dx dy = 1/4 from 2^14 points: random draws err by about σ/√n = 0.0017; a
+        // scrambled Sobol net by O(n^-1.5 log n) — 1e-4 leaves a wide margin either way.
+        let big = Points::sampled(vec![], Sampling::Sobol, 3, 1 << 14, axes.clone());
+        let mean = big.iter().map(|q| q.vars[0] * q.vars[1]).sum::<f64>() / (1 << 14) as f64;
+        assert!((mean - 0.25).abs() < 1e-4, "{mean}");
+        // Reproducible; another seed scrambles differently.
+        assert_eq!(p.get(77), Points::sampled(vec![], Sampling::Sobol, 3, n, axes.clone()).get(77));
+        assert_ne!(p.get(77), Points::sampled(vec![], Sampling::Sobol, 4, n, axes).get(77));
     }
 
     fn axis(param: usize, values: &[f64]) -> Vec<AxisValue> {

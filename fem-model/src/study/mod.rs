@@ -186,7 +186,7 @@ fn values(
         ValuesSpec::Uniform { .. } | ValuesSpec::LogUniform { .. } => {
             return Err(invalid(
                 what.into(),
-                "Uniform and LogUniform are ranges to sample: give the study a `design` of Random or LatinHypercube, \
+                "Uniform and LogUniform are ranges to sample: give the study a `design` of Random, LatinHypercube or Sobol, \
                  or grid values (List, Linear, Log)"
                     .into(),
             ));
@@ -264,6 +264,9 @@ fn range(spec: &ValuesSpec, what: &str, invalid: &dyn Fn(String, String) -> Mode
 
 /// The points of a `Table` design: a CSV file whose header names parameters (or the
 /// `results.csv` columns `<param>_<unit>`) and whose rows are SI values.
+/// Most sampled inputs of a `Sobol` design (the dimensions `sobol_burley` provides).
+const SOBOL_MAX_INPUTS: usize = 256;
+
 fn table(
     path: &Path,
     file: &str,
@@ -622,6 +625,17 @@ fn grid<O, R, F>(
         DesignSpec::Grid => None,
         DesignSpec::Random { points, seed } => Some((Sampling::Random, points, seed)),
         DesignSpec::LatinHypercube { points, seed } => Some((Sampling::LatinHypercube, points, seed)),
+        DesignSpec::Sobol { points, seed } => {
+            let inputs: usize =
+                spec.vary.iter().map(|a| if matches!(a, AxisSpec::SumRatio { .. }) { 2 } else { 1 }).sum();
+            if inputs > SOBOL_MAX_INPUTS {
+                return Err(invalid(
+                    "design".into(),
+                    format!("{inputs} sampled inputs; a Sobol design has at most {SOBOL_MAX_INPUTS} (use Random or LatinHypercube)"),
+                ));
+            }
+            Some((Sampling::Sobol, points, seed))
+        }
         DesignSpec::Saltelli { base, seed, .. } => {
             let inputs: usize =
                 spec.vary.iter().map(|a| if matches!(a, AxisSpec::SumRatio { .. }) { 2 } else { 1 }).sum();
@@ -641,7 +655,8 @@ fn grid<O, R, F>(
         }
     };
     if let Some((sampling, points, _)) = sampled {
-        let cap = if sampling == Sampling::LatinHypercube { max.min(1 << 32) } else { max };
+        let bounded = matches!(sampling, Sampling::LatinHypercube | Sampling::Sobol);
+        let cap = if bounded { max.min(1 << 32) } else { max };
         if points == 0 || points > cap || usize::try_from(points).is_err() {
             return Err(invalid(
                 "design field points".into(),
@@ -650,7 +665,7 @@ fn grid<O, R, F>(
                     if cap == max {
                         " (raise `max_points` for more; a Saltelli design has base × (inputs + 2) points)"
                     } else {
-                        " (a Latin hypercube has at most 2^32)"
+                        " (a Latin hypercube or Sobol design has at most 2^32)"
                     }
                 ),
             ));

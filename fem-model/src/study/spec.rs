@@ -71,6 +71,16 @@ pub enum DesignSpec {
         /// Seed of the shuffles and the jitter.
         seed: u64,
     },
+    /// The first `points` points of an Owen-scrambled Sobol sequence (Burley 2020, the
+    /// `sobol_burley` crate): low-discrepancy, so sums over the points converge faster than
+    /// random draws; at most 2³² points and 256 sampled inputs; coordinates have 24-bit
+    /// resolution (the crate's f32), enough for any stated parameter range.
+    Sobol {
+        /// Number of points (≥ 1, at most 2³²; a power of two keeps the balance properties).
+        points: u64,
+        /// Seed of the scrambling.
+        seed: u64,
+    },
     /// Saltelli's design for Sobol sensitivity indices: `base` independent pairs of points
     /// (A, B) and, for each of the k sampled inputs, A with that input taken from B:
     /// base × (k + 2) points, whose indices `sensitivity.csv` reports.
