@@ -29,6 +29,7 @@
 //! assert_eq!(solution.solution.displacements.len(), model.dof_map().len());
 //! ```
 
+pub mod calibrate;
 pub mod cli;
 pub mod compose;
 pub mod dynamics;

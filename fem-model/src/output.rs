@@ -48,6 +48,16 @@ pub fn csv_bytes(header: &[&str], rows: impl IntoIterator<Item = Vec<f64>>) -> V
     w.into_inner().expect("in-memory flush")
 }
 
+/// Builds a CSV document from a header and rows of text fields (quoted where needed).
+pub fn csv_text(header: &[&str], rows: impl IntoIterator<Item = Vec<String>>) -> String {
+    let mut w = csv::Writer::from_writer(Vec::new());
+    w.write_record(header).expect("in-memory write");
+    for row in rows {
+        w.write_record(&row).expect("in-memory write");
+    }
+    String::from_utf8(w.into_inner().expect("in-memory flush")).expect("UTF-8 fields")
+}
+
 /// One numbered DOF in the report.
 #[derive(Debug, Clone, Serialize)]
 pub struct DofValue {

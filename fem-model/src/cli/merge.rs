@@ -82,7 +82,8 @@ pub fn merge<W: Write>(shards: &[PathBuf], out: &mut W, label: &Path) -> Result<
     for (info, dir) in &parts {
         let path = dir.join("results.csv");
         let mut lines = Lines::open(&path)?;
-        let header = lines.next()?.ok_or_else(|| invalid(dir, "its results.csv is empty; run the shard again".into()))?;
+        let header =
+            lines.next()?.ok_or_else(|| invalid(dir, "its results.csv is empty; run the shard again".into()))?;
         match &first_header {
             None => {
                 out.write_all(header.as_bytes()).map_err(write_err)?;
@@ -144,12 +145,16 @@ impl Lines {
             return Ok(None);
         }
         if !line.ends_with(b"\n") {
-            let why = if n as u64 == MAX_LINE { "has a line longer than 1 MiB (is it a results.csv?)" } else {
+            let why = if n as u64 == MAX_LINE {
+                "has a line longer than 1 MiB (is it a results.csv?)"
+            } else {
                 "ends in the middle of a row (cut short?); run the shard again"
             };
             return Err(invalid(&self.path, why.into()));
         }
-        String::from_utf8(line).map(Some).map_err(|_| invalid(&self.path, "is not UTF-8 text; run the shard again".into()))
+        String::from_utf8(line)
+            .map(Some)
+            .map_err(|_| invalid(&self.path, "is not UTF-8 text; run the shard again".into()))
     }
 }
 
@@ -180,7 +185,9 @@ fn shards_format(shards: &[PathBuf]) -> Result<Format, ModelError> {
     let format_of = |dir: &PathBuf| match (dir.join("results.csv").is_file(), dir.join("results.parquet").is_file()) {
         (true, false) => Ok(Format::Csv),
         (false, true) => Ok(Format::Parquet),
-        (true, true) => Err(invalid(dir, "has both results.csv and results.parquet; keep the one its shard wrote".into())),
+        (true, true) => {
+            Err(invalid(dir, "has both results.csv and results.parquet; keep the one its shard wrote".into()))
+        }
         (false, false) => Err(invalid(dir, "has no results.csv or results.parquet; run the shard again".into())),
     };
     let first = format_of(&shards[0])?;
@@ -188,7 +195,10 @@ fn shards_format(shards: &[PathBuf]) -> Result<Format, ModelError> {
         if format_of(dir)? != first {
             return Err(invalid(
                 dir,
-                format!("its results are not in the first shard's format ({}); run every shard with the same --format", first.file_name()),
+                format!(
+                    "its results are not in the first shard's format ({}); run every shard with the same --format",
+                    first.file_name()
+                ),
             ));
         }
     }

@@ -9,6 +9,7 @@ use clap::{FromArgMatches, Parser, Subcommand};
 use crate::error::ModelError;
 use crate::plugin::Plugin;
 
+pub mod calibrate;
 pub mod explore;
 pub mod merge;
 pub mod modal;
@@ -31,6 +32,8 @@ pub enum Command {
     Transient(transient::TransientArgs),
     /// A local web page (127.0.0.1) with a slider per parameter, re-solving as a slider moves.
     Explore(explore::ExploreArgs),
+    /// Fit parameters to target values of outputs (RON): the fit, its uncertainty, residuals.
+    Calibrate(calibrate::CalibrateArgs),
 }
 
 /// The `fem` command line.
@@ -51,6 +54,7 @@ pub fn run<P: Plugin>(command: Command) -> Result<(), ModelError> {
         Command::Modal(args) => modal::run::<P>(&args),
         Command::Transient(args) => transient::run::<P>(&args),
         Command::Explore(args) => explore::run::<P>(&args),
+        Command::Calibrate(args) => calibrate::run::<P>(&args),
     }
 }
 

@@ -110,7 +110,10 @@ impl Columns {
         ext.fields(point, &mut self.scratch);
         for (&(t, k), field) in self.slots.iter().zip(self.scratch.drain(..)) {
             // A field of the wrong type is the plugin's bug; text takes anything.
-            debug_assert!(t == ColumnType::Text || matches!(field, Field::Int(_)), "plugin field {field:?} in a {t:?} column");
+            debug_assert!(
+                t == ColumnType::Text || matches!(field, Field::Int(_)),
+                "plugin field {field:?} in a {t:?} column"
+            );
             match (t, field) {
                 (ColumnType::Text, Field::Text(s)) => self.texts[k].push(text_bytes(s)),
                 (ColumnType::Text, Field::Int(n)) => self.texts[k].push(ByteArray::from(n.to_string().into_bytes())),
@@ -254,18 +257,21 @@ pub fn merge_parquet<W: Write + Send>(
     };
     let mut readers = Vec::with_capacity(shards.len());
     for (file, start, dir) in shards {
-        let reader = SerializedFileReader::new(file.try_clone().map_err(|source| ModelError::Io {
-            path: dir.join("results.parquet"),
-            source,
-        })?)
-        .map_err(|e| invalid(dir, format!("its results.parquet is not a complete Parquet file ({e}); run the shard again")))?;
+        let reader = SerializedFileReader::new(
+            file.try_clone().map_err(|source| ModelError::Io { path: dir.join("results.parquet"), source })?,
+        )
+        .map_err(|e| {
+            invalid(dir, format!("its results.parquet is not a complete Parquet file ({e}); run the shard again"))
+        })?;
         readers.push((file, reader, start, dir));
     }
     let schema = readers[0].1.metadata().file_metadata().schema_descr().root_schema_ptr();
     let mut writer = SerializedFileWriter::new(
         out,
         schema.clone(),
-        Arc::new(WriterProperties::builder().set_created_by(format!("follicle-fem {}", env!("CARGO_PKG_VERSION"))).build()),
+        Arc::new(
+            WriterProperties::builder().set_created_by(format!("follicle-fem {}", env!("CARGO_PKG_VERSION"))).build(),
+        ),
     )
     .map_err(parquet_error(label))?;
     let mut rows = 0;
@@ -274,7 +280,8 @@ pub fn merge_parquet<W: Write + Send>(
         if meta.file_metadata().schema_descr().root_schema_ptr() != schema {
             return Err(invalid(dir, "its results.parquet has other columns than the first shard's".into()));
         }
-        let n = check_points(reader, *start).map_err(|m| invalid(dir, format!("its results.parquet {m}; run the shard again")))?;
+        let n = check_points(reader, *start)
+            .map_err(|m| invalid(dir, format!("its results.parquet {m}; run the shard again")))?;
         if n != expected {
             return Err(invalid(
                 dir,

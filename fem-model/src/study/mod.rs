@@ -631,7 +631,9 @@ fn grid<O, R, F>(
             if inputs > SOBOL_MAX_INPUTS {
                 return Err(invalid(
                     "design".into(),
-                    format!("{inputs} sampled inputs; a Sobol design has at most {SOBOL_MAX_INPUTS} (use Random or LatinHypercube)"),
+                    format!(
+                        "{inputs} sampled inputs; a Sobol design has at most {SOBOL_MAX_INPUTS} (use Random or LatinHypercube)"
+                    ),
                 ));
             }
             Some((Sampling::Sobol, points, seed))

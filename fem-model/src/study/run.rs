@@ -94,6 +94,18 @@ impl<P: Plugin> Study<P> {
         self.solve_current(w).map_err(|e| self.at_point(&w.point, e))
     }
 
+    /// Solves the model at `point` (its overrides; its variables are not recorded) and returns
+    /// the outputs, in [`Study::outputs`] order (SI).
+    pub(crate) fn solve_at<'w>(
+        &self,
+        w: &'w mut StudyWorker<'_, P>,
+        point: GridPoint,
+    ) -> Result<&'w [f64], ModelError> {
+        w.point = point;
+        self.solve_current(w).map_err(|e| self.at_point(&w.point, e))?;
+        Ok(&w.outputs)
+    }
+
     fn solve_current(&self, w: &mut StudyWorker<'_, P>) -> Result<(PluginPoint<P>, bool), ModelError> {
         let model = &self.model;
         model.evaluate_into(&w.point.overrides, &mut w.values)?;
@@ -282,7 +294,12 @@ impl CsvLayout {
 impl CsvLayout {
     /// The numeric columns of a row after `point`, in header order: variables, the parameters a
     /// coupled axis sets, outputs (SI).
-    pub fn numbers<'a>(&'a self, vars: &'a [f64], params: &'a [f64], outputs: &'a [f64]) -> impl Iterator<Item = &'a f64> {
+    pub fn numbers<'a>(
+        &'a self,
+        vars: &'a [f64],
+        params: &'a [f64],
+        outputs: &'a [f64],
+    ) -> impl Iterator<Item = &'a f64> {
         vars.iter().chain(self.extra.iter().map(|&k| &params[k])).chain(outputs)
     }
 

@@ -89,7 +89,8 @@ fn follicle(args: &[&str]) -> Result<(), String> {
 #[test]
 fn parquet_holds_the_csv_cells_in_row_groups_of_a_chunk_for_any_threads() {
     // 190² = 36100 points: two chunks (32768 + 3332), so two row groups.
-    let text = std::fs::read_to_string(model_path("studies/fig6-fine.ron")).unwrap().replace("points: 1000", "points: 190");
+    let text =
+        std::fs::read_to_string(model_path("studies/fig6-fine.ron")).unwrap().replace("points: 1000", "points: 190");
     let study = Study::from_ron(&text, &model_path("studies/fig6-fine.ron")).unwrap();
     let n = study.points.len();
     let t = Tmp(std::env::temp_dir().join(format!("follicle-parquet-{}", std::process::id())));
@@ -99,7 +100,9 @@ fn parquet_holds_the_csv_cells_in_row_groups_of_a_chunk_for_any_threads() {
     let mut files = Vec::new();
     for threads in [1, 2] {
         let mut bytes = Vec::new();
-        let s = study.run_streaming_as(Format::Parquet, 0..n, Some(threads), false, false, &mut bytes, Path::new("t")).unwrap();
+        let s = study
+            .run_streaming_as(Format::Parquet, 0..n, Some(threads), false, false, &mut bytes, Path::new("t"))
+            .unwrap();
         assert_eq!(s.bytes, bytes.len() as u64);
         files.push(bytes);
     }
@@ -108,7 +111,10 @@ fn parquet_holds_the_csv_cells_in_row_groups_of_a_chunk_for_any_threads() {
     std::fs::write(&path, &files[0]).unwrap();
     let (names, rows, groups) = parquet_table(&path);
     assert_eq!(groups, n.div_ceil(fem_model::study::stream::CHUNK));
-    assert!(names[0] == "point" && names.iter().any(|c| c == "shape") && names.last().unwrap() == "feasible", "{names:?}");
+    assert!(
+        names[0] == "point" && names.iter().any(|c| c == "shape") && names.last().unwrap() == "feasible",
+        "{names:?}"
+    );
     assert_same_table(&csv_table(&csv), &(names, rows));
     // Compressed binary columns: smaller than the CSV.
     assert!(files[0].len() < csv.len(), "{} B Parquet vs {} B CSV", files[0].len(), csv.len());
@@ -129,8 +135,17 @@ fn parquet_shards_merge_into_the_single_run_and_mixed_formats_are_refused() {
     let dir = |name: &str| t.0.join(name).to_str().unwrap().to_string();
     follicle(&["study", study, "--out", &dir("csv"), "--format", "csv"]).unwrap();
     for i in 1..=3 {
-        follicle(&["study", study, "--shard", &format!("{i}/3"), "--out", &dir(&format!("s{i}")), "--format", "parquet"])
-            .unwrap();
+        follicle(&[
+            "study",
+            study,
+            "--shard",
+            &format!("{i}/3"),
+            "--out",
+            &dir(&format!("s{i}")),
+            "--format",
+            "parquet",
+        ])
+        .unwrap();
     }
     follicle(&["merge", &dir("s1"), &dir("s3"), &dir("s2"), "--out", &dir("merged")]).unwrap();
     let single = csv_table(&std::fs::read(t.0.join("csv/results.csv")).unwrap());
