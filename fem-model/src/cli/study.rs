@@ -7,7 +7,7 @@ use crate::error::ModelError;
 use crate::output::{ensure_dir, write_atomic};
 use crate::plugin::{Plugin, StudyExtension};
 use crate::study::spec::DesignSpec;
-use crate::study::{Format, Study, StudyResults, figures, sensitivity};
+use crate::study::{Format, Study, StudyResults, feasible, figures, sensitivity};
 
 /// Arguments of `study`.
 #[derive(Debug, Clone, clap::Args)]
@@ -176,6 +176,12 @@ pub fn run<P: Plugin>(args: &StudyArgs) -> Result<(), ModelError> {
         ));
     }
     let writing = Instant::now();
+    let layout = study.csv_layout();
+    let region = if args.format == Format::Csv && layout.has_rules() {
+        Some(feasible::write(&table_path, layout.input_names(), &dir)?)
+    } else {
+        None
+    };
     let files = match &summary.kept {
         Some(results) => write_extras(results, &dir)?,
         None => Vec::new(),
@@ -189,9 +195,12 @@ pub fn run<P: Plugin>(args: &StudyArgs) -> Result<(), ModelError> {
         written.as_secs_f64()
     );
     if !study.bounds.is_empty() || study.ext().has_rules() {
-        text += &format!("feasible   {}\n", summary.feasible);
+        text += &format!("feasible   {} of {} points\n", summary.feasible, summary.points);
     }
     text += &format!("wrote      {}/{table}\n", dir.display());
+    if region.is_some() {
+        text += "           feasible.csv, feasible_marginals.csv (the feasible region per variable)\n";
+    }
     for f in files.iter().filter(|f| f.extension().is_some_and(|e| e == "svg")) {
         text += &format!("           {}\n", f.with_extension("{svg,png}").display());
     }

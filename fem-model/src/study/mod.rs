@@ -22,6 +22,7 @@
 
 pub mod columnar;
 pub mod design;
+pub mod feasible;
 pub mod figures;
 pub mod numfmt;
 pub mod run;

@@ -233,6 +233,7 @@ impl<P: Plugin> Study<P> {
             let p = &params[self.varied_params[k]];
             format!("{}{}", p.name, unit_suffix(&p.unit))
         }));
+        let inputs = header.len() - 1;
         header.extend(self.outputs.iter().map(|o| format!("{}{}", o.name, unit_suffix(&o.unit))));
         let numbers = header.len() - 1;
         let ext = self.ext();
@@ -241,7 +242,7 @@ impl<P: Plugin> Study<P> {
         if has_rules {
             header.push("feasible".into());
         }
-        CsvLayout { header, extra, has_rules, numbers }
+        CsvLayout { header, extra, has_rules, numbers, inputs }
     }
 }
 
@@ -257,6 +258,8 @@ pub struct CsvLayout {
     has_rules: bool,
     /// Numeric columns after `point`.
     numbers: usize,
+    /// Of them, the inputs (variables and coupled parameters), before the outputs.
+    inputs: usize,
 }
 
 impl CsvLayout {
@@ -306,6 +309,11 @@ impl CsvLayout {
     /// Numeric columns after `point` (variables, coupled parameters, outputs).
     pub fn number_columns(&self) -> usize {
         self.numbers
+    }
+
+    /// The input columns' names (variables, coupled parameters), after `point`.
+    pub fn input_names(&self) -> &[String] {
+        &self.header[1..1 + self.inputs]
     }
 
     /// Whether rows end in a `feasible` column.

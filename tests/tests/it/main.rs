@@ -6,6 +6,7 @@ mod calibration;
 mod dynamics_follicle;
 mod element_kinds;
 mod explorer_browser;
+mod feasible_region;
 mod fig5_k1_bands;
 mod fig6_shapes;
 mod fig7_external_support;

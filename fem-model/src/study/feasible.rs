@@ -1,0 +1,200 @@
+//! The feasible region of a study with rules, summarised per variable: `feasible.csv` (how
+//! many points hold every rule; the range and quantiles of each variable over them) and
+//! `feasible_marginals.csv` (the fraction of feasible points in each of [`BINS`] bins of each
+//! variable: the chance a point is feasible given that variable's value).
+//!
+//! Read back from `results.csv` in two streaming passes (ranges, then histograms of
+//! [`FINE_BINS`] bins), so that it costs no memory per point and works for any size. Bins and
+//! quantiles are in log10 for a variable whose values are all positive and span more than a
+//! decade, else linear; quantiles are resolved to 1/[`FINE_BINS`] of the range.
+
+use std::io::{BufRead, BufReader};
+use std::path::Path;
+
+use crate::error::ModelError;
+use crate::output::{csv_text, write_atomic};
+
+/// Marginal bins per variable in `feasible_marginals.csv`.
+pub const BINS: usize = 10;
+
+/// Bins per variable for the quantiles.
+pub const FINE_BINS: usize = 4096;
+
+/// Per-variable accumulators.
+#[derive(Debug, Clone)]
+struct Axis {
+    name: String,
+    min: f64,
+    max: f64,
+    feasible_min: f64,
+    feasible_max: f64,
+    log: bool,
+    all: Vec<u64>,
+    feasible: Vec<u64>,
+}
+
+impl Axis {
+    fn scaled(&self, x: f64) -> f64 {
+        if self.log { x.log10() } else { x }
+    }
+    fn unscaled(&self, y: f64) -> f64 {
+        if self.log { 10f64.powf(y) } else { y }
+    }
+    fn bin(&self, x: f64, n: usize) -> usize {
+        let (lo, hi) = (self.scaled(self.min), self.scaled(self.max));
+        if hi <= lo {
+            return 0;
+        }
+        (((self.scaled(x) - lo) / (hi - lo) * n as f64) as usize).min(n - 1)
+    }
+    fn edge(&self, k: usize, n: usize) -> f64 {
+        let (lo, hi) = (self.scaled(self.min), self.scaled(self.max));
+        self.unscaled(lo + (hi - lo) * k as f64 / n as f64)
+    }
+    /// The q-quantile of the feasible values (upper edge of the bin where it falls, clamped to
+    /// the observed feasible range).
+    fn quantile(&self, q: f64, total: u64) -> f64 {
+        let want = (q * total as f64).ceil().max(1.0) as u64;
+        let mut seen = 0;
+        for (k, &c) in self.feasible.iter().enumerate() {
+            seen += c;
+            if seen >= want {
+                return self.edge(k + 1, FINE_BINS).clamp(self.feasible_min, self.feasible_max);
+            }
+        }
+        self.feasible_max
+    }
+}
+
+/// Rows of a results table: (values of the first `n` columns after `point`, feasible).
+fn rows(path: &Path, n: usize, mut each: impl FnMut(&[f64], bool)) -> Result<(), ModelError> {
+    let io = |source| ModelError::Io { path: path.to_path_buf(), source };
+    let mut reader = BufReader::new(std::fs::File::open(path).map_err(io)?);
+    let mut line = String::new();
+    reader.read_line(&mut line).map_err(io)?;
+    let mut values = Vec::with_capacity(n);
+    loop {
+        line.clear();
+        if reader.read_line(&mut line).map_err(io)? == 0 {
+            return Ok(());
+        }
+        let row = line.trim_end();
+        values.clear();
+        values.extend(row.split(',').skip(1).take(n).map(|f| f.parse::<f64>().unwrap_or(f64::NAN)));
+        each(&values, row.ends_with(",true"));
+    }
+}
+
+/// Writes `feasible.csv` and `feasible_marginals.csv` for the variables `names` (the first
+/// columns after `point` of `results`, with their units' CSV suffixes already in `names`).
+/// Returns the number of feasible points and of all points.
+pub fn write(results: &Path, names: &[String], dir: &Path) -> Result<(u64, u64), ModelError> {
+    let n = names.len();
+    let mut axes: Vec<Axis> = names
+        .iter()
+        .map(|name| Axis {
+            name: name.clone(),
+            min: f64::INFINITY,
+            max: f64::NEG_INFINITY,
+            feasible_min: f64::INFINITY,
+            feasible_max: f64::NEG_INFINITY,
+            log: false,
+            all: vec![0; FINE_BINS],
+            feasible: vec![0; FINE_BINS],
+        })
+        .collect();
+    let (mut all, mut feasible) = (0u64, 0u64);
+    rows(results, n, |v, ok| {
+        all += 1;
+        feasible += u64::from(ok);
+        for (a, &x) in axes.iter_mut().zip(v) {
+            a.min = a.min.min(x);
+            a.max = a.max.max(x);
+            if ok {
+                a.feasible_min = a.feasible_min.min(x);
+                a.feasible_max = a.feasible_max.max(x);
+            }
+        }
+    })?;
+    for a in &mut axes {
+        a.log = a.min > 0.0 && a.max > 10.0 * a.min;
+    }
+    rows(results, n, |v, ok| {
+        for (a, &x) in axes.iter_mut().zip(v) {
+            let k = a.bin(x, FINE_BINS);
+            a.all[k] += 1;
+            if ok {
+                a.feasible[k] += 1;
+            }
+        }
+    })?;
+    let header = ["variable", "points", "feasible", "fraction", "min", "q05", "median", "q95", "max", "scale"];
+    let summary = axes.iter().map(|a| {
+        let q = |p| if feasible > 0 { format!("{:e}", a.quantile(p, feasible)) } else { String::new() };
+        vec![
+            a.name.clone(),
+            all.to_string(),
+            feasible.to_string(),
+            format!("{:e}", feasible as f64 / all.max(1) as f64),
+            if feasible > 0 { format!("{:e}", a.feasible_min) } else { String::new() },
+            q(0.05),
+            q(0.5),
+            q(0.95),
+            if feasible > 0 { format!("{:e}", a.feasible_max) } else { String::new() },
+            (if a.log { "log10" } else { "linear" }).to_string(),
+        ]
+    });
+    write_atomic(&dir.join("feasible.csv"), csv_text(&header, summary).as_bytes())?;
+    let header = ["variable", "bin_from", "bin_to", "points", "feasible", "fraction"];
+    let mut marginals = Vec::new();
+    for a in &axes {
+        let per = FINE_BINS / BINS;
+        for b in 0..BINS {
+            let (pts, ok): (u64, u64) =
+                (b * per..(b + 1) * per).map(|k| (a.all[k], a.feasible[k])).fold((0, 0), |s, x| (s.0 + x.0, s.1 + x.1));
+            marginals.push(vec![
+                a.name.clone(),
+                format!("{:e}", a.edge(b * per, FINE_BINS)),
+                format!("{:e}", a.edge((b + 1) * per, FINE_BINS)),
+                pts.to_string(),
+                ok.to_string(),
+                if pts > 0 { format!("{:e}", ok as f64 / pts as f64) } else { String::new() },
+            ]);
+        }
+    }
+    write_atomic(&dir.join("feasible_marginals.csv"), csv_text(&header, marginals).as_bytes())?;
+    Ok((feasible, all))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn quantiles_and_marginals_of_a_known_region() {
+        // x uniform on 1..=1000 (log-spaced range), feasible where x > 500: half the points,
+        // median of the feasible ≈ 750, every marginal bin below 500 empty of feasible points.
+        let dir = std::env::temp_dir().join(format!("feasible-test-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let mut csv = String::from("point,x_m,feasible\n");
+        for i in 1..=1000 {
+            csv += &format!("{},{}e0,{}\n", i - 1, i, i > 500);
+        }
+        std::fs::write(dir.join("results.csv"), csv).unwrap();
+        let (ok, all) = write(&dir.join("results.csv"), &["x_m".into()], &dir).unwrap();
+        assert_eq!((ok, all), (500, 1000));
+        let text = std::fs::read_to_string(dir.join("feasible.csv")).unwrap();
+        let row: Vec<&str> = text.lines().nth(1).unwrap().split(',').collect();
+        let num = |k: usize| row[k].parse::<f64>().unwrap();
+        assert_eq!((num(4), num(8)), (501.0, 1000.0));
+        // Quantile resolution: one fine bin of log10(1000)/4096 ≈ 0.17 % of the value.
+        assert!((num(6) / 750.0 - 1.0).abs() < 0.005, "median {}", num(6));
+        assert_eq!(row[9], "log10");
+        let marg = std::fs::read_to_string(dir.join("feasible_marginals.csv")).unwrap();
+        // Bins 0..=7 in log10 end at 10^2.4 ≈ 251: no feasible point there.
+        for line in marg.lines().skip(1).take(8) {
+            assert!(line.contains(",0,"), "{line}");
+        }
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+}
