@@ -139,7 +139,7 @@ fn frame_nodes_block(dim: FrameDim) -> usize {
 }
 
 /// The 3×3 block that maps a node's global 3-vector (translations or rotations) to local.
-fn block_rotation(dim: FrameDim, r: &Matrix3<f64>) -> Matrix3<f64> {
+pub(crate) fn block_rotation(dim: FrameDim, r: &Matrix3<f64>) -> Matrix3<f64> {
     match dim {
         // [u, v, θz] local from [Ux, Uy, Rz] global: the in-plane rotation, θz unchanged.
         FrameDim::Plane => matrix![r[(0, 0)], r[(0, 1)], 0.0; r[(1, 0)], r[(1, 1)], 0.0; 0.0, 0.0, 1.0],
@@ -207,6 +207,9 @@ pub struct FrameBeam {
     pub axes: FrameAxes,
     /// Local stiffness parts.
     pub stiffness: FrameParts,
+    /// Mass per length ρA(ξ) = m₀ + m₁ξ + m₂ξ² along the member (ξ = s/L from `a`), in kg/m: the
+    /// polynomial coefficients, for self-weight ([`crate::MemberLoad::self_weight`]).
+    pub mass_per_length: [f64; 3],
     consistent: FrameParts,
     lumped: FrameParts,
 }
@@ -276,6 +279,7 @@ impl FrameBeam {
             dim,
             axes,
             stiffness,
+            mass_per_length: [mu, 0.0, 0.0],
             consistent: mass(MassLumping::Consistent),
             lumped: mass(MassLumping::Lumped),
         })
@@ -332,6 +336,7 @@ impl FrameBeam {
                 bend_z: bend_k,
                 bend_y: bend_k,
             },
+            mass_per_length: [ra * ra, 2.0 * ra * (rb - ra), (rb - ra) * (rb - ra)].map(|c| density * PI * c),
             consistent: FrameParts {
                 axial: linear_mass(&area_mass),
                 torsion: linear_mass(&polar_mass),

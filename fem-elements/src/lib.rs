@@ -11,6 +11,7 @@ mod beam;
 mod dashpot;
 mod error;
 mod frame;
+mod frame_load;
 mod point_mass;
 mod rigid_beam;
 mod spring;
@@ -21,6 +22,7 @@ pub use beam::{
 };
 pub use dashpot::Dashpot;
 pub use error::ElementError;
+pub use frame_load::{MemberLoad, SectionForces};
 pub use frame::{AxialLink, FrameAxes, FrameBeam, FrameDim, FrameParts, FrameSection, LinkKind};
 pub use point_mass::PointMass;
 pub use rigid_beam::RigidBeam;
