@@ -22,8 +22,8 @@ pub use beam::{
 };
 pub use dashpot::Dashpot;
 pub use error::ElementError;
-pub use frame_load::{MemberLoad, SectionForces};
 pub use frame::{AxialLink, FrameAxes, FrameBeam, FrameDim, FrameParts, FrameSection, LinkKind};
+pub use frame_load::{MemberLoad, SectionForces};
 pub use point_mass::PointMass;
 pub use rigid_beam::RigidBeam;
 pub use spring::Spring;

@@ -521,8 +521,11 @@ fn prefix_names<S: Sections>(spec: &mut ModelSpec<S>, prefix: &str) {
         }
     }
     for l in &mut spec.loads {
-        let LoadSpec::Force { node, .. } = l;
-        p(node);
+        match l {
+            LoadSpec::Force { node, .. } => p(node),
+            LoadSpec::Distributed { element, .. } => p(element),
+            LoadSpec::SelfWeight { .. } => {}
+        }
     }
     // An included model's cases and plugin sections belong to it, not to the including model.
     spec.load_cases.clear();

@@ -37,6 +37,7 @@ pub mod error;
 pub mod expr;
 pub mod heatmap;
 pub mod io;
+mod member_loads;
 pub mod model;
 pub mod output;
 pub mod params;

@@ -19,6 +19,7 @@ use fem_core::{
 
 use crate::error::ModelError;
 use crate::expr::Expr;
+use crate::member_loads::MemberLoadDef;
 use crate::params::{Parameters, compile_value};
 use crate::plugin::{NoPlugin, Plugin};
 use crate::spec::{ConstraintSpec, Dimension, LoadSpec, ModelSpec, SCHEMA_VERSION, TimeSpec, ValueSpec};
@@ -36,7 +37,7 @@ pub enum BcMethod {
 
 /// A time history as declared, its parameters still expressions.
 #[derive(Debug, Clone, PartialEq, Default)]
-enum TimeDef {
+pub(crate) enum TimeDef {
     #[default]
     Constant,
     RampHold(Expr),
@@ -133,6 +134,8 @@ pub struct Model {
     elements: Vec<ElementDef>,
     constraints: Vec<ConstraintDef>,
     loads: Vec<(Dof, Expr, TimeDef)>,
+    /// Distributed loads and self-weight ([`crate::member_loads`]).
+    member_loads: Vec<MemberLoadDef>,
     penalty: Option<Expr>,
     dynamics: DynamicsDef,
     map: DofMap,
@@ -163,8 +166,12 @@ pub struct Instance {
     pub elements: Vec<AnyElement>,
     /// Prescribed values of the constraints, in m or rad, in file order.
     pub prescribed: Vec<f64>,
-    /// Nodal load vector in equation order, in N or N·m.
+    /// Nodal load vector in equation order, in N or N·m (with the consistent nodal loads of
+    /// distributed loads and self-weight).
     pub loads: Vec<f64>,
+    /// The distributed load on each element in its local axes (N/m), in element order; empty
+    /// when the model has no `Distributed` or `SelfWeight` load.
+    pub member_loads: Vec<fem_elements::MemberLoad>,
     /// Penalty stiffness β, if the model defines one.
     pub penalty: Option<f64>,
 }
@@ -184,6 +191,7 @@ impl Clone for Instance {
         self.elements.clone_from(&source.elements);
         self.prescribed.clone_from(&source.prescribed);
         self.loads.clone_from(&source.loads);
+        self.member_loads.clone_from(&source.member_loads);
         self.penalty = source.penalty;
     }
 }
@@ -193,6 +201,11 @@ impl Instance {
     pub fn position(&self, node: NodeId) -> [f64; 3] {
         let [y, z] = self.node_yz.get(node.0).copied().unwrap_or_default();
         [self.node_x[node.0], y, z]
+    }
+
+    /// The distributed load on element `e` (local axes, N/m), if it carries one.
+    pub fn member_load(&self, e: usize) -> Option<&fem_elements::MemberLoad> {
+        self.member_loads.get(e).filter(|l| !l.is_zero())
     }
 }
 
@@ -410,10 +423,51 @@ impl Model {
             });
         }
         let mut loads = Vec::new();
+        let mut member_loads = Vec::new();
         for (i, l) in spec.loads.iter().enumerate() {
             let loc = format!("load #{}{}", i + 1, load_from(i));
+            let (n, dof, v, t) = match l {
+                LoadSpec::Force { node, dof, value, time } => (node, dof, value, time),
+                LoadSpec::Distributed { element, axes, from, to, time: t } => {
+                    let element = *element_names.get(element).ok_or_else(|| {
+                        invalid(
+                            format!("{loc} field element"),
+                            format!(
+                                "unknown element \"{element}\"; name a Beam, TaperedBeam or RigidBeam of the model"
+                            ),
+                        )
+                    })?;
+                    let three = |v: &[ValueSpec; 3], field: &str| -> Result<[Expr; 3], ModelError> {
+                        let mut out = [Expr::Number(0.0), Expr::Number(0.0), Expr::Number(0.0)];
+                        for (k, axis) in ["x", "y", "z"].iter().enumerate() {
+                            out[k] = value(&v[k], format!("{loc} field {field} {axis}"))?;
+                        }
+                        Ok(out)
+                    };
+                    member_loads.push(MemberLoadDef::Distributed {
+                        element,
+                        local: *axes == crate::spec::LoadAxes::Local,
+                        from: three(from, "from")?,
+                        to: to.as_ref().map(|t| three(t, "to")).transpose()?,
+                        time: time(t, format!("{loc} field time"))?,
+                        label: loc,
+                    });
+                    continue;
+                }
+                LoadSpec::SelfWeight { gravity, time: t } => {
+                    let mut g = [Expr::Number(0.0), Expr::Number(0.0), Expr::Number(0.0)];
+                    for (k, axis) in ["x", "y", "z"].iter().enumerate() {
+                        g[k] = value(&gravity[k], format!("{loc} field gravity {axis}"))?;
+                    }
+                    member_loads.push(MemberLoadDef::SelfWeight {
+                        gravity: g,
+                        time: time(t, format!("{loc} field time"))?,
+                        label: loc,
+                    });
+                    continue;
+                }
+            };
             labels.loads.push(loc.clone());
-            let LoadSpec::Force { node: n, dof, value: v, time: t } = l;
             loads.push((
                 Dof::new(node(n, &format!("{loc} field node"))?, *dof),
                 value(v, format!("{loc} field value"))?,
@@ -454,6 +508,7 @@ impl Model {
             elements,
             constraints,
             loads,
+            member_loads,
             penalty,
             dynamics,
             node_index: HashMap::new(),
@@ -495,10 +550,12 @@ impl Model {
                 ));
             }
         }
+        crate::member_loads::validate(&model.member_loads, dimension, &elements, &model.elements)
+            .map_err(|(location, message)| invalid(location, message))?;
         for (i, (d, _, _)) in model.loads.iter().enumerate() {
             if map.index(*d).is_none() {
                 return Err(invalid(
-                    format!("load #{}{}", i + 1, load_from(i)),
+                    model.labels.loads[i].clone(),
                     format!(
                         "{} has no such DOF: no element uses it; load a DOF an element connects",
                         model.dof_name(*d)
@@ -649,7 +706,12 @@ impl Model {
         ModelError::Invalid { path: self.path.clone(), location, message }
     }
 
-    fn eval_field(&self, expr: &Expr, values: &[f64], location: impl FnOnce() -> String) -> Result<f64, ModelError> {
+    pub(crate) fn eval_field(
+        &self,
+        expr: &Expr,
+        values: &[f64],
+        location: impl FnOnce() -> String,
+    ) -> Result<f64, ModelError> {
         let v = expr.eval(values);
         if v.is_finite() {
             Ok(v)
@@ -757,6 +819,19 @@ impl Model {
                 out.loads[j] += v;
             }
         }
+        out.member_loads.clear();
+        if !self.member_loads.is_empty() {
+            out.member_loads.resize(out.elements.len(), fem_elements::MemberLoad::default());
+            for def in &self.member_loads {
+                let terms = crate::member_loads::terms(self, def, values, &out.elements)?;
+                for (j, v) in terms.nodal(self, &out.elements) {
+                    out.loads[j] += v;
+                }
+                for (e, l) in &terms.members {
+                    out.member_loads[*e].add(l);
+                }
+            }
+        }
         out.penalty = match &self.penalty {
             None => None,
             Some(p) => {
@@ -830,6 +905,14 @@ impl Model {
             let time = self.time_function(t, values, &format!("{} field time", self.labels.loads[i]))?;
             if let Some(j) = self.map.index(*dof) {
                 forces.push((j, amplitude, time));
+            }
+        }
+        if !self.member_loads.is_empty() {
+            let instance = self.instance(values)?;
+            for def in &self.member_loads {
+                let time = self.time_function(def.time(), values, &format!("{} field time", def.label()))?;
+                let terms = crate::member_loads::terms(self, def, values, &instance.elements)?;
+                forces.extend(terms.nodal(self, &instance.elements).into_iter().map(|(j, v)| (j, v, time)));
             }
         }
         let coefficient = |e: &Option<Expr>, what: &str, unit: &str| -> Result<f64, ModelError> {

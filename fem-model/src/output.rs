@@ -7,7 +7,10 @@ use serde::Serialize;
 
 use crate::error::ModelError;
 use crate::model::{BcMethod, Model, Solution};
-use crate::results::{EndForces, Reaction, SpringForce, all_end_forces, reactions, spring_forces};
+use crate::results::{
+    EndForces, MemberForces, REPORT_STATIONS, Reaction, SpringForce, all_end_forces, all_member_forces, reactions,
+    spring_forces,
+};
 
 fn io_error(path: &Path) -> impl FnOnce(std::io::Error) -> ModelError + '_ {
     move |source| ModelError::Io { path: path.to_path_buf(), source }
@@ -86,6 +89,10 @@ pub struct SolveReport {
     pub reactions: Vec<Reaction>,
     /// End forces of every element in its local frame (N, N·m; see [`crate::results`]).
     pub end_forces: Vec<EndForces>,
+    /// Internal forces and displacements along every frame member at [`REPORT_STATIONS`]
+    /// stations (absent for a model without frame members).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub member_forces: Vec<MemberForces>,
     /// What the model's plugin adds (e.g. a derived profile and its classification).
     #[serde(flatten)]
     pub extras: serde_json::Map<String, serde_json::Value>,
@@ -122,6 +129,7 @@ impl SolveReport {
             spring_forces: spring_forces(model, solution),
             reactions: reactions(model, solution),
             end_forces: all_end_forces(model, solution),
+            member_forces: all_member_forces(model, solution, REPORT_STATIONS),
             extras: serde_json::Map::new(),
         }
     }

@@ -6,7 +6,8 @@
 //!   spring is stretched (its `to` node moved further along the DOF than its `from` node);
 //! - a reaction is the force (N) or moment (N·m) the constraint applies to the model;
 //! - element end forces are the forces and moments the nodes apply to the element, in the
-//!   element's local frame, K_l·u_l (for the straight x-axis beams of a `Line` model: shear
+//!   element's local frame, K_l·u_l minus the consistent nodal loads of the element's
+//!   distributed load, i.e. including its fixed-end forces (for the straight x-axis beams of a `Line` model: shear
 //!   along y, moment about z; for `Plane` and `Space` frames: axial along the member's local x,
 //!   shear along local y, moment about local z, and in Space torsion about local x and the
 //!   second pair, shear along local z and moment about local y).
@@ -181,7 +182,12 @@ fn element_values(model: &Model, solution: &Solution, dofs: &[Dof]) -> Vec<f64> 
 }
 
 /// End forces of an oriented element (frame member or axial link) in its local frame.
-fn oriented_end_forces(name: String, element: &AnyElement, u: &[f64]) -> Option<EndForces> {
+fn oriented_end_forces(
+    name: String,
+    element: &AnyElement,
+    u: &[f64],
+    load: Option<&fem_elements::MemberLoad>,
+) -> Option<EndForces> {
     let mut out = EndForces {
         name,
         axial: [0.0; 2],
@@ -193,7 +199,7 @@ fn oriented_end_forces(name: String, element: &AnyElement, u: &[f64]) -> Option<
     };
     match element {
         AnyElement::Frame(f) => {
-            let q = f.local_end_forces(u);
+            let q = f.local_end_forces_loaded(u, load);
             let h = q.len() / 2;
             let pair = |k: usize| [q[k], q[h + k]];
             out.axial = pair(0);
@@ -232,7 +238,8 @@ pub fn end_forces_of(model: &Model, instance: &Instance, d: &[f64], index: usize
     let n = dofs.len();
     let map = model.dof_map();
     let u: Vec<f64> = dofs.iter().map(|&dof| map.index(dof).map_or(0.0, |i| d[i])).collect();
-    if let Some(f) = oriented_end_forces(model.elements()[index].name.clone(), element, &u) {
+    let load = instance.member_load(index);
+    if let Some(f) = oriented_end_forces(model.elements()[index].name.clone(), element, &u, load) {
         return f;
     }
     let mut k = vec![0.0; n * n];
@@ -274,4 +281,104 @@ pub fn no_such_dof(model: &Model, dof: Dof, location: &str) -> ModelError {
         location.to_string(),
         format!("{} has no such DOF: no element uses it; name a DOF an element connects", model.dof_name(dof)),
     )
+}
+
+/// Internal forces and the displacement along one frame member, sampled at equally spaced
+/// stations from its `from` node (SI; signs as [`fem_elements::SectionForces`]: axial tension
+/// positive, `moment` = EI_z v'' about local z, `shear` = −d`moment`/ds along local y; in Space
+/// `moment_y` = −EI_y w'' about local y, `shear_z` = d`moment_y`/ds, `torsion` about local x).
+/// Exact for the member's loading: the values follow from the equilibrium of the part before
+/// each station, so with a linearly varying load the moment is cubic along the member.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct MemberForces {
+    /// Element name.
+    pub name: String,
+    /// Member length, in m.
+    pub length: f64,
+    /// Distance of each station from the `from` node, in m.
+    pub s: Vec<f64>,
+    /// Undeformed global position (x, y, z) of each station, in m.
+    pub position: Vec<[f64; 3]>,
+    /// Global displacement (ux, uy, uz) of each station, in m: the shape functions plus the
+    /// particular solution of the member's load (exact for a uniform member).
+    pub displacement: Vec<[f64; 3]>,
+    /// Axial force N, in N (tension positive).
+    pub axial: Vec<f64>,
+    /// Shear along local y, in N.
+    pub shear: Vec<f64>,
+    /// Moment about local z, in N·m.
+    pub moment: Vec<f64>,
+    /// Space only: torsion about local x, in N·m.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub torsion: Option<Vec<f64>>,
+    /// Space only: shear along local z, in N.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub shear_z: Option<Vec<f64>>,
+    /// Space only: moment about local y, in N·m.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub moment_y: Option<Vec<f64>>,
+}
+
+/// Stations per member in `solve --json` and `member_forces.csv`: tenths of the length.
+pub const REPORT_STATIONS: usize = 11;
+
+/// The internal forces of element `index` at `stations` (≥ 2) equally spaced points, if it is
+/// a frame member (a beam of a `Plane` or `Space` model).
+pub fn member_forces(model: &Model, solution: &Solution, index: usize, stations: usize) -> Option<MemberForces> {
+    let instance = &solution.instance;
+    let AnyElement::Frame(f) = &instance.elements[index] else { return None };
+    let u = element_values(model, solution, f.dofs());
+    let load = instance.member_load(index);
+    let (a, b) = f.nodes();
+    let (pa, pb) = (instance.position(a), instance.position(b));
+    let space = f.dim() == fem_elements::FrameDim::Space;
+    let n = stations.max(2);
+    let xis: Vec<f64> = (0..n).map(|k| k as f64 / (n - 1) as f64).collect();
+    let sections: Vec<_> = xis.iter().map(|&xi| f.section_forces(&u, load, xi)).collect();
+    let pick = |g: &dyn Fn(&fem_elements::SectionForces) -> f64| sections.iter().map(g).collect::<Vec<f64>>();
+    let l = f.axes.length;
+    Some(MemberForces {
+        name: model.elements()[index].name.clone(),
+        length: l,
+        s: xis.iter().map(|xi| xi * l).collect(),
+        position: xis.iter().map(|&xi| std::array::from_fn(|k| pa[k] + xi * (pb[k] - pa[k]))).collect(),
+        displacement: xis.iter().map(|&xi| f.displacement(&u, load, xi)).collect(),
+        axial: pick(&|s| s.axial),
+        shear: pick(&|s| s.shear_y),
+        moment: pick(&|s| s.moment_z),
+        torsion: space.then(|| pick(&|s| s.torsion)),
+        shear_z: space.then(|| pick(&|s| s.shear_z)),
+        moment_y: space.then(|| pick(&|s| s.moment_y)),
+    })
+}
+
+/// [`member_forces`] of every frame member, in element order.
+pub fn all_member_forces(model: &Model, solution: &Solution, stations: usize) -> Vec<MemberForces> {
+    (0..model.elements().len()).filter_map(|i| member_forces(model, solution, i, stations)).collect()
+}
+
+/// `member_forces.csv`: one row per station of every member, SI units in the column names.
+pub fn member_forces_csv(members: &[MemberForces]) -> Vec<u8> {
+    let space = members.iter().any(|m| m.torsion.is_some());
+    let mut header = vec!["element", "s_m", "x_m", "y_m", "z_m", "ux_m", "uy_m", "uz_m", "N_N", "V_N", "M_N_m"];
+    if space {
+        header.extend(["T_N_m", "Vz_N", "My_N_m"]);
+    }
+    let mut w = csv::Writer::from_writer(Vec::new());
+    w.write_record(&header).expect("in-memory write");
+    for m in members {
+        for k in 0..m.s.len() {
+            let mut row = vec![m.name.clone()];
+            let mut nums = vec![m.s[k]];
+            nums.extend(m.position[k]);
+            nums.extend(m.displacement[k]);
+            nums.extend([m.axial[k], m.shear[k], m.moment[k]]);
+            for v in [&m.torsion, &m.shear_z, &m.moment_y].into_iter().flatten() {
+                nums.push(v[k]);
+            }
+            row.extend(nums.iter().map(|v| format!("{v:e}")));
+            w.write_record(&row).expect("in-memory write");
+        }
+    }
+    w.into_inner().expect("in-memory flush")
 }

@@ -295,7 +295,17 @@ pub enum ConstraintSpec {
     },
 }
 
-/// A nodal load.
+/// The axes in which a distributed load's components are given.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub enum LoadAxes {
+    /// Global x, y, z (default).
+    #[default]
+    Global,
+    /// The member's local x (along it, from `from` to `to`), y and z (see `orientation`).
+    Local,
+}
+
+/// A load: at a node, distributed along a beam, or the self-weight of every element with mass.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub enum LoadSpec {
@@ -307,6 +317,34 @@ pub enum LoadSpec {
         dof: DofKind,
         /// Magnitude, in N or N·m (the held value or amplitude of `time`).
         value: ValueSpec,
+        /// Time history for transient analyses (default `Constant`).
+        #[serde(default)]
+        time: TimeSpec,
+    },
+    /// A load per unit length of a beam (`Beam`, `TaperedBeam` or `RigidBeam` in a `Plane` or
+    /// `Space` model), varying linearly from `from` at the beam's `from` node to `to` at its
+    /// `to` node; replaced by its consistent (work-equivalent) nodal loads.
+    Distributed {
+        /// Element name.
+        element: String,
+        /// Axes of the components (default `Global`).
+        #[serde(default)]
+        axes: LoadAxes,
+        /// Components (x, y, z) at the beam's `from` node, in N/m (z must be 0 in `Plane`).
+        from: [ValueSpec; 3],
+        /// Components at the `to` node, in N/m (default: equal to `from`, a uniform load).
+        #[serde(default)]
+        to: Option<[ValueSpec; 3]>,
+        /// Time history for transient analyses (default `Constant`).
+        #[serde(default)]
+        time: TimeSpec,
+    },
+    /// The weight of every element with mass in gravity (x, y, z) in m/s²: beams with a
+    /// `density` (ρA per length, exact for a tapered beam's varying area), bars and point masses
+    /// (`Plane` and `Space`; z must be 0 in `Plane`).
+    SelfWeight {
+        /// Gravitational acceleration vector, in m/s², e.g. (0, -9.81, 0).
+        gravity: [ValueSpec; 3],
         /// Time history for transient analyses (default `Constant`).
         #[serde(default)]
         time: TimeSpec,

@@ -2,6 +2,7 @@
 //! (one link instead of one per file keeps CI's disk use and build time down).
 
 mod animations;
+mod distributed_loads;
 mod dynamics_follicle;
 mod element_kinds;
 mod explorer_browser;
