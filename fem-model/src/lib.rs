@@ -31,6 +31,7 @@
 
 pub mod cli;
 pub mod compose;
+pub mod diagrams;
 pub mod dynamics;
 pub mod elements;
 pub mod error;

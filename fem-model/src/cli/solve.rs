@@ -9,6 +9,7 @@ use crate::model::{BcMethod, Model, Solution};
 use crate::output::{SolveReport, ensure_dir, write_atomic};
 use crate::plot::Figure;
 use crate::plugin::{Plugin, SolveExtras};
+use crate::spec::Dimension;
 use crate::units::{format_si, scale_for_all};
 
 /// Arguments of `solve`.
@@ -61,8 +62,21 @@ pub fn run<P: Plugin>(args: &SolveArgs) -> Result<(), ModelError> {
         for (stem, figure) in &extras.figures {
             figure.write(&dir.join(stem), (960, 600))?;
         }
-        // Every model gets its deflected shape, next to whatever figures its plugin draws.
-        crate::plot::deflected_shape(&model, &solution).write(&dir.join("deflected_shape"), (960, 600))?;
+        // Every model gets its deflected shape, next to whatever figures its plugin draws; a frame
+        // model its members' internal forces as a table and (Plane) as diagrams too.
+        if model.dimension() == Dimension::Line {
+            crate::plot::deflected_shape(&model, &solution).write(&dir.join("deflected_shape"), (960, 600))?;
+        } else {
+            let shape = crate::diagrams::frame_deflected_shape(&model, &solution);
+            shape.write(&dir.join("deflected_shape"), shape.size())?;
+        }
+        if let Some(d) = crate::diagrams::internal_force_diagrams(&model, &solution) {
+            d.write(&dir.join("internal_forces"), d.size())?;
+        }
+        if !report.member_forces.is_empty() {
+            let members = crate::results::all_member_forces(&model, &solution, crate::results::REPORT_STATIONS);
+            write_atomic(&dir.join("member_forces.csv"), &crate::results::member_forces_csv(&members))?;
+        }
         if args.output.vtk {
             crate::vtk::write_static(dir, &model, &solution.instance, &solution.solution.displacements)?;
         }
@@ -95,15 +109,20 @@ fn summary(model: &Model, solution: &Solution, report: &SolveReport, extras: &So
     let (uf, u_unit) = scale_for_all(translations, "m");
     let (xf, x_unit) = scale_for_all(solution.instance.node_x.iter().copied(), "m");
     let _ = writeln!(s, "\nnodal values (translations in {u_unit}, rotations in degrees)");
-    let _ = writeln!(s, "  {:>5}  {:<6} {:>9}  {:>16}", "DOF", "node", format!("x ({x_unit})"), "value");
-    for (i, dof) in map.dofs().iter().enumerate() {
-        let value = match dof.kind {
-            k if k.is_rotation() => format!("{:+.5} deg", d[i].to_degrees()),
-            _ => format!("{:+.4} {u_unit}", d[i] / uf),
-        };
-        let x = solution.instance.node_x[dof.node.0] / xf;
-        let node = &model.node_names()[dof.node.0];
-        let _ = writeln!(s, "  {:>5}  {:<6} {:>9.4}  {:>16}", model.dof_label(i), node, x, value);
+    if model.dimension() == Dimension::Line {
+        let _ = writeln!(s, "  {:>5}  {:<6} {:>9}  {:>16}", "DOF", "node", format!("x ({x_unit})"), "value");
+        for (i, dof) in map.dofs().iter().enumerate() {
+            let value = match dof.kind {
+                k if k.is_rotation() => format!("{:+.5} deg", d[i].to_degrees()),
+                _ => format!("{:+.4} {u_unit}", d[i] / uf),
+            };
+            let x = solution.instance.node_x[dof.node.0] / xf;
+            let node = &model.node_names()[dof.node.0];
+            let _ = writeln!(s, "  {:>5}  {:<6} {:>9.4}  {:>16}", model.dof_label(i), node, x, value);
+        }
+    } else {
+        frame_nodal_values(&mut s, model, solution, (uf, &u_unit));
+        frame_members(&mut s, report);
     }
     if !report.spring_forces.is_empty() {
         let _ = writeln!(s, "\nspring forces (tension positive)");
@@ -133,4 +152,58 @@ fn summary(model: &Model, solution: &Solution, report: &SolveReport, extras: &So
         }
     }
     s
+}
+
+/// The nodal values of a Plane or Space model: each DOF by node and kind, with the node's
+/// coordinates (all of them in Space, x and y in Plane).
+fn frame_nodal_values(s: &mut String, model: &Model, solution: &Solution, (uf, u_unit): (f64, &str)) {
+    let d = &solution.solution.displacements;
+    let inst = &solution.instance;
+    let space = model.dimension() == Dimension::Space;
+    let coords = inst.node_x.iter().chain(inst.node_yz.iter().flatten()).copied();
+    let (xf, x_unit) = scale_for_all(coords, "m");
+    let axes: &[&str] = if space { &["x", "y", "z"] } else { &["x", "y"] };
+    let mut head = format!("  {:<14}", "DOF");
+    for a in axes {
+        let _ = write!(head, " {:>10}", format!("{a} ({x_unit})"));
+    }
+    let _ = writeln!(s, "{head}  {:>16}", "value");
+    for (i, dof) in model.dof_map().dofs().iter().enumerate() {
+        let value = match dof.kind {
+            k if k.is_rotation() => format!("{:+.5} deg", d[i].to_degrees()),
+            _ => format!("{:+.4} {u_unit}", d[i] / uf),
+        };
+        let p = inst.position(dof.node);
+        let mut line = format!("  {:<14}", model.dof_name(*dof));
+        for v in &p[..axes.len()] {
+            let _ = write!(line, " {:>10.4}", v / xf);
+        }
+        let _ = writeln!(s, "{line}  {value:>16}");
+    }
+}
+
+/// The frame members' section forces at both ends and the largest moment along each (local
+/// frame; the signs of [`crate::results::MemberForces`]).
+fn frame_members(s: &mut String, report: &SolveReport) {
+    if report.member_forces.is_empty() {
+        return;
+    }
+    let _ = writeln!(s, "\nframe members: section forces at from / to (local axes, N tension positive), max |M| along");
+    for m in &report.member_forces {
+        let ends =
+            |v: &[f64], unit: &str| format!("{} / {}", format_si(v[0], unit, 4), format_si(v[v.len() - 1], unit, 4));
+        let max = |v: &[f64]| v.iter().fold(0.0_f64, |a, b| a.max(b.abs()));
+        let mut line = format!(
+            "  {:<8} N {}   V {}   M {}   max |M| {}",
+            m.name,
+            ends(&m.axial, "N"),
+            ends(&m.shear, "N"),
+            ends(&m.moment, "N m"),
+            format_si(max(&m.moment), "N m", 4).trim_start_matches('+')
+        );
+        if let (Some(t), Some(my)) = (&m.torsion, &m.moment_y) {
+            let _ = write!(line, "   T {}   My {}", ends(t, "N m"), ends(my, "N m"));
+        }
+        let _ = writeln!(s, "{line}");
+    }
 }
