@@ -311,9 +311,10 @@ impl Figure for LineFigure {
     }
 }
 
-/// The deflected shape of any model: the transverse displacement along x of every beam (cubic
-/// Hermite between its nodes, exact without distributed load) and the nodes of the other
-/// elements, over the undeformed axis. Lengths with SI prefixes chosen from the values.
+/// The deflected shape of a `Line` model: the transverse displacement along x of every beam
+/// (cubic Hermite between its nodes, exact without distributed load) and the nodes of the other
+/// elements, over the undeformed axis. Lengths with SI prefixes chosen from the values. A
+/// `Plane` or `Space` model is drawn by [`crate::diagrams::frame_deflected_shape`] instead.
 pub fn deflected_shape(model: &crate::Model, solution: &crate::Solution) -> LineFigure {
     use fem_core::{Dof, DofKind};
     let map = model.dof_map();

@@ -368,3 +368,79 @@ fn bad_distributed_loads_say_what_to_change() {
     let e = err(spring);
     assert!(e.contains("\"k\" is a Spring"), "{e}");
 }
+
+/// A fresh folder under the system temp dir, removed when dropped.
+struct TempDir(std::path::PathBuf);
+impl TempDir {
+    fn new(tag: &str) -> Self {
+        let dir = std::env::temp_dir().join(format!("fem-loads-{tag}-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        Self(dir)
+    }
+}
+impl Drop for TempDir {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
+}
+
+fn fem(args: &[&str]) {
+    use clap::Parser;
+    let mut argv = vec!["fem"];
+    argv.extend_from_slice(args);
+    fem_model::cli::run::<fem_model::NoPlugin>(fem_model::cli::Cli::try_parse_from(argv).unwrap().command).unwrap();
+}
+
+#[test]
+fn the_shipped_portal_frame_carries_its_loads_and_writes_member_forces() {
+    // models/examples/portal-frame-loads.ron, solved through the CLI with `--out` and the wind
+    // case: the reactions in solution.json balance the roof load, the self-weight and the wind,
+    // computed here from the file's parameters; member_forces.csv has a row per station with
+    // SI units in its header; the figures are written.
+    let path = integration_tests::model_path("examples/portal-frame-loads.ron");
+    let dir = TempDir::new("portal");
+    let out = dir.0.to_str().unwrap();
+    fem(&["solve", path.to_str().unwrap(), "--case", "wind", "--out", out]);
+    let json: serde_json::Value = serde_json::from_slice(&std::fs::read(dir.0.join("solution.json")).unwrap()).unwrap();
+    let p = |n: &str| json["parameters"][n].as_f64().unwrap_or_else(|| panic!("parameter {n}"));
+    let (h, b) = (p("h"), p("b"));
+    let weight = p("rho") * p("A") * 9.81 * (2.0 * h + b);
+    let wind = (p("w_base") + p("w_top")) * h / 2.0;
+    let sum = |kind: &str| -> f64 {
+        json["reactions"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .filter(|r| r["dof"].as_str().unwrap().ends_with(kind))
+            .map(|r| r["value"].as_f64().unwrap())
+            .sum()
+    };
+    // Rounding of the solve: 1e-9 of the load.
+    assert!(close(sum(" Uy"), p("q") * b + weight, 1e-9), "vertical {}", sum(" Uy"));
+    assert!(close(sum(" Ux"), -wind, 1e-9), "horizontal {}", sum(" Ux"));
+    // The existing keys are still there; member_forces is added, 11 stations per member.
+    for key in ["dofs", "dof_table", "reactions", "end_forces", "spring_forces"] {
+        assert!(json.get(key).is_some(), "{key}");
+    }
+    let members = json["member_forces"].as_array().unwrap();
+    assert_eq!(members.len(), 4);
+    assert_eq!(members[0]["moment"].as_array().unwrap().len(), 11);
+    assert!(members[0].get("torsion").is_none(), "Plane members have no torsion key");
+    let csv = std::fs::read_to_string(dir.0.join("member_forces.csv")).unwrap();
+    assert!(csv.starts_with("element,s_m,x_m,y_m,z_m,ux_m,uy_m,uz_m,N_N,V_N,M_N_m\n"), "{}", &csv[..80]);
+    assert_eq!(csv.lines().count(), 1 + 4 * 11);
+    for f in ["deflected_shape.svg", "deflected_shape.png", "internal_forces.svg", "internal_forces.png"] {
+        assert!(dir.0.join(f).is_file(), "{f}");
+    }
+    let svg = std::fs::read_to_string(dir.0.join("internal_forces.svg")).unwrap();
+    assert!(svg.contains("bending moment M") && !svg.contains("NaN"));
+}
+
+#[test]
+fn a_line_model_report_has_no_member_forces_key() {
+    // Existing (Line) models keep their JSON exactly: the new key appears only with frame members.
+    let model = Model::from_file(integration_tests::model_path("examples/cantilever.ron")).unwrap();
+    let sol = model.solve(&[], BcMethod::Penalty).unwrap();
+    let json = serde_json::to_value(fem_model::output::SolveReport::new(&model, &sol, BcMethod::Penalty)).unwrap();
+    assert!(json.get("member_forces").is_none());
+}
