@@ -386,3 +386,56 @@ fn lighter(c: RGBColor) -> RGBColor {
     let mix = |v: u8| ((u16::from(v) + 255) / 2) as u8;
     RGBColor(mix(c.0), mix(c.1), mix(c.2))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn ranges_have_equal_scales_and_factors_are_round() {
+        let ((x0, x1), (y0, y1)) = equal_ranges([(0.0, 0.0), (6.0, 4.0)].into_iter(), 800.0, 400.0);
+        assert!(((x1 - x0) / 800.0 - (y1 - y0) / 400.0).abs() < 1e-12);
+        assert!(x0 < 0.0 && x1 > 6.0 && y0 < 0.0 && y1 > 4.0);
+        assert_eq!(nice_below(370.0), 200.0);
+        assert_eq!(nice_below(0.06), 0.05);
+        assert_eq!(nice_below(1.0), 1.0);
+    }
+
+    /// A loaded Plane cantilever draws both figures with their titles and no NaN; a Space model
+    /// has no N/V/M figure (not asked for) but its projected shape.
+    #[test]
+    fn frame_figures_render() {
+        let text = |dim: &str, extra: &str| {
+            format!(
+                "Model(schema_version: 1, name: \"c\", dimension: {dim},
+                 nodes: [Node(name: \"a\", x: 0), Node(name: \"b\", x: 1, y: 0.5)],
+                 elements: [Beam(name: \"b\", from: \"a\", to: \"b\", youngs_modulus: 2e11{extra},
+                            section: General(area: 1e-3, second_moment_of_area: 1e-6{}))],
+                 constraints: [{}], loads: [Distributed(element: \"b\", from: (0, -1e3, 0))])",
+                if dim == "Space" { ", torsion_constant: 2e-6" } else { "" },
+                ["Ux", "Uy", "Uz", "Rx", "Ry", "Rz"]
+                    .iter()
+                    .take(if dim == "Space" { 6 } else { 2 })
+                    .chain(if dim == "Space" { [].iter() } else { ["Rz"].iter() })
+                    .map(|k| format!("Fix(node: \"a\", dof: {k}),"))
+                    .collect::<String>()
+            )
+        };
+        let model = Model::from_ron(&text("Plane", ""), "c.ron").unwrap();
+        let sol = model.solve(&[], crate::BcMethod::Elimination).unwrap();
+        let shape = frame_deflected_shape(&model, &sol).svg((960, 600)).unwrap();
+        assert!(shape.contains("deflected shape, displacements ×") && !shape.contains("NaN"));
+        let diagrams = internal_force_diagrams(&model, &sol).unwrap();
+        assert_eq!(diagrams.panels.len(), 3);
+        let svg = diagrams.svg(diagrams.size()).unwrap();
+        for t in ["axial force N", "shear force V", "bending moment M"] {
+            assert!(svg.contains(t), "{t}");
+        }
+        assert!(!svg.contains("NaN"));
+        let model = Model::from_ron(&text("Space", ", poissons_ratio: 0.3"), "c.ron").unwrap();
+        let sol = model.solve(&[], crate::BcMethod::Elimination).unwrap();
+        assert!(internal_force_diagrams(&model, &sol).is_none());
+        let shape = frame_deflected_shape(&model, &sol).svg((960, 600)).unwrap();
+        assert!(shape.contains("isometric view") && !shape.contains("NaN"));
+    }
+}
