@@ -574,10 +574,11 @@ impl Element for AxialLink {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
 
-    fn section() -> FrameSection {
+    /// A steel-like section with distinct Iy, Iz and J (test fixture, also of `frame_load`).
+    pub(crate) fn section() -> FrameSection {
         FrameSection {
             youngs_modulus: 200e9,
             shear_modulus: 80e9,

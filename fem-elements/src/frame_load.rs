@@ -263,19 +263,11 @@ impl FrameBeam {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::{FrameAxes, FrameSection};
+    use crate::FrameAxes;
     use fem_core::{Element, NodeId};
 
     fn beam(dim: FrameDim, pb: [f64; 3]) -> FrameBeam {
-        let s = FrameSection {
-            youngs_modulus: 200e9,
-            shear_modulus: 80e9,
-            area: 1e-3,
-            iy: 2e-6,
-            iz: 3e-6,
-            torsion_constant: 4e-6,
-            density: 7800.0,
-        };
+        let s = crate::frame::tests::section();
         let axes = FrameAxes::try_new(dim, [0.1, 0.2, 0.0], pb, [0.3, 0.2, 1.0]).unwrap();
         FrameBeam::try_uniform(dim, NodeId(0), NodeId(1), axes, &s).unwrap()
     }

@@ -207,3 +207,30 @@ fn frame_members(s: &mut String, report: &SolveReport) {
         let _ = writeln!(s, "{line}");
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The summary of a Space model names every DOF by node and kind with all three coordinates
+    /// (not the Line labels u2, θ6 and x alone), and lists the members' section forces.
+    #[test]
+    fn a_space_summary_names_dofs_and_coordinates() {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../models/examples/space-l-frame.ron");
+        let args = SolveArgs {
+            model: path.clone(),
+            set: Vec::new(),
+            bc: BcMethod::Elimination,
+            case: None,
+            output: super::super::OutputArgs { json: false, out: None, vtk: false },
+        };
+        let (model, solution) = solve_model::<crate::plugin::NoPlugin>(&path, &[], args.bc, None).unwrap();
+        let report = SolveReport::new(&model, &solution, args.bc);
+        let text = summary(&model, &solution, &report, &SolveExtras::default(), &args);
+        assert!(text.contains("x (m)") && text.contains("y (m)") && text.contains("z (m)"), "{text}");
+        // Node T of the file sits at (L1, L2, 0) = (2, 1.2, 0) m.
+        let line = text.lines().find(|l| l.trim_start().starts_with("T Uz")).unwrap_or_else(|| panic!("{text}"));
+        assert!(line.contains("2.0000") && line.contains("1.2000"), "{line}");
+        assert!(!text.contains("θ6") && text.contains("T Rx") && text.contains("frame members"), "{text}");
+    }
+}
