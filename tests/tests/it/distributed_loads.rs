@@ -444,3 +444,23 @@ fn a_line_model_report_has_no_member_forces_key() {
     let json = serde_json::to_value(fem_model::output::SolveReport::new(&model, &sol, BcMethod::Penalty)).unwrap();
     assert!(json.get("member_forces").is_none());
 }
+
+#[test]
+fn a_sweep_over_a_load_parameter_solves_as_single_solves() {
+    // The sweep solver rebuilds only what depends on the varied parameters; distributed loads
+    // depend on them through their values and (self-weight) the members' geometry, and must be
+    // recomputed at every point: each point equals a fresh solve to rounding.
+    let model = Model::from_file(integration_tests::model_path("examples/portal-frame-loads.ron")).unwrap();
+    let params = model.parameters();
+    let (q, h) = (params.index("q").unwrap(), params.index("h").unwrap());
+    let mut sweep = model.sweep_solver(BcMethod::Elimination, &[q, h]).unwrap();
+    for (qv, hv) in [(5e3, 4.0), (2e4, 4.0), (2e4, 5.5)] {
+        let values = model.evaluate(&[(q, qv), (h, hv)]).unwrap();
+        let a = sweep.solve(&values).unwrap();
+        let b = model.solve(&[(q, qv), (h, hv)], BcMethod::Elimination).unwrap();
+        let scale = b.solution.displacements.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
+        for (x, y) in a.solution.displacements.iter().zip(&b.solution.displacements) {
+            assert!((x - y).abs() <= 1e-10 * scale, "q = {qv}, h = {hv}: {x} vs {y}");
+        }
+    }
+}
