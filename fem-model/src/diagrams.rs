@@ -255,23 +255,7 @@ pub fn frame_deflected_shape(model: &Model, solution: &Solution) -> FrameFigure 
     if let Some(first) = lines.iter_mut().find(|l| l.color == PALETTE[2]) {
         first.label = "deflected (bars, springs)".into();
     }
-    let mut notes = Vec::new();
-    if dim == Dimension::Space {
-        // An axis triad at the top left of the drawing, a tenth of the model's size long.
-        let (x0, y1) = lines
-            .iter()
-            .flat_map(|l| l.points.iter())
-            .fold((f64::INFINITY, f64::NEG_INFINITY), |a, p| (a.0.min(p.0), a.1.max(p.1)));
-        let origin = (x0, y1 + 0.05 * size / lf);
-        for (k, name) in ["x", "y", "z"].iter().enumerate() {
-            let mut e = [0.0; 3];
-            e[k] = 0.1 * size / lf;
-            let (dx, dy) = project(dim, e);
-            let tip = (origin.0 + dx, origin.1 + dy);
-            lines.push(Polyline { label: String::new(), points: vec![origin, tip], color: PALETTE[6], width: 2 });
-            notes.push((name.to_string(), tip));
-        }
-    }
+    let notes = if dim == Dimension::Space { triad(&mut lines, 0.1 * size / lf) } else { Vec::new() };
     let (x_label, y_label) = match dim {
         Dimension::Space => (
             format!("isometric view (y up, azimuth 45°, elevation 30°), projected length ({unit})"),
@@ -293,6 +277,26 @@ pub fn frame_deflected_shape(model: &Model, solution: &Solution) -> FrameFigure 
             notes,
         }],
     }
+}
+
+/// Adds an isometric axis triad of arms `length` (display units) above the top left of `lines`;
+/// returns the labels of its arms.
+fn triad(lines: &mut Vec<Polyline>, length: f64) -> Vec<(String, (f64, f64))> {
+    let (x0, y1) = lines
+        .iter()
+        .flat_map(|l| l.points.iter())
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |a, p| (a.0.min(p.0), a.1.max(p.1)));
+    let origin = (x0, y1 + 0.5 * length);
+    let mut notes = Vec::new();
+    for (k, name) in ["x", "y", "z"].iter().enumerate() {
+        let mut e = [0.0; 3];
+        e[k] = length;
+        let (dx, dy) = project(Dimension::Space, e);
+        let tip = (origin.0 + dx, origin.1 + dy);
+        lines.push(Polyline { label: String::new(), points: vec![origin, tip], color: PALETTE[6], width: 2 });
+        notes.push((name.to_string(), tip));
+    }
+    notes
 }
 
 /// One diagram of [`internal_force_diagrams`]: its name, unit and the values of a member.
@@ -323,62 +327,62 @@ pub fn internal_force_diagrams(model: &Model, solution: &Solution) -> Option<Fra
         ("shear force V", "N", |m| &m.shear, PALETTE[1]),
         ("bending moment M", "N m", |m| &m.moment, PALETTE[3]),
     ];
-    let panels = quantities
-        .iter()
-        .map(|&(name, q_unit, get, color)| {
-            let largest = members.iter().flat_map(|m| get(m).iter()).fold(0.0_f64, |a, v| a.max(v.abs()));
-            let scale = if largest > 0.0 { size / 6.0 / largest } else { 0.0 };
-            let mut lines = Vec::new();
-            let mut notes = Vec::new();
-            for m in &members {
-                let (pa, pb) = (m.position[0], m.position[m.position.len() - 1]);
-                // Local y in the plane: the member's direction turned +90°.
-                let (dx, dy) = ((pb[0] - pa[0]) / m.length, (pb[1] - pa[1]) / m.length);
-                let normal = (-dy, dx);
-                let values = get(m);
-                let at = |k: usize| {
-                    let p = m.position[k];
-                    let v = values[k] * scale;
-                    ((p[0] + v * normal.0) / lf, (p[1] + v * normal.1) / lf)
-                };
-                let base: Vec<_> = m.position.iter().map(|p| (p[0] / lf, p[1] / lf)).collect();
-                lines.push(Polyline { label: String::new(), points: base.clone(), color: UNDEFORMED, width: 2 });
-                let mut outline = vec![base[0]];
-                outline.extend((0..values.len()).map(at));
-                outline.push(base[base.len() - 1]);
-                // Hatching every fourth station, as on hand-drawn diagrams.
-                for k in (0..values.len()).step_by(4) {
-                    lines.push(Polyline {
-                        label: String::new(),
-                        points: vec![base[k], at(k)],
-                        color: lighter(color),
-                        width: 1,
-                    });
-                }
-                lines.push(Polyline { label: String::new(), points: outline, color, width: 2 });
-                let (k, _) = values
-                    .iter()
-                    .enumerate()
-                    .fold((0, 0.0_f64), |b, (k, v)| if v.abs() > b.1 { (k, v.abs()) } else { b });
-                if largest > 0.0 && values[k].abs() >= 0.05 * largest {
-                    notes.push((format_si(values[k], q_unit, 3), at(k)));
-                }
-            }
-            Panel {
-                title: format!(
-                    "{}: {name} ({q_unit}), largest |{}| = {}, positive on the member's local +y side",
-                    model.name,
-                    name.chars().last().unwrap_or(' '),
-                    format_si(largest, q_unit, 3).trim_start_matches('+')
-                ),
-                x_label: format!("x ({unit})"),
-                y_label: format!("y ({unit})"),
-                lines,
-                notes,
-            }
-        })
-        .collect();
+    let panels = quantities.iter().map(|q| diagram_panel(&model.name, &members, *q, size, (lf, &unit))).collect();
     Some(FrameFigure { panels })
+}
+
+/// One panel of [`internal_force_diagrams`]: `quantity` drawn across every member of a frame of
+/// `size` (m), lengths shown divided by `lf` in `unit`.
+fn diagram_panel(
+    model: &str,
+    members: &[MemberForces],
+    (name, q_unit, get, color): Quantity,
+    size: f64,
+    (lf, unit): (f64, &str),
+) -> Panel {
+    let largest = members.iter().flat_map(|m| get(m).iter()).fold(0.0_f64, |a, v| a.max(v.abs()));
+    let scale = if largest > 0.0 { size / 6.0 / largest } else { 0.0 };
+    let mut lines = Vec::new();
+    let mut notes = Vec::new();
+    for m in members {
+        let (pa, pb) = (m.position[0], m.position[m.position.len() - 1]);
+        // Local y in the plane: the member's direction turned +90°.
+        let (dx, dy) = ((pb[0] - pa[0]) / m.length, (pb[1] - pa[1]) / m.length);
+        let normal = (-dy, dx);
+        let values = get(m);
+        let at = |k: usize| {
+            let p = m.position[k];
+            let v = values[k] * scale;
+            ((p[0] + v * normal.0) / lf, (p[1] + v * normal.1) / lf)
+        };
+        let base: Vec<_> = m.position.iter().map(|p| (p[0] / lf, p[1] / lf)).collect();
+        lines.push(Polyline { label: String::new(), points: base.clone(), color: UNDEFORMED, width: 2 });
+        let mut outline = vec![base[0]];
+        outline.extend((0..values.len()).map(at));
+        outline.push(base[base.len() - 1]);
+        // Hatching every fourth station, as on hand-drawn diagrams.
+        for k in (0..values.len()).step_by(4) {
+            let points = vec![base[k], at(k)];
+            lines.push(Polyline { label: String::new(), points, color: lighter(color), width: 1 });
+        }
+        lines.push(Polyline { label: String::new(), points: outline, color, width: 2 });
+        let (k, _) =
+            values.iter().enumerate().fold((0, 0.0_f64), |b, (k, v)| if v.abs() > b.1 { (k, v.abs()) } else { b });
+        if largest > 0.0 && values[k].abs() >= 0.05 * largest {
+            notes.push((format_si(values[k], q_unit, 3), at(k)));
+        }
+    }
+    Panel {
+        title: format!(
+            "{model}: {name} ({q_unit}), largest |{}| = {}, positive on the member's local +y side",
+            name.chars().last().unwrap_or(' '),
+            format_si(largest, q_unit, 3).trim_start_matches('+')
+        ),
+        x_label: format!("x ({unit})"),
+        y_label: format!("y ({unit})"),
+        lines,
+        notes,
+    }
 }
 
 /// `c` halfway to white (the hatching of a diagram).

@@ -8,7 +8,7 @@ use fem_elements::{LinkKind, MemberLoad};
 use crate::error::ModelError;
 use crate::expr::Expr;
 use crate::model::{AnyElement, ElementDef, Model, TimeDef};
-use crate::spec::Dimension;
+use crate::spec::{Dimension, LoadAxes, LoadSpec, TimeSpec, ValueSpec};
 
 /// A `Distributed` or `SelfWeight` load as declared.
 #[derive(Debug, Clone, PartialEq)]
@@ -50,6 +50,55 @@ impl MemberLoadDef {
             MemberLoadDef::Distributed { label, .. } | MemberLoadDef::SelfWeight { label, .. } => label,
         }
     }
+}
+
+/// The model's compilers of names and values, for [`compile`].
+pub(crate) struct LoadCompiler<'a> {
+    /// An element's index by name.
+    pub element: &'a dyn Fn(&str) -> Option<usize>,
+    /// Compiles a value at a location.
+    pub value: &'a dyn Fn(&ValueSpec, String) -> Result<Expr, ModelError>,
+    /// Compiles a time history at a location.
+    pub time: &'a dyn Fn(&TimeSpec, String) -> Result<TimeDef, ModelError>,
+    /// A validation error of the model at (location, message).
+    pub invalid: &'a dyn Fn(String, String) -> ModelError,
+}
+
+/// Compiles a `Distributed` or `SelfWeight` load declared at `loc` (`load #3`); None for a
+/// nodal `Force`, which the model compiles itself.
+pub(crate) fn compile(l: &LoadSpec, loc: String, c: &LoadCompiler) -> Result<Option<MemberLoadDef>, ModelError> {
+    let (value, time) = (c.value, c.time);
+    let three = |v: &[ValueSpec; 3], field: &str| -> Result<[Expr; 3], ModelError> {
+        let mut out = [Expr::Number(0.0), Expr::Number(0.0), Expr::Number(0.0)];
+        for (k, axis) in ["x", "y", "z"].iter().enumerate() {
+            out[k] = value(&v[k], format!("{loc} field {field} {axis}"))?;
+        }
+        Ok(out)
+    };
+    Ok(Some(match l {
+        LoadSpec::Distributed { element: name, axes, from, to, time: t } => {
+            let element = (c.element)(name).ok_or_else(|| {
+                (c.invalid)(
+                    format!("{loc} field element"),
+                    format!("unknown element \"{name}\"; name a Beam, TaperedBeam or RigidBeam of the model"),
+                )
+            })?;
+            MemberLoadDef::Distributed {
+                element,
+                local: *axes == LoadAxes::Local,
+                from: three(from, "from")?,
+                to: to.as_ref().map(|t| three(t, "to")).transpose()?,
+                time: time(t, format!("{loc} field time"))?,
+                label: loc,
+            }
+        }
+        LoadSpec::SelfWeight { gravity, time: t } => MemberLoadDef::SelfWeight {
+            gravity: three(gravity, "gravity")?,
+            time: time(t, format!("{loc} field time"))?,
+            label: loc,
+        },
+        LoadSpec::Force { .. } => return Ok(None),
+    }))
 }
 
 /// What one load puts on the model at a parameter point.

@@ -19,7 +19,7 @@ use fem_core::{
 
 use crate::error::ModelError;
 use crate::expr::Expr;
-use crate::member_loads::MemberLoadDef;
+use crate::member_loads::{LoadCompiler, MemberLoadDef};
 use crate::params::{Parameters, compile_value};
 use crate::plugin::{NoPlugin, Plugin};
 use crate::spec::{ConstraintSpec, Dimension, LoadSpec, ModelSpec, SCHEMA_VERSION, TimeSpec, ValueSpec};
@@ -428,42 +428,10 @@ impl Model {
             let loc = format!("load #{}{}", i + 1, load_from(i));
             let (n, dof, v, t) = match l {
                 LoadSpec::Force { node, dof, value, time } => (node, dof, value, time),
-                LoadSpec::Distributed { element, axes, from, to, time: t } => {
-                    let element = *element_names.get(element).ok_or_else(|| {
-                        invalid(
-                            format!("{loc} field element"),
-                            format!(
-                                "unknown element \"{element}\"; name a Beam, TaperedBeam or RigidBeam of the model"
-                            ),
-                        )
-                    })?;
-                    let three = |v: &[ValueSpec; 3], field: &str| -> Result<[Expr; 3], ModelError> {
-                        let mut out = [Expr::Number(0.0), Expr::Number(0.0), Expr::Number(0.0)];
-                        for (k, axis) in ["x", "y", "z"].iter().enumerate() {
-                            out[k] = value(&v[k], format!("{loc} field {field} {axis}"))?;
-                        }
-                        Ok(out)
-                    };
-                    member_loads.push(MemberLoadDef::Distributed {
-                        element,
-                        local: *axes == crate::spec::LoadAxes::Local,
-                        from: three(from, "from")?,
-                        to: to.as_ref().map(|t| three(t, "to")).transpose()?,
-                        time: time(t, format!("{loc} field time"))?,
-                        label: loc,
-                    });
-                    continue;
-                }
-                LoadSpec::SelfWeight { gravity, time: t } => {
-                    let mut g = [Expr::Number(0.0), Expr::Number(0.0), Expr::Number(0.0)];
-                    for (k, axis) in ["x", "y", "z"].iter().enumerate() {
-                        g[k] = value(&gravity[k], format!("{loc} field gravity {axis}"))?;
-                    }
-                    member_loads.push(MemberLoadDef::SelfWeight {
-                        gravity: g,
-                        time: time(t, format!("{loc} field time"))?,
-                        label: loc,
-                    });
+                other => {
+                    let element = |name: &str| element_names.get(name).copied();
+                    let c = LoadCompiler { element: &element, value: &value, time: &time, invalid: &invalid };
+                    member_loads.extend(crate::member_loads::compile(other, loc, &c)?);
                     continue;
                 }
             };
