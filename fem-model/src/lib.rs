@@ -32,12 +32,14 @@
 pub mod calibrate;
 pub mod cli;
 pub mod compose;
+pub mod diagrams;
 pub mod dynamics;
 pub mod elements;
 pub mod error;
 pub mod expr;
 pub mod heatmap;
 pub mod io;
+mod member_loads;
 pub mod model;
 pub mod output;
 pub mod params;

@@ -3,6 +3,7 @@
 
 mod animations;
 mod calibration;
+mod distributed_loads;
 mod dynamics_follicle;
 mod element_kinds;
 mod explorer_browser;
