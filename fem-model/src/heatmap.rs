@@ -4,7 +4,7 @@
 use plotters::prelude::*;
 use plotters::style::RGBColor;
 
-use crate::plot::{FONT, Figure};
+use crate::plot::{FONT, Figure, ValueAxis};
 
 /// A heat map of `z[i][j]` at (`x[i]`, `y[j]`), all in display units.
 #[derive(Debug, Clone)]
@@ -26,6 +26,10 @@ pub struct HeatMap {
     /// Feasibility of each cell, `feasible[i][j]`; the feasible region's boundary is drawn as a
     /// thick black line (empty: no outline).
     pub feasible: Vec<Vec<bool>>,
+    /// Whether the x axis is logarithmic (cell edges then at geometric midpoints).
+    pub log_x: bool,
+    /// Whether the y axis is logarithmic.
+    pub log_y: bool,
 }
 
 /// The boundary of the feasible cells: segments between a feasible cell and an infeasible one
@@ -68,6 +72,15 @@ fn diverging(v: f64) -> RGBColor {
     RGBColor(mix(target.0), mix(target.1), mix(target.2))
 }
 
+/// Cell edges around centres `c`: midpoints, or geometric midpoints on a log axis.
+fn edges_on(c: &[f64], log: bool) -> Vec<f64> {
+    if log && c.iter().all(|v| *v > 0.0) {
+        let logs: Vec<f64> = c.iter().map(|v| v.ln()).collect();
+        return edges(&logs).into_iter().map(f64::exp).collect();
+    }
+    edges(c)
+}
+
 fn edges(c: &[f64]) -> Vec<f64> {
     let n = c.len();
     if n == 1 {
@@ -90,8 +103,10 @@ impl Figure for HeatMap {
         root.fill(&WHITE)?;
         let (w, _) = root.dim_in_pixel();
         let (main, bar) = root.split_horizontally(w.saturating_sub(130));
-        let xe = edges(&self.x);
-        let ye = edges(&self.y);
+        let xe = edges_on(&self.x, self.log_x);
+        let ye = edges_on(&self.y, self.log_y);
+        let xa = ValueAxis { lo: xe[0], hi: xe[xe.len() - 1], log: self.log_x && xe[0] > 0.0 };
+        let ya = ValueAxis { lo: ye[0], hi: ye[ye.len() - 1], log: self.log_y && ye[0] > 0.0 };
         let peak = self.z.iter().flatten().filter(|v| v.is_finite()).fold(0.0_f64, |m, v| m.max(v.abs()));
         let scale = if peak > 0.0 { peak } else { 1.0 };
         let mut chart = ChartBuilder::on(&main)
@@ -99,7 +114,7 @@ impl Figure for HeatMap {
             .margin(16)
             .x_label_area_size(48)
             .y_label_area_size(72)
-            .build_cartesian_2d(xe[0]..xe[xe.len() - 1], ye[0]..ye[ye.len() - 1])?;
+            .build_cartesian_2d(xa, ya)?;
         chart
             .configure_mesh()
             .disable_mesh()
@@ -107,8 +122,8 @@ impl Figure for HeatMap {
             .y_desc(&self.y_label)
             .axis_desc_style((FONT, 18))
             .label_style((FONT, 15))
-            .x_label_formatter(&crate::plot::tick_label)
-            .y_label_formatter(&crate::plot::tick_label)
+            .x_label_formatter(&|v| xa.label(*v))
+            .y_label_formatter(&|v| ya.label(*v))
             .draw()?;
         chart.draw_series(self.z.iter().enumerate().flat_map(|(i, col)| {
             let (xe, ye) = (&xe, &ye);

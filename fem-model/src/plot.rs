@@ -8,6 +8,7 @@
 use std::path::Path;
 use std::sync::{Arc, Once, OnceLock};
 
+use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 use plotters::style::{FontStyle, RGBColor, register_font};
 
@@ -59,6 +60,177 @@ pub fn tick_label(v: &f64) -> String {
     let t = format!("{v:.6}");
     let t = t.trim_end_matches('0').trim_end_matches('.');
     if t == "-0" || t == "0" || t.is_empty() { "0".into() } else { t.replace('-', "\u{2212}") }
+}
+
+/// Whether an axis over `values` should be logarithmic: positive values whose logarithms are
+/// more evenly spaced than the values themselves (a `Log` grid), or two values a decade or more
+/// apart. Linearly spaced values, values with zero or negative ones, and a single value get a
+/// linear axis: the scale follows the spacing the study chose.
+pub fn log_spaced(values: &[f64]) -> bool {
+    let mut v: Vec<f64> = values.iter().copied().filter(|x| x.is_finite()).collect();
+    v.sort_by(f64::total_cmp);
+    // Values equal to 1e-9 of their size are one grid value (parsed or computed twice).
+    v.dedup_by(|a, b| (*a - *b).abs() <= 1e-9 * a.abs().max(b.abs()));
+    if v.len() < 2 || v[0] <= 0.0 {
+        return false;
+    }
+    if v.len() == 2 {
+        return v[1] / v[0] >= 10.0;
+    }
+    // Spread of the steps relative to their mean: 0 for an even grid.
+    let spread = |w: &[f64]| {
+        let d: Vec<f64> = w.windows(2).map(|p| p[1] - p[0]).collect();
+        let (lo, hi) = d.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| (a.min(*x), b.max(*x)));
+        (hi - lo) / (d.iter().sum::<f64>() / d.len() as f64)
+    };
+    let logs: Vec<f64> = v.iter().map(|x| x.ln()).collect();
+    spread(&logs) < spread(&v)
+}
+
+/// A number as "10⁴" or "4.6×10⁴" (log-scale ticks and legends); plain decimals with three
+/// significant figures for 0.01 … 99.9.
+pub fn sci(v: f64) -> String {
+    if v == 0.0 || !v.is_finite() {
+        return format!("{v}");
+    }
+    let e = v.abs().log10().floor() as i32;
+    let m = v / 10f64.powi(e);
+    let sup: String = e
+        .to_string()
+        .chars()
+        .map(|c| match c {
+            '-' => '⁻',
+            '0' => '⁰',
+            '1' => '¹',
+            '2' => '²',
+            '3' => '³',
+            '4' => '⁴',
+            '5' => '⁵',
+            '6' => '⁶',
+            '7' => '⁷',
+            '8' => '⁸',
+            _ => '⁹',
+        })
+        .collect();
+    if (-2..2).contains(&e) {
+        let decimals = (2 - e).max(0) as usize;
+        let t = format!("{v:.decimals$}");
+        return if t.contains('.') { t.trim_end_matches('0').trim_end_matches('.').to_string() } else { t };
+    }
+    let m1 = (m * 10.0).round() / 10.0;
+    if (m1 - 1.0).abs() < 1e-9 {
+        format!("10{sup}")
+    } else if (m1 - m1.round()).abs() < 1e-9 {
+        format!("{}×10{sup}", m1.round())
+    } else {
+        format!("{m1:.1}×10{sup}")
+    }
+}
+
+/// "Nice" ticks on a log scale within [lo, hi]: 1, 2, 5 × 10ⁿ, or every 1..9 × 10ⁿ when that
+/// gives fewer than three.
+pub fn log_ticks(lo: f64, hi: f64) -> Vec<f64> {
+    let pick = |mantissas: &[f64]| -> Vec<f64> {
+        let (e0, e1) = (lo.log10().floor() as i32, hi.log10().ceil() as i32);
+        let mut out = Vec::new();
+        for e in e0..=e1 {
+            for &m in mantissas {
+                let v = m * 10f64.powi(e);
+                if v >= lo * (1.0 - 1e-9) && v <= hi * (1.0 + 1e-9) {
+                    out.push(v);
+                }
+            }
+        }
+        out
+    };
+    let ticks = pick(&[1.0, 2.0, 5.0]);
+    if ticks.len() >= 3 { ticks } else { pick(&[1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 9.0]) }
+}
+
+/// A plotters coordinate over [lo, hi] in display units, linear or logarithmic as chosen at run
+/// time (so that one chart type serves both; see [`log_spaced`]). Log ticks are 1, 2, 5 × 10ⁿ.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ValueAxis {
+    /// Lower end, in display units (> 0 on a log axis).
+    pub lo: f64,
+    /// Upper end, in display units.
+    pub hi: f64,
+    /// Whether the axis is logarithmic.
+    pub log: bool,
+}
+
+impl ValueAxis {
+    /// An axis over `values` (display units) with the scale chosen by [`log_spaced`] unless
+    /// `linear` forces it, padded by `pad` of the span (a log axis: of the decades) at each end.
+    pub fn over(values: &[f64], linear: bool, pad: f64) -> Self {
+        let log = !linear && log_spaced(values);
+        let f = |v: f64| if log { v.ln() } else { v };
+        let (lo, hi) = values
+            .iter()
+            .filter(|v| v.is_finite())
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| (a.min(f(*v)), b.max(f(*v))));
+        let (lo, hi) = if lo.is_finite() { (lo, hi) } else { (0.0, 1.0) };
+        let span = if hi > lo { hi - lo } else { hi.abs().max(1.0) * 0.1 };
+        let (lo, hi) = (lo - pad * span, hi + pad * span);
+        if log { Self { lo: lo.exp(), hi: hi.exp(), log } } else { Self { lo, hi, log } }
+    }
+
+    /// The position of `v` along the axis, 0 at `lo` and 1 at `hi`.
+    pub fn fraction(&self, v: f64) -> f64 {
+        if self.log {
+            (v.ln() - self.lo.ln()) / (self.hi.ln() - self.lo.ln())
+        } else {
+            (v - self.lo) / (self.hi - self.lo)
+        }
+    }
+
+    /// A tick label: "10³"-style on a log axis spanning two decades or more or reaching 10⁴,
+    /// else [`tick_label`] ("70", "200").
+    pub fn label(&self, v: f64) -> String {
+        let wide = self.hi / self.lo >= 100.0 || self.hi >= 1e4 || self.lo < 1e-3;
+        if self.log && wide { sci(v) } else { tick_label(&v) }
+    }
+}
+
+impl plotters::coord::ranged1d::Ranged for ValueAxis {
+    type FormatOption = plotters::coord::ranged1d::DefaultFormatting;
+    type ValueType = f64;
+
+    fn map(&self, value: &f64, limit: (i32, i32)) -> i32 {
+        let t = self.fraction(*value);
+        let t = if t.is_finite() { t } else { 0.0 };
+        limit.0 + (t * f64::from(limit.1 - limit.0)).round() as i32
+    }
+
+    fn key_points<Hint: plotters::coord::ranged1d::KeyPointHint>(&self, hint: Hint) -> Vec<f64> {
+        if !self.log {
+            return plotters::coord::types::RangedCoordf64::from(self.lo..self.hi).key_points(hint);
+        }
+        let ticks = log_ticks(self.lo, self.hi);
+        let n = hint.max_num_points().max(1);
+        // Thinned evenly if the hint allows fewer.
+        let step = ticks.len().div_ceil(n).max(1);
+        ticks.into_iter().step_by(step).collect()
+    }
+
+    fn range(&self) -> std::ops::Range<f64> {
+        self.lo..self.hi
+    }
+}
+
+/// The warning for a figure of curves against `x` grouped by the other grid variables
+/// `others` into `groups` curves, when there are more than the palette's colours tell apart
+/// (`None` otherwise): it names the figure and the axes and says what to change.
+pub fn too_many_curves(file: &str, x: &str, others: &[&str], groups: usize) -> Option<String> {
+    (groups > PALETTE.len()).then(|| {
+        format!(
+            "warning: figure `{file}`: {groups} curves against `{x}`, one per combination of {}; colours repeat \
+             after {}, so curves cannot be told apart: vary fewer values of {} or plot a heat map",
+            others.iter().map(|o| format!("`{o}`")).collect::<Vec<_>>().join(", "),
+            PALETTE.len(),
+            others.join(", ")
+        )
+    })
 }
 
 /// The font database of the PNG renderer: only the embedded DejaVu Sans (regular and bold),
@@ -232,16 +404,29 @@ pub fn draw_err<E: std::fmt::Debug>(path: &Path) -> impl FnOnce(E) -> ModelError
     }
 }
 
-impl Figure for LineFigure {
-    fn draw<DB: DrawingBackend>(
-        &self,
-        root: DrawingArea<DB, plotters::coord::Shift>,
-    ) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
-        root.fill(&WHITE)?;
-        let (x0, x1) = range_of(self.series.iter().flat_map(|s| s.x.iter().copied()), 0.0);
-        let (y0, y1) =
+/// The legend box's border colour (tests find the box by it).
+pub const LEGEND_BORDER: RGBColor = RGBColor(180, 180, 180);
+const LEGEND_FONT: u32 = 15;
+const LEGEND_ROW: i32 = 22;
+
+type LineChart<'a, DB> = ChartContext<'a, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
+
+impl LineFigure {
+    /// The data range: x tight, y padded by 8 % (and including 0 with the zero line).
+    fn ranges(&self) -> ((f64, f64), (f64, f64)) {
+        let x = range_of(self.series.iter().flat_map(|s| s.x.iter().copied()), 0.0);
+        let y =
             range_of(self.series.iter().flat_map(|s| s.y.iter().copied()).chain(self.zero_line.then_some(0.0)), 0.08);
-        let mut chart = ChartBuilder::on(&root)
+        (x, y)
+    }
+
+    /// The chart with its axes drawn, on `area`.
+    fn chart_on<'a, DB: DrawingBackend>(
+        &self,
+        area: &'a DrawingArea<DB, plotters::coord::Shift>,
+    ) -> Result<LineChart<'a, DB>, DrawingAreaErrorKind<DB::ErrorType>> {
+        let ((x0, x1), (y0, y1)) = self.ranges();
+        let mut chart = ChartBuilder::on(area)
             .caption(&self.title, (FONT, 22))
             .margin(16)
             .x_label_area_size(48)
@@ -258,6 +443,120 @@ impl Figure for LineFigure {
             .bold_line_style(GRID)
             .light_line_style(TRANSPARENT)
             .draw()?;
+        Ok(chart)
+    }
+
+    fn legend_entries(&self) -> Vec<(&str, RGBColor)> {
+        self.series.iter().filter(|s| !s.label.is_empty()).map(|s| (s.label.as_str(), s.color)).collect()
+    }
+
+    /// The legend box's size in pixels, text measured with the embedded font.
+    fn legend_size<DB: DrawingBackend>(&self, area: &DrawingArea<DB, plotters::coord::Shift>) -> (i32, i32) {
+        let font = (FONT, LEGEND_FONT).into_font().color(&BLACK);
+        let entries = self.legend_entries();
+        let text = entries
+            .iter()
+            .map(|(l, _)| area.estimate_text_size(l, &font).map_or(l.chars().count() as u32 * 9, |s| s.0))
+            .max()
+            .unwrap_or(0);
+        (text as i32 + 48, entries.len() as i32 * LEGEND_ROW + 10)
+    }
+
+    /// Where the legend goes: the top-left pixel of the plot corner (inset 8 px) whose box holds
+    /// the fewest data points, the series sampled every 2 px along each segment; `None` when
+    /// every corner holds some (the legend then goes beside the plot).
+    fn legend_corner<DB: DrawingBackend>(&self, chart: &LineChart<'_, DB>, size: (i32, i32)) -> Option<(i32, i32)> {
+        let (px, py) = chart.plotting_area().get_pixel_range();
+        let (w, h) = size;
+        if w + 16 > px.end - px.start || h + 16 > py.end - py.start {
+            return None;
+        }
+        let (l, r, t, b) = (px.start + 8, px.end - 8 - w, py.start + 8, py.end - 8 - h);
+        // Upper right first (plotters' default), then the other corners, then the edges' middles.
+        let (cx, cy) = ((l + r) / 2, (t + b) / 2);
+        let corners = [(r, t), (l, t), (r, b), (l, b), (cx, t), (cx, b), (l, cy), (r, cy)];
+        let pixels = sampled_pixels(chart, &self.series);
+        let inside = |&(x, y): &(i32, i32)| {
+            // Two pixels of clearance: a 3 px line must not touch the box.
+            pixels.iter().filter(|p| p.0 >= x - 2 && p.0 <= x + w + 2 && p.1 >= y - 2 && p.1 <= y + h + 2).count()
+        };
+        let best = corners.iter().min_by_key(|c| inside(c))?;
+        (inside(best) == 0).then_some(*best)
+    }
+}
+
+/// The pixels of every series' polyline, sampled every 2 px along each segment.
+fn sampled_pixels<DB: DrawingBackend>(chart: &LineChart<'_, DB>, series: &[Series]) -> Vec<(i32, i32)> {
+    let mut out = Vec::new();
+    for s in series {
+        let pts: Vec<(i32, i32)> =
+            s.x.iter()
+                .zip(&s.y)
+                .filter(|(x, y)| x.is_finite() && y.is_finite())
+                .map(|(x, y)| chart.backend_coord(&(*x, *y)))
+                .collect();
+        out.extend(pts.first().copied());
+        for w in pts.windows(2) {
+            let (a, b) = (w[0], w[1]);
+            let n = ((b.0 - a.0).abs().max((b.1 - a.1).abs()) / 2).max(1);
+            out.extend((1..=n).map(|k| (a.0 + (b.0 - a.0) * k / n, a.1 + (b.1 - a.1) * k / n)));
+        }
+    }
+    out
+}
+
+/// Draws a legend box of `size` with its top-left at `at` on `area`: a line swatch in each
+/// series' colour and its label.
+fn draw_line_legend<DB: DrawingBackend>(
+    area: &DrawingArea<DB, plotters::coord::Shift>,
+    at: (i32, i32),
+    size: (i32, i32),
+    entries: &[(&str, RGBColor)],
+) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
+    let (x, y) = at;
+    area.draw(&Rectangle::new([(x, y), (x + size.0, y + size.1)], WHITE.mix(0.85).filled()))?;
+    area.draw(&Rectangle::new([(x, y), (x + size.0, y + size.1)], LEGEND_BORDER.stroke_width(1)))?;
+    for (k, (label, color)) in entries.iter().enumerate() {
+        let row = y + 5 + k as i32 * LEGEND_ROW;
+        let mid = row + LEGEND_ROW / 2;
+        area.draw(&PathElement::new([(x + 8, mid), (x + 30, mid)], color.stroke_width(3)))?;
+        let style = (FONT, LEGEND_FONT).into_font().color(&BLACK).pos(plotters::style::text_anchor::Pos::new(
+            plotters::style::text_anchor::HPos::Left,
+            plotters::style::text_anchor::VPos::Center,
+        ));
+        area.draw(&Text::new(label.to_string(), (x + 38, mid), style))?;
+    }
+    Ok(())
+}
+
+impl Figure for LineFigure {
+    fn draw<DB: DrawingBackend>(
+        &self,
+        root: DrawingArea<DB, plotters::coord::Shift>,
+    ) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
+        root.fill(&WHITE)?;
+        let entries = self.legend_entries();
+        // The legend's place is chosen from the data: a chart laid out on a scratch SVG of the
+        // same size gives the pixels of every curve; a corner that holds none takes the legend,
+        // otherwise the plot narrows and the legend goes to its right.
+        let (w, h) = root.dim_in_pixel();
+        let size = self.legend_size(&root);
+        let corner = if entries.is_empty() {
+            None
+        } else {
+            let mut scratch = String::new();
+            let probe = SVGBackend::with_string(&mut scratch, (w, h)).into_drawing_area();
+            self.chart_on(&probe).ok().and_then(|c| self.legend_corner(&c, size))
+        };
+        let beside = !entries.is_empty() && corner.is_none();
+        let (plot_area, legend_area) = if beside {
+            let (a, b) = root.split_horizontally(w.saturating_sub(size.0 as u32 + 24));
+            (a, Some(b))
+        } else {
+            (root.clone(), None)
+        };
+        let mut chart = self.chart_on(&plot_area)?;
+        let ((x0, x1), (y0, y1)) = self.ranges();
         if self.zero_line {
             chart.draw_series(LineSeries::new([(x0, 0.0), (x1, 0.0)], BLACK.mix(0.6).stroke_width(1)))?;
         }
@@ -286,25 +585,18 @@ impl Figure for LineFigure {
             chart.draw_series(std::iter::once(Text::new(label.clone(), (*x + (x1 - x0) * dx, y_text), style)))?;
         }
         for s in &self.series {
-            let color = s.color;
-            let drawn = chart.draw_series(LineSeries::new(
+            chart.draw_series(LineSeries::new(
                 s.x.iter().copied().zip(s.y.iter().copied()),
-                color.stroke_width(s.width),
+                s.color.stroke_width(s.width),
             ))?;
-            if !s.label.is_empty() {
-                drawn
-                    .label(s.label.clone())
-                    .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], color.stroke_width(3)));
-            }
         }
-        if self.series.iter().any(|s| !s.label.is_empty()) {
-            chart
-                .configure_series_labels()
-                .position(SeriesLabelPosition::LowerLeft)
-                .background_style(WHITE.mix(0.85))
-                .border_style(RGBColor(180, 180, 180))
-                .label_font((FONT, 15))
-                .draw()?;
+        match (corner, legend_area) {
+            (Some(at), _) => draw_line_legend(&root, at, size, &entries)?,
+            (None, Some(area)) => {
+                let top = chart.plotting_area().get_pixel_range().1.start;
+                draw_line_legend(&area, (0, top), size, &entries)?;
+            }
+            (None, None) => {}
         }
         root.present()?;
         Ok(())
@@ -380,6 +672,86 @@ pub fn deflected_shape(model: &crate::Model, solution: &crate::Solution) -> Line
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn axis_scale_follows_the_spacing_of_the_values() {
+        // A Log grid, a List of decades, two values a decade apart: log.
+        assert!(log_spaced(&[1e3, 1e4, 1e5, 1e6]));
+        assert!(log_spaced(&[70e9, 92.1e9, 121.2e9, 159.6e9, 210e9]));
+        assert!(log_spaced(&[1e3, 1e5]));
+        // Linear grids, zero or negative values, one value, close pairs: linear.
+        assert!(!log_spaced(&[0.1e-3, 0.2e-3, 0.3e-3]));
+        assert!(!log_spaced(&[0.5, 1.0, 1.5, 2.0]));
+        assert!(!log_spaced(&[0.0, 1.0, 10.0]));
+        assert!(!log_spaced(&[5.0, 5.0]));
+        assert!(!log_spaced(&[1.0, 2.0]));
+        // A log axis maps equal ratios to equal distances; a linear one equal differences.
+        let log = ValueAxis { lo: 1e3, hi: 1e6, log: true };
+        assert!((log.fraction(1e4) - 1.0 / 3.0).abs() < 1e-12 && (log.fraction(1e5) - 2.0 / 3.0).abs() < 1e-12);
+        let lin = ValueAxis::over(&[100.0, 200.0, 300.0], false, 0.0);
+        assert!(!lin.log && (lin.fraction(200.0) - 0.5).abs() < 1e-12);
+        use plotters::coord::ranged1d::Ranged as _;
+        assert_eq!(log.key_points(10), vec![1e3, 2e3, 5e3, 1e4, 2e4, 5e4, 1e5, 2e5, 5e5, 1e6]);
+        assert_eq!(log.label(1e4), "10⁴");
+        assert_eq!(ValueAxis { lo: 60.0, hi: 240.0, log: true }.label(70.0), "70");
+    }
+
+    #[test]
+    fn too_many_curves_warns_naming_figure_and_axes() {
+        assert_eq!(too_many_curves("resp", "k3", &["k2"], PALETTE.len()), None);
+        let w = too_many_curves("resp", "k3", &["k2", "k1"], PALETTE.len() + 1).expect("a warning");
+        assert!(w.contains("`resp`") && w.contains("`k3`") && w.contains("`k2`, `k1`"), "{w}");
+    }
+
+    /// The legend box of a line figure, found in the SVG by its border colour: (x0, y0, x1, y1).
+    fn legend_box(svg: &str) -> (f64, f64, f64, f64) {
+        let i = svg.find("stroke=\"#B4B4B4\"").expect("a legend box");
+        let head = &svg[svg[..i].rfind("<rect").unwrap()..i];
+        let num = |k: &str| -> f64 {
+            let a = head.find(&format!(" {k}=\"")).unwrap() + k.len() + 3;
+            head[a..a + head[a..].find('"').unwrap()].parse().unwrap()
+        };
+        (num("x"), num("y"), num("x") + num("width"), num("y") + num("height"))
+    }
+
+    #[test]
+    fn the_legend_goes_where_there_is_no_data() {
+        let series =
+            |label: &str, x: Vec<f64>, y: Vec<f64>| Series { label: label.into(), x, y, color: PALETTE[0], width: 2 };
+        // A rising line fills the lower-left and upper-right corners: the legend takes the
+        // upper left (plotters' fixed lower-left put it on the line).
+        let fig = LineFigure {
+            title: "rising".into(),
+            x_label: "x".into(),
+            y_label: "y".into(),
+            series: vec![series("rising", vec![0.0, 1.0], vec![0.0, 1.0])],
+            markers: Vec::new(),
+            zero_line: false,
+        };
+        let svg = fig.svg((600, 400)).unwrap();
+        let (x0, y0, x1, y1) = legend_box(&svg);
+        assert!(x1 < 300.0 && y1 < 200.0, "legend in the upper left: {x0} {y0} {x1} {y1}");
+        // Five level lines a quarter of the height apart: every place in the plot is crossed by
+        // one (the box of five entries is taller than a quarter), so the legend goes beside the
+        // plot, right of every curve.
+        let mut fig = fig;
+        fig.series = (0..5).map(|k| series(&format!("level {k}"), vec![0.0, 1.0], vec![k as f64 / 4.0; 2])).collect();
+        let svg = fig.svg((600, 400)).unwrap();
+        let (x0, ..) = legend_box(&svg);
+        let right = svg
+            .split("<polyline")
+            .skip(1)
+            .filter(|p| p.contains("stroke-width=\"2\""))
+            .flat_map(|p| {
+                let a = p.find("points=\"").unwrap() + 8;
+                p[a..a + p[a..].find('"').unwrap()]
+                    .split_whitespace()
+                    .map(|q| q.split_once(',').unwrap().0.parse::<f64>().unwrap())
+                    .collect::<Vec<_>>()
+            })
+            .fold(0.0, f64::max);
+        assert!(x0 > right, "legend at x = {x0} beside the curves (up to {right})");
+    }
 
     #[test]
     fn tick_labels_are_short_and_never_negative_zero() {

@@ -15,7 +15,7 @@ use plotters::style::RGBColor;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 
 use fem_model::ModelError;
-use fem_model::plot::{FONT, Figure, GRID, PALETTE, tick_label};
+use fem_model::plot::{FONT, Figure, GRID, PALETTE, ValueAxis, tick_label};
 use fem_model::study::OutputKind;
 
 use crate::profile::Shape;
@@ -92,45 +92,7 @@ pub fn file_stem(fig: &FigureSpec) -> &str {
     }
 }
 
-/// A number as "10⁴" or "4.6×10⁴" (for log-scale ticks and legends).
-pub fn sci(v: f64) -> String {
-    if v == 0.0 || !v.is_finite() {
-        return format!("{v}");
-    }
-    let e = v.abs().log10().floor() as i32;
-    let m = v / 10f64.powi(e);
-    let sup: String = e
-        .to_string()
-        .chars()
-        .map(|c| match c {
-            '-' => '⁻',
-            '0' => '⁰',
-            '1' => '¹',
-            '2' => '²',
-            '3' => '³',
-            '4' => '⁴',
-            '5' => '⁵',
-            '6' => '⁶',
-            '7' => '⁷',
-            '8' => '⁸',
-            _ => '⁹',
-        })
-        .collect();
-    if (-2..2).contains(&e) {
-        // Plain decimals for 0.01 … 99.9: three significant figures, trailing zeros dropped.
-        let decimals = (2 - e).max(0) as usize;
-        let t = format!("{v:.decimals$}");
-        return if t.contains('.') { t.trim_end_matches('0').trim_end_matches('.').to_string() } else { t };
-    }
-    let m1 = (m * 10.0).round() / 10.0;
-    if (m1 - 1.0).abs() < 1e-9 {
-        format!("10{sup}")
-    } else if (m1 - m1.round()).abs() < 1e-9 {
-        format!("{}×10{sup}", m1.round())
-    } else {
-        format!("{m1:.1}×10{sup}")
-    }
-}
+pub use fem_model::plot::{log_ticks, sci};
 
 /// Orange (low) to blue (high), like the paper's Figs 5, 7 and 8; `t` in [0, 1].
 pub fn ramp(t: f64) -> RGBColor {
@@ -141,6 +103,23 @@ pub fn ramp(t: f64) -> RGBColor {
     let mix = |x: f64, y: f64| (x + (y - x) * s).round() as u8;
     RGBColor(mix(a.0, b.0), mix(a.1, b.1), mix(a.2, b.2))
 }
+
+/// Band colours for up to four values (Okabe–Ito orange, reddish purple, bluish green, blue):
+/// distinct hues, every pair at least 53 apart in CIELAB (ΔE76), where the former ramp put two
+/// of four bands 29 apart. More values fall back to the ordered [`ramp`].
+pub const BAND_COLORS: [RGBColor; 4] = [PALETTE[1], PALETTE[4], PALETTE[2], PALETTE[0]];
+
+/// Dash pattern (dash, gap in px; 0: solid) of the edges of band `k`, so that overlapping bands
+/// are told apart by their outlines as well as their colours.
+const BAND_DASHES: [(u32, u32); 4] = [(0, 0), (10, 5), (3, 4), (16, 5)];
+
+/// The colour of band value `k` of `n` (ascending), see [`BAND_COLORS`].
+fn band_color(k: usize, n: usize) -> RGBColor {
+    if n <= BAND_COLORS.len() { BAND_COLORS[k] } else { ramp(k as f64 / (n - 1) as f64) }
+}
+
+/// Fill opacity of the bands: low, so that where two overlap both stay visible.
+const BAND_ALPHA: f64 = 0.18;
 
 fn log_t(v: f64, lo: f64, hi: f64) -> f64 {
     if hi > lo { (v.log10() - lo.log10()) / (hi.log10() - lo.log10()) } else { 0.5 }
@@ -172,6 +151,9 @@ type DrawResult<DB> = Result<(), DrawingAreaErrorKind<<DB as DrawingBackend>::Er
 #[derive(Clone)]
 struct Curve {
     points: Vec<(f64, f64)>,
+    /// Depths (mm) of the landmarks that move over the study, at this curve's point: marked on
+    /// the curve, since no one dashed line is right for every curve.
+    marks: Vec<f64>,
     color: RGBColor,
     width: u32,
     alpha: f64,
@@ -184,6 +166,8 @@ struct Band {
     lower: Vec<f64>,
     upper: Vec<f64>,
     color: RGBColor,
+    /// Edge dash pattern (dash, gap) in px; (0, 0) solid.
+    dash: (u32, u32),
 }
 
 /// One r(x) panel.
@@ -196,15 +180,88 @@ struct ProfilePanel {
     y_range: (f64, f64),
 }
 
-struct Frame<'a> {
-    landmarks: &'a [(String, f64)],
+/// A landmark as drawn on a panel: its name and the distinct depths (mm, ascending) it takes at
+/// the panel's points (one unless the study moves it).
+#[derive(Clone, Debug, PartialEq)]
+struct Landmark {
+    name: String,
+    at: Vec<f64>,
+}
+
+struct Frame {
+    landmarks: Vec<Landmark>,
     x_range: (f64, f64),
+    /// Whether the panel's curves mark moving landmarks themselves (○ at each curve's depth).
+    per_curve: bool,
+}
+
+/// The landmarks (name, depth in mm) at point `p`: the model's landmark expressions evaluated
+/// with the point's parameter values, so that a study that moves one (x_cs, x_hb, …) gets its
+/// depth at that point; the base model's depths if the evaluation fails.
+fn landmarks_at(study: &Study, p: &PointResult) -> Vec<(String, f64)> {
+    let overrides: Vec<(usize, f64)> = study.varied_params.iter().copied().zip(p.params.iter().copied()).collect();
+    let at = study
+        .model
+        .evaluate(&overrides)
+        .ok()
+        .and_then(|values| crate::sections::follicle_depths(&study.model, 0, &values).map(|d| d.1));
+    at.unwrap_or_else(|| study.ext().landmarks.clone()).into_iter().map(|(n, x)| (n, x * 1e3)).collect()
+}
+
+/// The landmarks over `points`, each with the distinct depths it takes there (equal to 1e-9 mm:
+/// one depth).
+fn landmarks_over<'p>(study: &Study, points: impl IntoIterator<Item = &'p PointResult>) -> Vec<Landmark> {
+    let mut out: Vec<Landmark> = Vec::new();
+    for p in points {
+        for (k, (name, x)) in landmarks_at(study, p).into_iter().enumerate() {
+            if out.len() <= k {
+                out.push(Landmark { name, at: Vec::new() });
+            }
+            let at = &mut out[k].at;
+            if !at.iter().any(|a| (a - x).abs() < 1e-9) {
+                at.push(x);
+            }
+        }
+    }
+    for l in &mut out {
+        l.at.sort_by(f64::total_cmp);
+    }
+    out
+}
+
+/// The depths (mm) of the landmarks that move over `frame`, at point `p`.
+fn moving_marks(study: &Study, frame: &Frame, p: &PointResult) -> Vec<f64> {
+    let moving: Vec<&str> = frame.landmarks.iter().filter(|l| l.at.len() > 1).map(|l| l.name.as_str()).collect();
+    if moving.is_empty() {
+        return Vec::new();
+    }
+    landmarks_at(study, p).into_iter().filter(|(n, _)| moving.contains(&n.as_str())).map(|(_, x)| x).collect()
+}
+
+/// r at depth `x` on a sampled curve (linear between samples).
+fn r_on(points: &[(f64, f64)], x: f64) -> Option<f64> {
+    let k = points.windows(2).position(|w| w[0].0 <= x && x <= w[1].0)?;
+    let (a, b) = (points[k], points[k + 1]);
+    Some(if b.0 > a.0 { a.1 + (b.1 - a.1) * (x - a.0) / (b.0 - a.0) } else { a.1 })
+}
+
+/// The label of a landmark: its name, or for one that moves its name, its range and how the
+/// depth at each curve is shown.
+fn landmark_label(l: &Landmark, per_curve: bool) -> String {
+    match l.at.as_slice() {
+        [_] => l.name.clone(),
+        at => {
+            let (a, b) = (tick_label(&at[0]), tick_label(&at[at.len() - 1]));
+            let how = if per_curve { ", ○ on each curve" } else { ", shaded" };
+            format!("{}: {a}–{b} mm{how}", l.name)
+        }
+    }
 }
 
 fn draw_profile_panel<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
     panel: &ProfilePanel,
-    frame: &Frame<'_>,
+    frame: &Frame,
     font: u32,
 ) -> DrawResult<DB> {
     let (x0, x1) = frame.x_range;
@@ -231,37 +288,52 @@ fn draw_profile_panel<DB: DrawingBackend>(
         .light_line_style(TRANSPARENT)
         .draw()?;
     chart.draw_series(LineSeries::new([(x0, 0.0), (x1, 0.0)], BLACK.mix(0.6).stroke_width(1)))?;
-    for (i, (label, x)) in frame.landmarks.iter().enumerate() {
-        chart.draw_series(DashedLineSeries::new(
-            [(*x, y0), (*x, y1)],
-            6,
-            5,
-            RGBColor(120, 120, 120).stroke_width(1),
-        ))?;
+    let dash = RGBColor(120, 120, 120).stroke_width(1);
+    for (i, l) in frame.landmarks.iter().enumerate() {
+        let (first, last_x) = (l.at[0], l.at[l.at.len() - 1]);
+        if l.at.len() > 1 {
+            // A moving landmark: the span it covers, shaded, between dashed lines at its ends.
+            chart.draw_series(std::iter::once(Rectangle::new(
+                [(first, y0), (last_x, y1)],
+                RGBColor(120, 120, 120).mix(0.12).filled(),
+            )))?;
+        }
+        for x in [first, last_x].into_iter().take(if l.at.len() > 1 { 2 } else { 1 }) {
+            chart.draw_series(DashedLineSeries::new([(x, y0), (x, y1)], 6, 5, dash))?;
+        }
         // Labels just right of the line, alternating heights so that close landmarks never collide;
         // the entrance label sits left of its line (it is at the right edge).
-        let last = i + 1 == frame.landmarks.len() && (x1 - x) < 0.08 * (x1 - x0);
+        let last = i + 1 == frame.landmarks.len() && (x1 - first) < 0.08 * (x1 - x0);
         let y_text = y1 - (y1 - y0) * (0.03 + 0.08 * (i % 2) as f64);
         let style = (FONT, font - 2).into_font().color(&LABEL_GRAY);
         let style = if last { style.pos(Pos::new(HPos::Right, VPos::Top)) } else { style };
         let dx = (x1 - x0) * 0.008;
         chart.draw_series(std::iter::once(Text::new(
-            label.clone(),
-            (if last { *x - dx } else { *x + dx }, y_text),
+            landmark_label(l, frame.per_curve),
+            (if last { first - dx } else { last_x + dx }, y_text),
             style,
         )))?;
     }
     for b in &panel.bands {
         let mut poly: Vec<(f64, f64)> = b.x.iter().copied().zip(b.upper.iter().copied()).collect();
         poly.extend(b.x.iter().copied().zip(b.lower.iter().copied()).rev());
-        chart.draw_series(std::iter::once(Polygon::new(poly, b.color.mix(0.35).filled())))?;
+        chart.draw_series(std::iter::once(Polygon::new(poly, b.color.mix(BAND_ALPHA).filled())))?;
         for edge in [&b.lower, &b.upper] {
-            chart
-                .draw_series(LineSeries::new(b.x.iter().copied().zip(edge.iter().copied()), b.color.stroke_width(2)))?;
+            let line = b.x.iter().copied().zip(edge.iter().copied());
+            let style = b.color.stroke_width(2);
+            match b.dash {
+                (0, _) => chart.draw_series(LineSeries::new(line, style))?,
+                (d, g) => chart.draw_series(DashedLineSeries::new(line, d, g, style))?,
+            };
         }
     }
     for c in &panel.curves {
         chart.draw_series(LineSeries::new(c.points.iter().copied(), c.color.mix(c.alpha).stroke_width(c.width)))?;
+    }
+    // Each curve's own depth of every moving landmark, as a hollow circle on the curve.
+    for c in &panel.curves {
+        let at = c.marks.iter().filter_map(|&x| r_on(&c.points, x).map(|r| (x, r)));
+        chart.draw_series(at.map(|p| Circle::new(p, 4, c.color.stroke_width(2))))?;
     }
     Ok(())
 }
@@ -292,28 +364,10 @@ fn legend_layout(items: &[(String, RGBColor)], width: u32, font: u32) -> Vec<(u3
     out
 }
 
-/// Draws legend items (colour swatch and text) in rows across the top of `area`, outside the
-/// plot so that they never cover data.
-fn draw_legend_rows<DB: DrawingBackend>(
-    area: &DrawingArea<DB, Shift>,
-    items: &[(String, RGBColor)],
-    font: u32,
-) -> DrawResult<DB> {
-    let width = area.dim_in_pixel().0;
-    for ((label, color), (x, row)) in items.iter().zip(legend_layout(items, width, font)) {
-        let y = (row * (font + 12) + 6) as i32;
-        let (x, h) = (x as i32, font as i32);
-        area.draw(&Rectangle::new([(x, y + h / 4), (x + 30, y + 3 * h / 4)], color.filled()))?;
-        area.draw(&Text::new(label.clone(), (x + 38, y), (FONT, font).into_font()))?;
-    }
-    Ok(())
-}
-
-/// How a legend item shows its series: a filled bar (bands, groups), a line, a dashed line, or
-/// the marker the plot uses (so that no entry shows a bar and a glyph for one thing).
+/// How a legend item shows its series: a line, a dashed line, or the marker the plot uses (so
+/// that no entry shows a bar and a glyph for one thing).
 #[derive(Clone, Copy, Debug, PartialEq)]
 enum Swatch {
-    Bar,
     Line,
     Dashed,
     Cross,
@@ -326,8 +380,6 @@ fn legend_height_of(items: &[(String, RGBColor, Swatch)], width: u32, font: u32)
     legend_height(&plain, width, font)
 }
 
-/// Draws legend items with their swatches in rows across the top of `area` (see
-/// [`draw_legend_rows`]).
 /// Draws `title` and the legend above the plot (as tall as the legend's rows, so that the
 /// legend covers no data) and returns the area left for the plot.
 fn titled<DB: DrawingBackend>(
@@ -343,6 +395,8 @@ fn titled<DB: DrawingBackend>(
     Ok(body)
 }
 
+/// Draws legend items, each with its one swatch, in rows across the top of `area`, outside
+/// the plot so that they never cover data.
 fn draw_legend<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
     items: &[(String, RGBColor, Swatch)],
@@ -355,7 +409,6 @@ fn draw_legend<DB: DrawingBackend>(
         let (x, h) = (x as i32, font as i32);
         let mid = y + h / 2;
         match swatch {
-            Swatch::Bar => area.draw(&Rectangle::new([(x, y + h / 4), (x + 30, y + 3 * h / 4)], color.filled()))?,
             Swatch::Line => area.draw(&PathElement::new([(x, mid), (x + 30, mid)], color.stroke_width(3)))?,
             Swatch::Dashed => {
                 for k in [0, 12, 24] {
@@ -370,7 +423,7 @@ fn draw_legend<DB: DrawingBackend>(
     Ok(())
 }
 
-/// The reader's name of an `R` output: `r(RS)` for the depth parameter `x_rs`, otherwise
+/// The reader's name of an `R` output: `r at the RS` for the depth parameter `x_rs`, otherwise
 /// `r at <depth>`; the internal output name only when nothing better is known.
 fn r_label(study: &Study, name: &str) -> String {
     use crate::study::Depth;
@@ -381,7 +434,7 @@ fn r_label(study: &Study, name: &str) -> String {
         Depth::Param(i) => {
             let p = study.model.parameters().names().get(i).cloned().unwrap_or_default();
             match p.strip_prefix("x_") {
-                Some(site) => format!("r({})", site.to_uppercase()),
+                Some(site) => format!("r at the {}", site.to_uppercase()),
                 None => format!("r at {p}"),
             }
         }
@@ -394,7 +447,7 @@ fn r_label(study: &Study, name: &str) -> String {
 fn draw_single_panel<DB: DrawingBackend>(
     root: &DrawingArea<DB, Shift>,
     panel: &ProfilePanel,
-    frame: &Frame<'_>,
+    frame: &Frame,
     colorbar: Option<(String, (f64, f64))>,
 ) -> DrawResult<DB> {
     let font = 18;
@@ -402,7 +455,9 @@ fn draw_single_panel<DB: DrawingBackend>(
     let (head, body) = root.split_vertically(40 + legend_height(&panel.legend, w, font - 1));
     head.draw(&Text::new(panel.title.clone(), (20, 10), (FONT, font + 4).into_font()))?;
     let (_, legend) = head.split_vertically(40);
-    draw_legend_rows(&legend, &panel.legend, font - 1)?;
+    let items: Vec<(String, RGBColor, Swatch)> =
+        panel.legend.iter().map(|(l, c)| (l.clone(), *c, Swatch::Line)).collect();
+    draw_legend(&legend, &items, font - 1)?;
     let untitled = ProfilePanel { title: String::new(), legend: Vec::new(), ..panel.clone() };
     if let Some((label, range)) = colorbar {
         let (main, bar) = body.split_horizontally(w - 140);
@@ -411,32 +466,6 @@ fn draw_single_panel<DB: DrawingBackend>(
     } else {
         draw_profile_panel(&body, &untitled, frame, font)
     }
-}
-
-/// Whether `v` is 1, 2 or 5 × 10ⁿ.
-fn is_1_2_5(v: f64) -> bool {
-    let m = v / 10f64.powi(v.log10().floor() as i32);
-    [1.0, 2.0, 5.0, 10.0].iter().any(|t| (m - t).abs() < 1e-6)
-}
-
-/// "Nice" ticks on a log scale within [lo, hi]: 1, 2, 5 × 10ⁿ, or every 1..9 × 10ⁿ when that
-/// gives fewer than three.
-pub fn log_ticks(lo: f64, hi: f64) -> Vec<f64> {
-    let pick = |mantissas: &[f64]| -> Vec<f64> {
-        let (e0, e1) = (lo.log10().floor() as i32, hi.log10().ceil() as i32);
-        let mut out = Vec::new();
-        for e in e0..=e1 {
-            for &m in mantissas {
-                let v = m * 10f64.powi(e);
-                if v >= lo * (1.0 - 1e-9) && v <= hi * (1.0 + 1e-9) {
-                    out.push(v);
-                }
-            }
-        }
-        out
-    };
-    let ticks = pick(&[1.0, 2.0, 5.0]);
-    if ticks.len() >= 3 { ticks } else { pick(&[1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 9.0]) }
 }
 
 /// A vertical log colour bar for `label` over [lo, hi].
@@ -499,6 +528,32 @@ fn force_label(study: &Study, output: usize) -> String {
     }
 }
 
+/// The axis of grid variable `var` over the study's points: (axis, display factor, label).
+/// The scale follows the spacing of the values ([`fem_model::plot::log_spaced`]); lengths are
+/// linear and shown in mm or µm, other units as they are (stiffnesses in N/m).
+fn var_axis(study: &Study, var: usize, r: &StudyResults<'_>, pad: f64) -> (ValueAxis, f64, String) {
+    let v = &study.variables[var];
+    let values: Vec<f64> = r.points.iter().map(|p| p.vars[var]).collect();
+    let length = v.unit == "m";
+    let (factor, unit) =
+        if length { fem_model::units::scale_for_all(values.iter().copied(), "m") } else { (1.0, v.unit.clone()) };
+    let shown: Vec<f64> = values.iter().map(|x| x / factor).collect();
+    let axis = ValueAxis::over(&shown, length, pad);
+    let label = if unit == "-" || unit.is_empty() { v.name.clone() } else { format!("{} ({unit})", v.name) };
+    (axis, factor, label)
+}
+
+/// "name = value unit" for a legend or panel title: lengths in mm ("x_cs = 0.2 mm"), other
+/// values as "10⁴ N/m".
+fn var_value(study: &Study, var: usize, value: f64) -> String {
+    let v = &study.variables[var];
+    match v.unit.as_str() {
+        "m" => format!("{} = {} mm", v.name, tick_label(&(value * 1e3))),
+        "-" | "" => format!("{} = {}", v.name, sci(value)),
+        unit => format!("{} = {} {unit}", v.name, sci(value)),
+    }
+}
+
 fn var_label(study: &Study, var: usize) -> String {
     let v = &study.variables[var];
     if v.unit == "-" || v.unit.is_empty() { v.name.clone() } else { format!("{} ({})", v.name, v.unit) }
@@ -543,12 +598,14 @@ impl Figure for Drawing<'_, '_> {
         let r = self.results;
         let study = r.study;
         let frame = Frame {
-            landmarks: &study.ext().landmarks.iter().map(|(n, x)| (n.clone(), x * 1e3)).collect::<Vec<_>>(),
+            landmarks: landmarks_over(study, &r.points),
             x_range: padded(
                 min_max(r.points.iter().flat_map(|p| [p.ext.x[0] * 1e3, p.ext.x[p.ext.x.len() - 1] * 1e3])),
                 0.0,
             ),
+            per_curve: true,
         };
+        let marks = |p: &PointResult| moving_marks(study, &frame, p);
         let title =
             |t: &str| if t.is_empty() { study.description.clone() } else { format!("{}: {t}", study.description) };
         match self.fig {
@@ -560,7 +617,6 @@ impl Figure for Drawing<'_, '_> {
                 );
                 let panels = distinct(r, vp);
                 let colors = distinct(r, vc);
-                let (clo, chi) = min_max(colors.iter().copied());
                 let (head, body) = root.split_vertically(84);
                 let (blo, bhi) = min_max(distinct(r, vb).into_iter());
                 head.draw(&Text::new(
@@ -575,15 +631,29 @@ impl Figure for Drawing<'_, '_> {
                     (20, 14),
                     (FONT, 22).into_font(),
                 ))?;
-                // The colour legend in its own row, so that it never covers a band.
+                // The colour legend in its own row, so that it never covers a band: each swatch
+                // is the band as drawn (its fill and its dashed edges).
+                let mut sorted = colors.clone();
+                sorted.sort_by(f64::total_cmp);
+                let style_of = |cv: f64| {
+                    let k = sorted.iter().position(|v| *v == cv).unwrap_or(0);
+                    (band_color(k, sorted.len()), BAND_DASHES[k % BAND_DASHES.len()])
+                };
                 let mut x = 24;
-                for &cv in &colors {
-                    let color = ramp(log_t(cv, clo, chi));
-                    head.draw(&Rectangle::new([(x, 52), (x + 26, 66)], color.mix(0.6).filled()))?;
-                    head.draw(&Rectangle::new([(x, 52), (x + 26, 66)], color.stroke_width(2)))?;
-                    let text = format!("{} = {} {}", study.variables[vc].name, sci(cv), study.variables[vc].unit);
-                    head.draw(&Text::new(text, (x + 34, 50), (FONT, 17).into_font()))?;
-                    x += 230;
+                for &cv in &sorted {
+                    let (color, (dash, gap)) = style_of(cv);
+                    head.draw(&Rectangle::new([(x, 52), (x + 36, 66)], color.mix(BAND_ALPHA).filled()))?;
+                    for y in [52, 66] {
+                        let (d, g) = if dash == 0 { (36, 0) } else { (dash as i32, gap as i32) };
+                        let mut a = x;
+                        while a < x + 36 {
+                            head.draw(&PathElement::new([(a, y), ((a + d).min(x + 36), y)], color.stroke_width(2)))?;
+                            a += d + g;
+                        }
+                    }
+                    let text = var_value(study, vc, cv);
+                    head.draw(&Text::new(text, (x + 44, 50), (FONT, 17).into_font()))?;
+                    x += 240;
                 }
                 let areas = body.split_evenly((panels.len(), 1));
                 let mut built = Vec::new();
@@ -601,7 +671,8 @@ impl Figure for Drawing<'_, '_> {
                             x,
                             lower: ext.iter().map(|e| e.0).collect(),
                             upper: ext.iter().map(|e| e.1).collect(),
-                            color: ramp(log_t(cv, clo, chi)),
+                            color: style_of(cv).0,
+                            dash: style_of(cv).1,
                         });
                     }
                     built.push(bands);
@@ -613,11 +684,18 @@ impl Figure for Drawing<'_, '_> {
                 );
                 for (k, (bands, pv)) in built.into_iter().zip(&panels).enumerate() {
                     let panel = ProfilePanel {
-                        title: format!("{} = {} {}", study.variables[vp].name, sci(*pv), study.variables[vp].unit),
+                        title: var_value(study, vp, *pv),
                         bands,
                         curves: Vec::new(),
                         legend: Vec::new(),
                         y_range,
+                    };
+                    // The landmarks at this panel's points: a landmark moved by the panel variable
+                    // gets its own depth in each panel, one moved within a panel its span.
+                    let frame = Frame {
+                        landmarks: landmarks_over(study, r.points.iter().filter(|p| p.vars[vp] == *pv)),
+                        per_curve: false,
+                        ..frame
                     };
                     draw_profile_panel(&areas[k], &panel, &frame, 17)?;
                 }
@@ -634,6 +712,7 @@ impl Figure for Drawing<'_, '_> {
                         for p in &r.points {
                             curves.push(Curve {
                                 points: curve_points(p, stride),
+                                marks: marks(p),
                                 color: ramp(log_t(p.vars[j], lo, hi)),
                                 width: 2,
                                 alpha: 1.0,
@@ -652,6 +731,7 @@ impl Figure for Drawing<'_, '_> {
                         for p in order {
                             curves.push(Curve {
                                 points: curve_points(p, stride),
+                                marks: marks(p),
                                 color: ramp(log_t(imbalance(p), 1.0, hi)),
                                 width: 2,
                                 alpha: 1.0,
@@ -663,13 +743,20 @@ impl Figure for Drawing<'_, '_> {
                     }
                     ColoringSpec::ShapeExamples => {
                         for p in &r.points {
-                            curves.push(Curve { points: curve_points(p, stride), color: GRAY, width: 1, alpha: 0.5 });
+                            curves.push(Curve {
+                                points: curve_points(p, stride),
+                                marks: marks(p),
+                                color: GRAY,
+                                width: 1,
+                                alpha: 0.5,
+                            });
                         }
                         legend.push((format!("all {} profiles", r.points.len()), GRAY));
                         for (shape, i) in typical_points(r) {
                             let p = &r.points[i];
                             curves.push(Curve {
                                 points: curve_points(p, 5),
+                                marks: marks(p),
                                 color: shape_color(shape),
                                 width: 3,
                                 alpha: 1.0,
@@ -678,7 +765,8 @@ impl Figure for Drawing<'_, '_> {
                                 .variables
                                 .iter()
                                 .zip(&p.vars)
-                                .map(|(v, x)| format!("{} = {} {}", v.name, sci(*x), v.unit))
+                                .enumerate()
+                                .map(|(j, (_, x))| var_value(study, j, *x))
                                 .collect();
                             legend.push((format!("typical {shape} ({})", at.join(", ")), shape_color(shape)));
                         }
@@ -687,7 +775,13 @@ impl Figure for Drawing<'_, '_> {
                         let relaxed = matches!(coloring, ColoringSpec::RelaxedByShape);
                         let infeasible = r.points.iter().filter(|p| !p.feasible).count();
                         for p in r.points.iter().filter(|p| !p.feasible) {
-                            curves.push(Curve { points: curve_points(p, stride), color: GRAY, width: 1, alpha: 0.5 });
+                            curves.push(Curve {
+                                points: curve_points(p, stride),
+                                marks: marks(p),
+                                color: GRAY,
+                                width: 1,
+                                alpha: 0.5,
+                            });
                         }
                         legend.push((format!("infeasible ({infeasible})"), GRAY));
                         let any_c = r.points.iter().any(|p| p.feasible && p.ext.shape == Shape::C);
@@ -697,6 +791,7 @@ impl Figure for Drawing<'_, '_> {
                         {
                             curves.push(Curve {
                                 points: curve_points(&r.points[i], 1),
+                                marks: marks(&r.points[i]),
                                 color: DARK_GRAY,
                                 width: 3,
                                 alpha: 1.0,
@@ -708,7 +803,13 @@ impl Figure for Drawing<'_, '_> {
                             let members: Vec<_> =
                                 r.points.iter().filter(|p| p.feasible && p.ext.shape == shape).collect();
                             for p in &members {
-                                curves.push(Curve { points: curve_points(p, stride), color, width: 1, alpha: 0.9 });
+                                curves.push(Curve {
+                                    points: curve_points(p, stride),
+                                    marks: marks(p),
+                                    color,
+                                    width: 1,
+                                    alpha: 0.9,
+                                });
                             }
                             legend.push((format!("feasible {shape} ({})", members.len()), color));
                         }
@@ -721,9 +822,8 @@ impl Figure for Drawing<'_, '_> {
             }
             FigureSpec::ShapeMap { x, y, .. } => {
                 let (jx, jy) = (study.variable(x).expect("validated"), study.variable(y).expect("validated"));
-                let (xl, xh) = min_max(r.points.iter().map(|p| p.vars[jx]));
-                let (yl, yh) = min_max(r.points.iter().map(|p| p.vars[jy]));
-                let f = 1.25;
+                let (ax, fx, lx) = var_axis(study, jx, r, 0.04);
+                let (ay, fy, ly) = var_axis(study, jy, r, 0.04);
                 let count = |feasible: bool, shape: Option<Shape>| {
                     r.points.iter().filter(|p| p.feasible == feasible && shape.is_none_or(|s| p.ext.shape == s)).count()
                 };
@@ -738,13 +838,13 @@ impl Figure for Drawing<'_, '_> {
                     .margin_right(30)
                     .x_label_area_size(56)
                     .y_label_area_size(80)
-                    .build_cartesian_2d((xl / f..xh * f).log_scale(), (yl / f..yh * f).log_scale())?;
+                    .build_cartesian_2d(ax, ay)?;
                 chart
                     .configure_mesh()
-                    .x_desc(var_label(study, jx))
-                    .y_desc(var_label(study, jy))
-                    .x_label_formatter(&|v| sci(*v))
-                    .y_label_formatter(&|v| sci(*v))
+                    .x_desc(lx)
+                    .y_desc(ly)
+                    .x_label_formatter(&|v| ax.label(*v))
+                    .y_label_formatter(&|v| ay.label(*v))
                     .axis_desc_style((FONT, 18))
                     .label_style((FONT, 16))
                     .bold_line_style(GRID)
@@ -754,14 +854,14 @@ impl Figure for Drawing<'_, '_> {
                     r.points
                         .iter()
                         .filter(|p| !p.feasible)
-                        .map(|p| Cross::new((p.vars[jx], p.vars[jy]), 4, GRAY.stroke_width(1))),
+                        .map(|p| Cross::new((p.vars[jx] / fx, p.vars[jy] / fy), 4, GRAY.stroke_width(1))),
                 )?;
                 for (shape, color) in SHAPE_COLORS {
                     chart.draw_series(
                         r.points
                             .iter()
                             .filter(|p| p.feasible && p.ext.shape == shape)
-                            .map(|p| Circle::new((p.vars[jx], p.vars[jy]), 4, color.filled())),
+                            .map(|p| Circle::new((p.vars[jx] / fx, p.vars[jy] / fy), 4, color.filled())),
                     )?;
                 }
             }
@@ -769,6 +869,7 @@ impl Figure for Drawing<'_, '_> {
                 let jx = study.variable(x).expect("validated");
                 let jr = study.output(rname).expect("validated");
                 let jf = study.output(force).expect("validated");
+                let (ax, fx, x_desc) = var_axis(study, jx, r, 0.0);
                 // One curve per combination of the other grid variables, each sorted along x: a
                 // single polyline through a multi-axis grid would zig-zag between the curves.
                 let others: Vec<usize> = (0..study.variables.len()).filter(|&j| j != jx).collect();
@@ -781,22 +882,22 @@ impl Figure for Drawing<'_, '_> {
                     }
                 }
                 let multi = groups.len() > 1;
+                let names: Vec<&str> = others.iter().map(|&j| study.variables[j].name.as_str()).collect();
+                if let Some(w) = fem_model::plot::too_many_curves(file_stem(self.fig), x, &names, groups.len()) {
+                    eprintln!("{w}");
+                }
                 let mut lines = Vec::new();
                 for (k, (key, members)) in groups.iter_mut().enumerate() {
                     members.sort_by(|a, b| a.vars[jx].total_cmp(&b.vars[jx]));
-                    let xs: Vec<f64> = members.iter().map(|p| p.vars[jx]).collect();
+                    let xs: Vec<f64> = members.iter().map(|p| p.vars[jx] / fx).collect();
                     let rs: Vec<f64> = members.iter().map(|p| p.outputs[jr] * 1e6).collect();
                     let f0 = members[0].outputs[jf];
                     let fs: Vec<f64> = members.iter().map(|p| 100.0 * p.outputs[jf] / f0).collect();
-                    let label: Vec<String> = others
-                        .iter()
-                        .zip(key.iter())
-                        .map(|(&j, v)| format!("{} = {} {}", study.variables[j].name, sci(*v), study.variables[j].unit))
-                        .collect();
+                    let label: Vec<String> =
+                        others.iter().zip(key.iter()).map(|(&j, v)| var_value(study, j, *v)).collect();
                     let color = if multi { PALETTE[k % PALETTE.len()] } else { PALETTE[0] };
                     lines.push((xs, rs, fs, label.join(", "), color));
                 }
-                let (xl, xh) = min_max(lines.iter().flat_map(|l| l.0.iter().copied()));
                 let yr = padded(min_max(lines.iter().flat_map(|l| l.1.iter().copied()).chain([0.0])), 0.08);
                 let yf = padded(min_max(lines.iter().flat_map(|l| l.2.iter().copied())), 0.15);
                 let fl = force_label(study, jf);
@@ -810,7 +911,7 @@ impl Figure for Drawing<'_, '_> {
                     ),
                 ];
                 if multi {
-                    legend.extend(lines.iter().map(|l| (l.3.clone(), l.4, Swatch::Bar)));
+                    legend.extend(lines.iter().map(|l| (l.3.clone(), l.4, Swatch::Line)));
                 }
                 let body = titled(&root, format!("{}: {rl} and the force {fl}·r", study.description), &legend)?;
                 let mut chart = ChartBuilder::on(&body)
@@ -818,14 +919,13 @@ impl Figure for Drawing<'_, '_> {
                     .x_label_area_size(56)
                     .y_label_area_size(80)
                     .right_y_label_area_size(90)
-                    .build_cartesian_2d((xl..xh).log_scale(), yr.0..yr.1)?
-                    .set_secondary_coord((xl..xh).log_scale(), yf.0..yf.1);
+                    .build_cartesian_2d(ax, yr.0..yr.1)?
+                    .set_secondary_coord(ax, yf.0..yf.1);
                 chart
                     .configure_mesh()
-                    .x_desc(var_label(study, jx))
+                    .x_desc(x_desc)
                     .y_desc(format!("{rl} (µm), solid"))
-                    // Label only 1, 2 and 5 × 10ⁿ: every minor tick of a log axis would collide.
-                    .x_label_formatter(&|v| if is_1_2_5(*v) { sci(*v) } else { String::new() })
+                    .x_label_formatter(&|v| ax.label(*v))
                     .y_label_formatter(&tick_label)
                     .axis_desc_style((FONT, 18))
                     .label_style((FONT, 16))

@@ -146,6 +146,8 @@ fn r_xt(model: &Model, result: &TransientResult, probe: &FollicleProbe) -> (Heat
         y: depths.iter().map(|x| x * 1e3).collect(),
         z: z.iter().map(|c| c.iter().map(|v| v * 1e6).collect()).collect(),
         feasible: Vec::new(),
+        log_x: false,
+        log_y: false,
     };
     (map, csv)
 }

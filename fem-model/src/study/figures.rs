@@ -94,6 +94,11 @@ fn curve<P: Plugin>(results: &StudyResults<'_, P>, c: &CurveFigure) -> LineFigur
             None => groups.push((key, vec![k])),
         }
     }
+    let others: Vec<&str> =
+        s.variables.iter().enumerate().filter(|(i, _)| *i != xi).map(|(_, v)| v.name.as_str()).collect();
+    if let Some(w) = crate::plot::too_many_curves(&c.file, &c.x, &others, groups.len() * ys.len()) {
+        eprintln!("{w}");
+    }
     let mut series = Vec::new();
     for (g, (key, members)) in groups.iter().enumerate() {
         for (n, &j) in ys.iter().enumerate() {
@@ -157,24 +162,26 @@ fn heat_map<P: Plugin>(results: &StudyResults<'_, P>, h: &HeatMapFigure) -> Heat
     let has_rules = !s.bounds.is_empty() || s.ext().has_rules();
     let values: Vec<f64> = results.points.iter().map(|p| p.outputs[vi]).collect();
     let (zf, z_label) = axis(&h.value, &s.outputs[vi].unit, &values, false);
-    let log = |name: &str, v: &[f64]| {
-        v.iter().all(|x| *x > 0.0) && v.len() > 2 && v[v.len() - 1] / v[0] > 100.0 && !name.is_empty()
-    };
-    let (lx, ly) = (log(&h.x, &xs), log(&h.y, &ys));
-    let (xf, x_label) = axis(&h.x, &s.variables[xi].unit, &xs, lx);
-    let (yf, y_label) = axis(&h.y, &s.variables[yi].unit, &ys, ly);
+    // Each axis follows the spacing of its values (log for a `Log` grid, e.g. of E); lengths
+    // are always linear, in mm or µm.
+    let scale = |v: &[f64], unit: &str| unit != "m" && crate::plot::log_spaced(v);
+    let (lx, ly) = (scale(&xs, &s.variables[xi].unit), scale(&ys, &s.variables[yi].unit));
+    let (xf, x_label) = axis(&h.x, &s.variables[xi].unit, &xs, false);
+    let (yf, y_label) = axis(&h.y, &s.variables[yi].unit, &ys, false);
     let title = if h.title.is_empty() { s.description.clone() } else { h.title.clone() };
     HeatMap {
         title: if has_rules { format!("{title} (feasible region outlined)") } else { title },
         x_label,
         y_label,
         z_label,
-        x: xs.iter().map(|&x| shown(x, xf, lx)).collect(),
-        y: ys.iter().map(|&y| shown(y, yf, ly)).collect(),
+        x: xs.iter().map(|&x| x / xf).collect(),
+        y: ys.iter().map(|&y| y / yf).collect(),
         z: sum
             .iter()
             .map(|row| row.iter().map(|&(t, n)| if n == 0 { f64::NAN } else { t / n as f64 / zf }).collect())
             .collect(),
         feasible: if has_rules { feasible } else { Vec::new() },
+        log_x: lx,
+        log_y: ly,
     }
 }

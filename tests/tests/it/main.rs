@@ -10,6 +10,7 @@ mod fig6_shapes;
 mod fig7_external_support;
 mod fig8_rs_stiffness;
 mod fig9a_relaxed;
+mod figure_render;
 mod fine_mesh_model;
 mod frames;
 mod generic_study;
