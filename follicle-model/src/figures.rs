@@ -1,10 +1,12 @@
 //! Study figures (SVG and PNG): r in µm against depth in mm with the follicle landmarks marked,
-//! legends, and log colour scales where the paper uses them.
+//! legends outside the plot (one swatch per entry), and log colour scales where the paper uses
+//! them. A landmark that the study moves is drawn at each curve's (or panel's) own depth.
 //!
 //! - [`FigureSpec::Bands`]: shaded bands of r(x), one panel per value (Fig 5);
 //! - [`FigureSpec::Profiles`]: all profiles, coloured by a variable or by shape (Figs 6A, 6B,
 //!   7E, 7F, 8A);
-//! - [`FigureSpec::ShapeMap`]: the (x, y) grid on log axes marked by shape (Fig 6C);
+//! - [`FigureSpec::ShapeMap`]: the (x, y) grid marked by shape (Fig 6C), each axis log or linear
+//!   as its values are spaced, lengths in mm or µm;
 //! - [`FigureSpec::Response`]: r and the relative change of a spring force on two y-axes (Fig 8B).
 
 use std::path::Path;

@@ -101,7 +101,8 @@ pub enum FigureSpec {
         band_over: String,
         /// One panel per value.
         panel_by: String,
-        /// One colour per value (log scale).
+        /// One colour per value (up to four: distinct hues, each with its own edge dash; more: an
+        /// ordered ramp).
         color_by: String,
     },
     /// All profiles r(x) in one panel.
@@ -114,7 +115,8 @@ pub enum FigureSpec {
         #[serde(default)]
         title: String,
     },
-    /// The grid of two variables on log axes, points marked by shape and feasibility (Fig 6C).
+    /// The grid of two variables, points marked by shape and feasibility (Fig 6C); each axis is
+    /// log or linear as its values are spaced, lengths linear in mm or µm.
     ShapeMap {
         /// File stem.
         file: String,

@@ -450,3 +450,27 @@ fn r_xt_csv_is_evenly_sampled_in_time() {
     assert_eq!(t.len(), 251, "{} frames", t.len());
     assert!(t.windows(2).all(|w| ((w[1] - w[0]) - 2e-5).abs() < 1e-9), "uneven Δt in r_xt.csv");
 }
+
+#[test]
+fn every_gallery_command_parses_and_names_existing_files() {
+    let readme = std::fs::read_to_string(model_path("../README.md")).unwrap();
+    let start = readme.find("| figure | files | command |").expect("the gallery table");
+    let rows: Vec<&str> = readme[start..].lines().skip(2).take_while(|l| l.starts_with('|')).collect();
+    assert!(rows.len() >= 18, "{} gallery rows", rows.len());
+    for row in rows {
+        let command = row.trim_end_matches(" |").rsplit(" | ").next().unwrap().trim_matches('`');
+        let argv: Vec<&str> = command.split_whitespace().collect();
+        assert!(["fem", "follicle"].contains(&argv[0]), "{command}: runs fem or follicle");
+        if argv[..2] == ["follicle", "reproduce"] {
+            use clap::Args as _;
+            let reproduce = follicle_model::reproduce::ReproduceArgs::augment_args(clap::Command::new("reproduce"));
+            reproduce.try_get_matches_from(&argv[1..]).unwrap_or_else(|e| panic!("{command}: {e}"));
+        } else {
+            Cli::try_parse_from(&argv).unwrap_or_else(|e| panic!("{command}: {e}"));
+        }
+        for arg in argv.iter().filter(|a| a.ends_with(".ron")) {
+            assert!(model_path(&format!("../{arg}")).exists(), "{command}: {arg} does not exist");
+        }
+        assert!(command.contains("--out out/"), "{command}: writes under out/");
+    }
+}
