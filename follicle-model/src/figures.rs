@@ -607,7 +607,14 @@ impl Figure for Drawing<'_, '_> {
             ),
             per_curve: true,
         };
-        let marks = |p: &PointResult| moving_marks(study, &frame, p);
+        // A profile of point `p` as drawn: every `stride`-th sample, with its moving landmarks.
+        let curve = |p: &PointResult, stride: usize, color: RGBColor, width: u32, alpha: f64| Curve {
+            points: curve_points(p, stride),
+            marks: moving_marks(study, &frame, p),
+            color,
+            width,
+            alpha,
+        };
         let title =
             |t: &str| if t.is_empty() { study.description.clone() } else { format!("{}: {t}", study.description) };
         match self.fig {
@@ -712,13 +719,7 @@ impl Figure for Drawing<'_, '_> {
                         let j = study.variable(v).expect("validated");
                         let (lo, hi) = min_max(r.points.iter().map(|p| p.vars[j]));
                         for p in &r.points {
-                            curves.push(Curve {
-                                points: curve_points(p, stride),
-                                marks: marks(p),
-                                color: ramp(log_t(p.vars[j], lo, hi)),
-                                width: 2,
-                                alpha: 1.0,
-                            });
+                            curves.push(curve(p, stride, ramp(log_t(p.vars[j], lo, hi)), 2, 1.0));
                         }
                         colorbar = Some((var_label(study, j), (lo, hi)));
                     }
@@ -731,13 +732,7 @@ impl Figure for Drawing<'_, '_> {
                         // Most unbalanced first, so that the balanced profiles stay on top.
                         order.sort_by(|a, b| imbalance(b).total_cmp(&imbalance(a)));
                         for p in order {
-                            curves.push(Curve {
-                                points: curve_points(p, stride),
-                                marks: marks(p),
-                                color: ramp(log_t(imbalance(p), 1.0, hi)),
-                                width: 2,
-                                alpha: 1.0,
-                            });
+                            curves.push(curve(p, stride, ramp(log_t(imbalance(p), 1.0, hi)), 2, 1.0));
                         }
                         let name = &study.variables[j].name;
                         let inverse = name.split_once('/').map_or(format!("1/({name})"), |(a, b)| format!("{b}/{a}"));
@@ -745,31 +740,14 @@ impl Figure for Drawing<'_, '_> {
                     }
                     ColoringSpec::ShapeExamples => {
                         for p in &r.points {
-                            curves.push(Curve {
-                                points: curve_points(p, stride),
-                                marks: marks(p),
-                                color: GRAY,
-                                width: 1,
-                                alpha: 0.5,
-                            });
+                            curves.push(curve(p, stride, GRAY, 1, 0.5));
                         }
                         legend.push((format!("all {} profiles", r.points.len()), GRAY));
                         for (shape, i) in typical_points(r) {
                             let p = &r.points[i];
-                            curves.push(Curve {
-                                points: curve_points(p, 5),
-                                marks: marks(p),
-                                color: shape_color(shape),
-                                width: 3,
-                                alpha: 1.0,
-                            });
-                            let at: Vec<String> = study
-                                .variables
-                                .iter()
-                                .zip(&p.vars)
-                                .enumerate()
-                                .map(|(j, (_, x))| var_value(study, j, *x))
-                                .collect();
+                            curves.push(curve(p, 5, shape_color(shape), 3, 1.0));
+                            let at: Vec<String> =
+                                p.vars.iter().enumerate().map(|(j, x)| var_value(study, j, *x)).collect();
                             legend.push((format!("typical {shape} ({})", at.join(", ")), shape_color(shape)));
                         }
                     }
@@ -777,13 +755,7 @@ impl Figure for Drawing<'_, '_> {
                         let relaxed = matches!(coloring, ColoringSpec::RelaxedByShape);
                         let infeasible = r.points.iter().filter(|p| !p.feasible).count();
                         for p in r.points.iter().filter(|p| !p.feasible) {
-                            curves.push(Curve {
-                                points: curve_points(p, stride),
-                                marks: marks(p),
-                                color: GRAY,
-                                width: 1,
-                                alpha: 0.5,
-                            });
+                            curves.push(curve(p, stride, GRAY, 1, 0.5));
                         }
                         legend.push((format!("infeasible ({infeasible})"), GRAY));
                         let any_c = r.points.iter().any(|p| p.feasible && p.ext.shape == Shape::C);
@@ -791,13 +763,7 @@ impl Figure for Drawing<'_, '_> {
                             && !any_c
                             && let Some((i, rs)) = crate::relaxed::nearest_c(r)
                         {
-                            curves.push(Curve {
-                                points: curve_points(&r.points[i], 1),
-                                marks: marks(&r.points[i]),
-                                color: DARK_GRAY,
-                                width: 3,
-                                alpha: 1.0,
-                            });
+                            curves.push(curve(&r.points[i], 1, DARK_GRAY, 3, 1.0));
                             legend.push((format!("nearest C, infeasible (|r(RS)| = {:.1} µm)", rs * 1e6), DARK_GRAY));
                         }
                         for (shape, color) in SHAPE_COLORS {
@@ -805,13 +771,7 @@ impl Figure for Drawing<'_, '_> {
                             let members: Vec<_> =
                                 r.points.iter().filter(|p| p.feasible && p.ext.shape == shape).collect();
                             for p in &members {
-                                curves.push(Curve {
-                                    points: curve_points(p, stride),
-                                    marks: marks(p),
-                                    color,
-                                    width: 1,
-                                    alpha: 0.9,
-                                });
+                                curves.push(curve(p, stride, color, 1, 0.9));
                             }
                             legend.push((format!("feasible {shape} ({})", members.len()), color));
                         }
