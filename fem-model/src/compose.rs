@@ -40,10 +40,25 @@ pub enum ChainSection {
         /// Radius, in m.
         radius: ValueSpec,
     },
-    /// Any section, by its second moment of area (m⁴).
+    /// Any section, by its constants, as `Beam`'s `General` section: a `Line` chain needs I
+    /// (`second_moment_of_area` or `second_moment_z`), a `Plane` one A too, a `Space` one A, Iy, Iz
+    /// and J.
     General {
-        /// Second moment of area, in m⁴.
-        second_moment_of_area: ValueSpec,
+        /// Second moment of area I, in m⁴ (both bending planes).
+        #[serde(default)]
+        second_moment_of_area: Option<ValueSpec>,
+        /// Cross-section area A, in m².
+        #[serde(default)]
+        area: Option<ValueSpec>,
+        /// Second moment about the local y axis, in m⁴.
+        #[serde(default)]
+        second_moment_y: Option<ValueSpec>,
+        /// Second moment about the local z axis, in m⁴.
+        #[serde(default)]
+        second_moment_z: Option<ValueSpec>,
+        /// Saint-Venant torsion constant J, in m⁴ (Space).
+        #[serde(default)]
+        torsion_constant: Option<ValueSpec>,
     },
     /// A conical shaft: the radius varies linearly from `radius_from` at `from` to `radius_to` at
     /// `to` (m); each element is a [`crate::spec::ElementSpec::TaperedBeam`].
@@ -52,6 +67,19 @@ pub enum ChainSection {
         radius_from: ValueSpec,
         /// Radius at the chain's last node, in m.
         radius_to: ValueSpec,
+    },
+}
+
+/// The plane curve of a [`GeneratorSpec::CurvedChain`], relative to its vertex node.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub enum CurveSpec {
+    /// The parabola y = a ξ², x = ξ (ξ the distance along the vertex tangent, in m), the form
+    /// used to describe rat whisker curvature (Towal et al. 2011, PLoS Comput Biol). a = 0 is a
+    /// straight chain along +x; a > 0 bends toward +y.
+    Parabola {
+        /// Curvature coefficient a, in 1/m (the curvature at the vertex is 2a).
+        a: ValueSpec,
     },
 }
 
@@ -77,6 +105,57 @@ pub enum GeneratorSpec {
         /// Density, in kg/m³ (optional: massless without it).
         #[serde(default)]
         density: Option<ValueSpec>,
+        /// Shear modulus G, in Pa (Space; or `poissons_ratio`), as for `Beam`.
+        #[serde(default)]
+        shear_modulus: Option<ValueSpec>,
+        /// Poisson's ratio ν (Space; G = E / (2 (1 + ν))), as for `Beam`.
+        #[serde(default)]
+        poissons_ratio: Option<ValueSpec>,
+        /// Orientation vector of every element's local x–z plane (Space; default (0, 0, 1)).
+        #[serde(default)]
+        orientation: Option<[ValueSpec; 3]>,
+    },
+    /// `count` beams along a plane curve, from the existing node `from` to a new node `to`,
+    /// an intrinsically curved member such as a whisker shaft. The curve is given in the x–y
+    /// plane relative to the node `vertex` (its tangent there is the +x axis); the nodes sit at
+    /// evenly spaced values of the curve's parameter ξ from `start` to `end` (see [`CurveSpec`]).
+    /// `from` keeps its own position (put it on the curve at ξ = `start`); the interior nodes are
+    /// `{name}1` … `{name}{count−1}`, the elements `{name}_e1` … . Needs `dimension: Plane` or
+    /// `Space` unless the curve is straight.
+    CurvedChain {
+        /// Prefix of the generated names.
+        name: String,
+        /// The curve's origin (existing node): ξ = 0 there, with the tangent along +x.
+        vertex: String,
+        /// First node (existing), at ξ = `start`.
+        from: String,
+        /// Last node, created by the generator at ξ = `end`.
+        to: String,
+        /// Curve parameter at `from`, in m (default 0: `from` is the vertex).
+        #[serde(default)]
+        start: Option<ValueSpec>,
+        /// Curve parameter at `to`, in m.
+        end: ValueSpec,
+        /// The curve.
+        curve: CurveSpec,
+        /// Number of elements (≥ 1).
+        count: usize,
+        /// Young's modulus, in Pa.
+        youngs_modulus: ValueSpec,
+        /// Cross-section (a `Tapered` radius varies linearly in ξ).
+        section: ChainSection,
+        /// Density, in kg/m³ (optional: massless without it).
+        #[serde(default)]
+        density: Option<ValueSpec>,
+        /// Shear modulus G, in Pa (Space; or `poissons_ratio`).
+        #[serde(default)]
+        shear_modulus: Option<ValueSpec>,
+        /// Poisson's ratio ν (Space).
+        #[serde(default)]
+        poissons_ratio: Option<ValueSpec>,
+        /// Orientation vector of every element's local x–z plane (Space; default (0, 0, 1)).
+        #[serde(default)]
+        orientation: Option<[ValueSpec; 3]>,
     },
     /// A spring from every node of a generated chain to node `to`, named `{name}{i}`.
     SpringsAlong {
@@ -341,15 +420,19 @@ fn expand<S: Sections>(
     stack: &mut Vec<PathBuf>,
 ) -> Result<(), ModelError> {
     match g {
-        GeneratorSpec::BeamChain { name, from, to, count, youngs_modulus, section, density } => {
-            if *count == 0 || *count > MAX_GENERATED {
-                return Err(invalid(
-                    path,
-                    format!("BeamChain \"{name}\" field count"),
-                    format!("{count} elements: give at least 1 and at most {MAX_GENERATED}"),
-                ));
-            }
-            let n = *count;
+        GeneratorSpec::BeamChain {
+            name,
+            from,
+            to,
+            count,
+            youngs_modulus,
+            section,
+            density,
+            shear_modulus,
+            poissons_ratio,
+            orientation,
+        } => {
+            let n = chain_count(name, "BeamChain", *count, path)?;
             let (pa, pb) = (node_xyz(spec, from, path, "from")?, node_xyz(spec, to, path, "to")?);
             // Interpolates coordinate c between the ends; None when neither end gives it.
             let between = |c: usize, i: usize| -> Option<ValueSpec> {
@@ -359,71 +442,61 @@ fn expand<S: Sections>(
                 let (a, b) = (pa[c].as_deref().unwrap_or("0"), pb[c].as_deref().unwrap_or("0"));
                 Some(ValueSpec::Text(format!("{a} + ({b} - {a}) * {i} / {n}")))
             };
-            let node_name = |i: usize| -> String {
-                match i {
-                    0 => from.clone(),
-                    i if i == n => to.clone(),
-                    i => format!("{name}{i}"),
-                }
-            };
-            for i in 1..n {
+            let nodes = chain_node_names(name, from, to, n);
+            for (i, node) in nodes.iter().enumerate().take(n).skip(1) {
                 spec.nodes.push(crate::spec::NodeSpec {
-                    name: node_name(i),
+                    name: node.clone(),
                     x: between(0, i).expect("x is always given"),
                     y: between(1, i),
                     z: between(2, i),
                 });
             }
-            for i in 0..n {
-                let (a, b) = (node_name(i), node_name(i + 1));
-                let element_name = format!("{name}_e{}", i + 1);
-                spec.elements.push(match section {
-                    ChainSection::Circular { radius } => ElementSpec::Beam(BeamSpec {
-                        name: element_name,
-                        from: a,
-                        to: b,
-                        youngs_modulus: youngs_modulus.clone(),
-                        section: SectionSpec::Circular { radius: radius.clone() },
-                        density: density.clone(),
-                        shear_modulus: None,
-                        poissons_ratio: None,
-                        orientation: None,
-                    }),
-                    ChainSection::General { second_moment_of_area } => ElementSpec::Beam(BeamSpec {
-                        name: element_name,
-                        from: a,
-                        to: b,
-                        youngs_modulus: youngs_modulus.clone(),
-                        section: SectionSpec::General {
-                            second_moment_of_area: Some(second_moment_of_area.clone()),
-                            area: None,
-                            second_moment_y: None,
-                            second_moment_z: None,
-                            torsion_constant: None,
-                        },
-                        density: density.clone(),
-                        shear_modulus: None,
-                        poissons_ratio: None,
-                        orientation: None,
-                    }),
-                    ChainSection::Tapered { radius_from, radius_to } => {
-                        let (ra, rb) = (text(radius_from), text(radius_to));
-                        let r = |k: usize| ValueSpec::Text(format!("{ra} + ({rb} - {ra}) * {k} / {n}"));
-                        ElementSpec::TaperedBeam(TaperedBeamSpec {
-                            name: element_name,
-                            from: a,
-                            to: b,
-                            youngs_modulus: youngs_modulus.clone(),
-                            radius_from: r(i),
-                            radius_to: r(i + 1),
-                            density: density.clone(),
-                            shear_modulus: None,
-                            poissons_ratio: None,
-                            orientation: None,
-                        })
-                    }
+            let member = ChainMember { youngs_modulus, section, density, shear_modulus, poissons_ratio, orientation };
+            chain_elements(spec, name, &nodes, &member);
+            Ok(())
+        }
+        GeneratorSpec::CurvedChain {
+            name,
+            vertex,
+            from,
+            to,
+            start,
+            end,
+            curve,
+            count,
+            youngs_modulus,
+            section,
+            density,
+            shear_modulus,
+            poissons_ratio,
+            orientation,
+        } => {
+            let n = chain_count(name, "CurvedChain", *count, path)?;
+            let pv = node_xyz(spec, vertex, path, "vertex")?;
+            node_xyz(spec, from, path, "from")?;
+            if spec.nodes.iter().any(|m| &m.name == to) {
+                return Err(invalid(
+                    path,
+                    format!("CurvedChain \"{name}\" field to"),
+                    format!("node \"{to}\" exists already; the generator creates its last node, so give a new name"),
+                ));
+            }
+            let (s0, s1) = (start.as_ref().map_or("0".to_string(), text), text(end));
+            let CurveSpec::Parabola { a } = curve;
+            let a = text(a);
+            let (xv, yv) = (pv[0].clone().expect("x is always given"), pv[1].clone().unwrap_or("0".into()));
+            let nodes = chain_node_names(name, from, to, n);
+            for (i, node) in nodes.iter().enumerate().skip(1) {
+                let xi = format!("({s0} + ({s1} - {s0}) * {i} / {n})");
+                spec.nodes.push(crate::spec::NodeSpec {
+                    name: node.clone(),
+                    x: ValueSpec::Text(format!("{xv} + {xi}")),
+                    y: Some(ValueSpec::Text(format!("{yv} + {a} * {xi} ^ 2"))),
+                    z: pv[2].clone().map(ValueSpec::Text),
                 });
             }
+            let member = ChainMember { youngs_modulus, section, density, shear_modulus, poissons_ratio, orientation };
+            chain_elements(spec, name, &nodes, &member);
             Ok(())
         }
         GeneratorSpec::SpringsAlong { name, chain, to, stiffness, ends, dof } => {
@@ -483,6 +556,95 @@ fn expand<S: Sections>(
             spec.dof_order = None;
             Ok(())
         }
+    }
+}
+
+/// `count` checked: at least 1 and at most [`MAX_GENERATED`].
+fn chain_count(name: &str, kind: &str, count: usize, path: &Path) -> Result<usize, ModelError> {
+    if count == 0 || count > MAX_GENERATED {
+        return Err(invalid(
+            path,
+            format!("{kind} \"{name}\" field count"),
+            format!("{count} elements: give at least 1 and at most {MAX_GENERATED}"),
+        ));
+    }
+    Ok(count)
+}
+
+/// The node names of a chain of `n` elements: `from`, `{name}1` … `{name}{n−1}`, `to`.
+fn chain_node_names(name: &str, from: &str, to: &str, n: usize) -> Vec<String> {
+    (0..=n)
+        .map(|i| match i {
+            0 => from.to_string(),
+            i if i == n => to.to_string(),
+            i => format!("{name}{i}"),
+        })
+        .collect()
+}
+
+/// The member fields every element of a generated chain shares.
+struct ChainMember<'a> {
+    youngs_modulus: &'a ValueSpec,
+    section: &'a ChainSection,
+    density: &'a Option<ValueSpec>,
+    shear_modulus: &'a Option<ValueSpec>,
+    poissons_ratio: &'a Option<ValueSpec>,
+    orientation: &'a Option<[ValueSpec; 3]>,
+}
+
+/// Appends the elements `{name}_e1` … joining consecutive `nodes`: a `Beam` each for a uniform
+/// section, a `TaperedBeam` each (end radii interpolated by element index) for a tapered one.
+fn chain_elements<S>(spec: &mut ModelSpec<S>, name: &str, nodes: &[String], m: &ChainMember) {
+    let n = nodes.len() - 1;
+    let beam = |i: usize, section: SectionSpec| {
+        ElementSpec::Beam(BeamSpec {
+            name: format!("{name}_e{}", i + 1),
+            from: nodes[i].clone(),
+            to: nodes[i + 1].clone(),
+            youngs_modulus: m.youngs_modulus.clone(),
+            section,
+            density: m.density.clone(),
+            shear_modulus: m.shear_modulus.clone(),
+            poissons_ratio: m.poissons_ratio.clone(),
+            orientation: m.orientation.clone(),
+        })
+    };
+    for i in 0..n {
+        spec.elements.push(match m.section {
+            ChainSection::Circular { radius } => beam(i, SectionSpec::Circular { radius: radius.clone() }),
+            ChainSection::General {
+                second_moment_of_area,
+                area,
+                second_moment_y,
+                second_moment_z,
+                torsion_constant,
+            } => beam(
+                i,
+                SectionSpec::General {
+                    second_moment_of_area: second_moment_of_area.clone(),
+                    area: area.clone(),
+                    second_moment_y: second_moment_y.clone(),
+                    second_moment_z: second_moment_z.clone(),
+                    torsion_constant: torsion_constant.clone(),
+                },
+            ),
+            ChainSection::Tapered { radius_from, radius_to } => {
+                let (ra, rb) = (text(radius_from), text(radius_to));
+                let r = |k: usize| ValueSpec::Text(format!("{ra} + ({rb} - {ra}) * {k} / {n}"));
+                ElementSpec::TaperedBeam(TaperedBeamSpec {
+                    name: format!("{name}_e{}", i + 1),
+                    from: nodes[i].clone(),
+                    to: nodes[i + 1].clone(),
+                    youngs_modulus: m.youngs_modulus.clone(),
+                    radius_from: r(i),
+                    radius_to: r(i + 1),
+                    density: m.density.clone(),
+                    shear_modulus: m.shear_modulus.clone(),
+                    poissons_ratio: m.poissons_ratio.clone(),
+                    orientation: m.orientation.clone(),
+                })
+            }
+        });
     }
 }
 

@@ -92,7 +92,7 @@ pub const MAX_FUZZ_CHAIN: usize = 10_000;
 /// Whether the specification stays within [`MAX_FUZZ_CHAIN`].
 pub fn chains_are_small(spec: &ModelSpec) -> bool {
     spec.generators.iter().all(|g| match g {
-        GeneratorSpec::BeamChain { count, .. } => *count <= MAX_FUZZ_CHAIN,
+        GeneratorSpec::BeamChain { count, .. } | GeneratorSpec::CurvedChain { count, .. } => *count <= MAX_FUZZ_CHAIN,
         _ => true,
     })
 }

@@ -2,6 +2,7 @@
 //! (one link instead of one per file keeps CI's disk use and build time down).
 
 mod animations;
+mod curved_whisker;
 mod dynamics_follicle;
 mod element_kinds;
 mod explorer_browser;
@@ -11,6 +12,7 @@ mod fig7_external_support;
 mod fig8_rs_stiffness;
 mod fig9a_relaxed;
 mod fine_mesh_model;
+mod frame_chains;
 mod frames;
 mod generic_study;
 mod hostile_mutations;
