@@ -373,10 +373,12 @@ fn merge<S: Sections>(mut base: ModelSpec<S>, variant: ModelSpec<S>, path: &Path
         }
     }
     let removes_nodes = base.nodes.len() < base_nodes.len();
+    // A dimension the variant changes changes every node's DOFs.
+    let redimensions = variant.dimension.is_some_and(|d| d != base.dimension.unwrap_or_default());
     base.dof_order = match variant.dof_order {
         Some(order) => Some(order),
-        // An inherited explicit order only fits an unchanged node set.
-        None if adds_nodes || removes_nodes => None,
+        // An inherited explicit order only fits an unchanged node set and dimension.
+        None if adds_nodes || removes_nodes || redimensions => None,
         None => base.dof_order,
     };
     base.name = variant.name;

@@ -10,7 +10,7 @@ use crate::probe::FollicleProbe;
 use crate::profile::{FollicleResult, profile_csv, profile_figure};
 use crate::sections::{FollicleSections, follicle, follicle_depths, follicles};
 use crate::study::FollicleStudy;
-use crate::study_spec::{FigureSpec, OutputSpec, RuleSpec};
+use crate::study_spec::{FigureSpec, OutputSpec, RComponent, RuleSpec};
 
 /// The follicle plugin: `follicle`/`follicles` sections, r-based outputs, rules and figures.
 #[derive(Debug, Clone, Copy, Default)]
@@ -83,6 +83,7 @@ impl Plugin for Follicle {
 
     fn output_column(output: &OutputSpec) -> Option<(String, String)> {
         match output {
+            OutputSpec::R { name, component: RComponent::Angle, .. } => Some((name.clone(), "rad".into())),
             OutputSpec::R { name, .. } => Some((name.clone(), "m".into())),
             OutputSpec::Shape | OutputSpec::Profiles { .. } => None,
         }
@@ -103,6 +104,17 @@ fn summary(results: &[FollicleResult]) -> String {
     let f = &results[0];
     let _ = writeln!(s, "\nrelative displacement at the RS (x = {:.3} mm): r = {:+.3} µm", f.x_rs * 1e3, f.r_rs * 1e6);
     let _ = writeln!(s, "  (positive: the whisker moves opposite to the deflection)");
+    if let Some(t) = &f.transverse {
+        let _ = writeln!(
+            s,
+            "  in space, r is read along the direction {:.3} deg about x from +y; across it r = {:+.3} µm, \
+             |r| = {:.3} µm at {:+.3} deg",
+            t.direction.to_degrees(),
+            t.r_rs_across * 1e6,
+            t.r_rs_magnitude * 1e6,
+            t.r_rs_angle.to_degrees()
+        );
+    }
     let _ = writeln!(
         s,
         "shape of r(x): {} ({} sign change{} on [0, 0.95 L))",

@@ -397,6 +397,46 @@ pub struct FollicleResult {
     pub landmarks: Vec<(String, f64)>,
     /// Sampled profiles.
     pub profile: Profile,
+    /// In a Space model, r as the transverse vector it is (None in Line and Plane models).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub transverse: Option<Transverse>,
+}
+
+/// r in a Space model: the whisker's displacement relative to the wall is a vector in the
+/// plane across the whisker axis x. `r_rs` and `profile.r` of [`FollicleResult`] are its
+/// component along the follicle's `direction` ψ; this is the rest.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Transverse {
+    /// ψ, the angle of the signed direction (0, cos ψ, sin ψ) about x from +y, in rad.
+    pub direction: f64,
+    /// r at the RS across ψ, along (0, −sin ψ, cos ψ), in m (zero while the whisker stays in
+    /// the plane of its deflection).
+    pub r_rs_across: f64,
+    /// |r| at the RS, in m.
+    pub r_rs_magnitude: f64,
+    /// The direction of r at the RS, in rad about x from +y toward +z, in (−π, π].
+    pub r_rs_angle: f64,
+    /// r(x) across ψ at the profile depths, in m.
+    pub r_across: Vec<f64>,
+}
+
+impl Transverse {
+    /// From the components along and across ψ at the RS and the across profile.
+    pub fn new(direction: f64, r_rs_along: f64, r_rs_across: f64, r_across: Vec<f64>) -> Self {
+        let (s, c) = direction.sin_cos();
+        let (ry, rz) = (r_rs_along * c - r_rs_across * s, r_rs_along * s + r_rs_across * c);
+        Self { direction, r_rs_across, r_rs_magnitude: ry.hypot(rz), r_rs_angle: rz.atan2(ry), r_across }
+    }
+}
+
+/// The transverse direction a chain is read along.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Along {
+    /// Line and Plane models: the y displacement Uy and its slope Rz.
+    Y,
+    /// Space: the unit vector (0, cos ψ, sin ψ), ψ in rad. Its deflection is Uy cos ψ + Uz sin ψ
+    /// and its slope Rz cos ψ − Ry sin ψ (a rotation Ry tilts the axis toward −z).
+    Angle(f64),
 }
 
 fn chain_into(
@@ -404,6 +444,7 @@ fn chain_into(
     solution: &Solution,
     nodes: &[NodeId],
     what: &str,
+    along: Along,
     out: &mut Chain,
 ) -> Result<(), ModelError> {
     let map = model.dof_map();
@@ -423,8 +464,17 @@ fn chain_into(
     out.theta.clear();
     for &n in nodes {
         out.x.push(solution.instance.node_x[n.0]);
-        out.u.push(value(n, DofKind::Uy)?);
-        out.theta.push(value(n, DofKind::Rz)?);
+        match along {
+            Along::Y => {
+                out.u.push(value(n, DofKind::Uy)?);
+                out.theta.push(value(n, DofKind::Rz)?);
+            }
+            Along::Angle(psi) => {
+                let (s, c) = psi.sin_cos();
+                out.u.push(value(n, DofKind::Uy)? * c + value(n, DofKind::Uz)? * s);
+                out.theta.push(value(n, DofKind::Rz)? * c - value(n, DofKind::Ry)? * s);
+            }
+        }
     }
     if out.x.windows(2).any(|w| w[1] <= w[0]) {
         return Err(ModelError::Invalid {
@@ -436,13 +486,49 @@ fn chain_into(
     Ok(())
 }
 
+/// The angle ψ (rad) of follicle `index`'s signed direction in a Space model at parameter
+/// `values`; None in Line and Plane models (r is along y).
+pub fn follicle_direction(model: &Model, index: usize, values: &[f64]) -> Option<f64> {
+    follicles(model).get(index)?.direction.as_ref().map(|e| e.eval(values))
+}
+
 /// Refills `whisker` and `wall` with the chains of follicle `index` of [`Model::follicles`] in
 /// `solution`, checking that the wall spans the whisker (no allocation once the buffers have
-/// grown: a study calls this at every point).
+/// grown: a study calls this at every point). In a Space model the chains are the components
+/// along the follicle's `direction` ψ.
 pub fn follicle_chains_into(
     model: &Model,
     solution: &Solution,
     index: usize,
+    whisker: &mut Chain,
+    wall: &mut Chain,
+) -> Result<(), ModelError> {
+    let psi = follicle_direction(model, index, &solution.instance.parameters);
+    chains_along(model, solution, index, psi.map_or(Along::Y, Along::Angle), whisker, wall)
+}
+
+/// In a Space model, refills `whisker` and `wall` with the components of follicle `index`
+/// across its `direction`, along (0, −sin ψ, cos ψ), and returns true; returns false (buffers
+/// untouched) in Line and Plane models, where there is no such component.
+pub fn follicle_cross_chains_into(
+    model: &Model,
+    solution: &Solution,
+    index: usize,
+    whisker: &mut Chain,
+    wall: &mut Chain,
+) -> Result<bool, ModelError> {
+    let Some(psi) = follicle_direction(model, index, &solution.instance.parameters) else {
+        return Ok(false);
+    };
+    chains_along(model, solution, index, Along::Angle(psi + std::f64::consts::FRAC_PI_2), whisker, wall)?;
+    Ok(true)
+}
+
+fn chains_along(
+    model: &Model,
+    solution: &Solution,
+    index: usize,
+    along: Along,
     whisker: &mut Chain,
     wall: &mut Chain,
 ) -> Result<(), ModelError> {
@@ -453,8 +539,8 @@ pub fn follicle_chains_into(
             "the model has no `follicle` section, so r(x) is not defined; add one naming the whisker and wall nodes"
                 .into(),
     })?;
-    chain_into(model, solution, &def.whisker, "whisker", whisker)?;
-    chain_into(model, solution, &def.wall, "wall", wall)?;
+    chain_into(model, solution, &def.whisker, "whisker", along, whisker)?;
+    chain_into(model, solution, &def.wall, "wall", along, wall)?;
     let (x0, x1) = (whisker.x[0], whisker.x[whisker.x.len() - 1]);
     if wall.x[0] > x0 || wall.x[wall.x.len() - 1] < x1 {
         return Err(ModelError::Invalid {
@@ -510,6 +596,7 @@ impl FollicleResult {
             message: format!("the RS depth {x_rs} m lies outside the whisker chain [{x0} m, {x1} m]"),
         })?;
         let n = shape_sign_changes(&whisker, &wall, &profile.x, r_scale(&whisker, &wall));
+        let transverse = transverse(model, solution, index, x_rs, &profile.x)?;
         Ok(Self {
             name: def.name.clone(),
             x_rs,
@@ -518,17 +605,45 @@ impl FollicleResult {
             sign_changes: n,
             landmarks,
             profile,
+            transverse,
         })
     }
 }
 
-/// The profile table: x, u, f, r in SI with units in the header.
+/// The [`Transverse`] part of a Space follicle's result (None in Line and Plane models).
+fn transverse(
+    model: &Model,
+    solution: &Solution,
+    index: usize,
+    x_rs: f64,
+    xs: &[f64],
+) -> Result<Option<Transverse>, ModelError> {
+    let (mut whisker, mut wall) = (Chain::default(), Chain::default());
+    if !follicle_cross_chains_into(model, solution, index, &mut whisker, &mut wall)? {
+        return Ok(None);
+    }
+    let (mut along_w, mut along_f) = (Chain::default(), Chain::default());
+    follicle_chains_into(model, solution, index, &mut along_w, &mut along_f)?;
+    let r_at = |w: &Chain, f: &Chain| w.deflection(x_rs).unwrap_or(f64::NAN) - f.deflection(x_rs).unwrap_or(f64::NAN);
+    let across = whisker.sample(xs).iter().zip(wall.sample(xs)).map(|(u, f)| u - f).collect();
+    let psi = follicle_direction(model, index, &solution.instance.parameters).expect("a Space follicle");
+    Ok(Some(Transverse::new(psi, r_at(&along_w, &along_f), r_at(&whisker, &wall), across)))
+}
+
+/// The profile table: x, u, f, r in SI with units in the header (in a Space model also
+/// `r_across_m`, r across the follicle's direction).
 pub fn profile_csv(result: &FollicleResult) -> Vec<u8> {
     let p = &result.profile;
-    fem_model::output::csv_bytes(
-        &["x_m", "u_m", "f_m", "r_m"],
-        (0..p.x.len()).map(|i| vec![p.x[i], p.u[i], p.f[i], p.r[i]]),
-    )
+    match &result.transverse {
+        None => fem_model::output::csv_bytes(
+            &["x_m", "u_m", "f_m", "r_m"],
+            (0..p.x.len()).map(|i| vec![p.x[i], p.u[i], p.f[i], p.r[i]]),
+        ),
+        Some(t) => fem_model::output::csv_bytes(
+            &["x_m", "u_m", "f_m", "r_m", "r_across_m"],
+            (0..p.x.len()).map(|i| vec![p.x[i], p.u[i], p.f[i], p.r[i], t.r_across[i]]),
+        ),
+    }
 }
 
 /// The r(x) figure: r in µm against depth in mm, landmarks marked.

@@ -8,7 +8,7 @@
 use fem_core::NodeId;
 use fem_model::expr::Expr;
 use fem_model::plugin::Sections;
-use fem_model::spec::ValueSpec;
+use fem_model::spec::{Dimension, ValueSpec};
 use fem_model::{Model, ModelError};
 use serde::Deserialize;
 use serde::de::MapAccess;
@@ -29,6 +29,11 @@ pub struct FollicleSpec {
     /// Named depths drawn on figures, e.g. ("HB", "x_hb"), in m.
     #[serde(default)]
     pub landmarks: Vec<(String, ValueSpec)>,
+    /// `dimension: Space` only: the angle ψ, in rad about the whisker axis x from +y toward +z,
+    /// of the direction along which r is signed and its shape classed (default 0: along y, as
+    /// in a planar model). The component across it, |r| and r's direction are reported too.
+    #[serde(default)]
+    pub direction: Option<ValueSpec>,
 }
 
 /// The follicle plugin's sections of a model file.
@@ -91,6 +96,9 @@ pub struct FollicleDef {
     pub rs: Expr,
     /// Landmarks (name, depth in m as an expression).
     pub landmarks: Vec<(String, Expr)>,
+    /// In a Space model, the angle ψ (rad) of the direction along which r is signed; None in
+    /// Line and Plane models (r is the y displacement).
+    pub direction: Option<Expr>,
 }
 
 /// The follicles of a model and its receptor types: the data the plugin attaches to it.
@@ -172,7 +180,32 @@ fn resolve(model: &Model, f: &FollicleSpec, at: &str) -> Result<FollicleDef, Mod
             .iter()
             .map(|(name, v)| Ok((name.clone(), depth(v, format!("{at} landmark \"{name}\""))?)))
             .collect::<Result<_, ModelError>>()?,
+        direction: direction(model, f, at)?,
     })
+}
+
+/// The follicle's `direction`: required to be finite, allowed only in a Space model (where it
+/// defaults to 0, the y axis).
+fn direction(model: &Model, f: &FollicleSpec, at: &str) -> Result<Option<Expr>, ModelError> {
+    let loc = format!("{at} field direction");
+    if model.dimension() != Dimension::Space {
+        return match f.direction {
+            Some(_) => Err(model.invalid(
+                loc,
+                format!(
+                    "a {:?} model's whisker deflects along y only; `direction` needs `dimension: Space`",
+                    model.dimension()
+                ),
+            )),
+            None => Ok(None),
+        };
+    }
+    let e = model.compile(f.direction.as_ref().unwrap_or(&ValueSpec::Number(0.0)), &loc)?;
+    let psi = e.eval(&model.evaluate(&[])?);
+    if !psi.is_finite() {
+        return Err(model.invalid(loc, format!("evaluates to {psi} rad; give a finite angle")));
+    }
+    Ok(Some(e))
 }
 
 /// Each consecutive pair of a chain must be joined by one beam: a node between them (a beam

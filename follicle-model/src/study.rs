@@ -12,7 +12,7 @@ use crate::profile::{
     Chain, PROFILE_POINTS, Relative, Shape, follicle_chains_into, profile_depths_into, r_scale, shape_sign_changes,
 };
 use crate::sections::{follicle, follicle_depths};
-use crate::study_spec::{DepthSpec, FigureSpec, OutputSpec, RuleSpec, SideSpec};
+use crate::study_spec::{DepthSpec, FigureSpec, OutputSpec, RComponent, RuleSpec, SideSpec};
 
 /// A depth, resolved against the model.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -53,6 +53,8 @@ pub struct FollicleStudy {
     pub active: bool,
     /// r outputs: (column index among all outputs, name, depth).
     pub r_outputs: Vec<(usize, String, Depth)>,
+    /// The component each of `r_outputs` records (`Along` but in Space studies that ask).
+    pub r_components: Vec<RComponent>,
     /// Whether the shape class is recorded.
     pub record_shape: bool,
     /// Samples per profile in `profiles.csv` (None: not written).
@@ -87,6 +89,8 @@ pub struct FolliclePoint {
 pub struct FollicleWorker {
     whisker: Chain,
     wall: Chain,
+    /// The components across the follicle's direction (Space, for `R` outputs that need them).
+    across: (Chain, Chain),
     /// Profile sample depths, recomputed only when the chain's ends move.
     xs: Vec<f64>,
 }
@@ -137,6 +141,7 @@ impl FollicleStudy {
         let mut s = FollicleStudy {
             active,
             r_outputs: Vec::new(),
+            r_components: Vec::new(),
             record_shape: false,
             profile_samples: None,
             rules: Vec::new(),
@@ -146,9 +151,22 @@ impl FollicleStudy {
         for (index, o) in outputs {
             let loc = format!("outputs[{index}]");
             match o {
-                OutputSpec::R { name, at } => {
+                OutputSpec::R { name, at, component } => {
                     let at = depth(&at, format!("{loc} field at"))?;
+                    if component != RComponent::Along
+                        && active
+                        && follicle(model).is_some_and(|f| f.direction.is_none())
+                    {
+                        return Err(invalid(
+                            format!("{loc} field component"),
+                            format!(
+                                "{component:?} needs a follicle in a `dimension: Space` model (here r is along y only); \
+                                 remove `component` or use a Space model"
+                            ),
+                        ));
+                    }
                     s.r_outputs.push((index, name, at));
+                    s.r_components.push(component);
                 }
                 OutputSpec::Shape => s.record_shape = true,
                 OutputSpec::Profiles { samples } => {
@@ -282,8 +300,27 @@ impl StudyExtension<Follicle> for FollicleStudy {
         };
         let x_rs = follicle(model).expect("active").rs.eval(values);
         let r_rs = r_at(x_rs, "follicle field rs")?;
-        for (index, name, at) in &self.r_outputs {
-            outputs[*index] = r_at(depth_at(*at, values, x0, x1), &format!("output {name}"))?;
+        let wants_across = self.r_components.iter().any(|&c| c != RComponent::Along);
+        if wants_across {
+            crate::profile::follicle_cross_chains_into(model, solution, 0, &mut w.across.0, &mut w.across.1)?;
+        }
+        let psi = crate::profile::follicle_direction(model, 0, values).unwrap_or(0.0);
+        for ((index, name, at), component) in self.r_outputs.iter().zip(&self.r_components) {
+            let depth = depth_at(*at, values, x0, x1);
+            let along = r_at(depth, &format!("output {name}"))?;
+            outputs[*index] = match component {
+                RComponent::Along => along,
+                _ => {
+                    let (u, f) = (&w.across.0, &w.across.1);
+                    let across = u.deflection(depth).unwrap_or(f64::NAN) - f.deflection(depth).unwrap_or(f64::NAN);
+                    let t = crate::profile::Transverse::new(psi, along, across, Vec::new());
+                    match component {
+                        RComponent::Across => across,
+                        RComponent::Magnitude => t.r_rs_magnitude,
+                        _ => t.r_rs_angle,
+                    }
+                }
+            };
         }
         // Only what the study asks for: the shape class (a scan of the profile) for `Shape`,
         // profiles and figures; the scale of r for them and for `OneSign` rules.

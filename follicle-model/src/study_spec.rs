@@ -19,12 +19,15 @@ pub enum DepthSpec {
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub enum OutputSpec {
-    /// r(x) at a depth; CSV column `<name>_m`.
+    /// r(x) at a depth; CSV column `<name>_m` (`<name>_rad` for the `Angle` component).
     R {
         /// Column stem (e.g. "r_rs").
         name: String,
         /// Where.
         at: DepthSpec,
+        /// Which part of r (default `Along`; the others need a `dimension: Space` follicle).
+        #[serde(default)]
+        component: RComponent,
     },
     /// The shape class C / S1 / S2 and the number of sign changes (columns `shape`, `sign_changes`).
     Shape,
@@ -34,6 +37,21 @@ pub enum OutputSpec {
         /// Depths per profile.
         samples: usize,
     },
+}
+
+/// Which part of r an `R` output records. In a Space model r is a vector across the whisker
+/// axis; `Along` is its component along the follicle's `direction` ψ (the planar r).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize)]
+pub enum RComponent {
+    /// Along (0, cos ψ, sin ψ), in m: in Line and Plane models r itself.
+    #[default]
+    Along,
+    /// Across ψ, along (0, −sin ψ, cos ψ), in m (Space).
+    Across,
+    /// |r|, in m (Space).
+    Magnitude,
+    /// The direction of r, in rad about x from +y toward +z, in (−π, π] (Space).
+    Angle,
 }
 
 /// Which side of the follicle.

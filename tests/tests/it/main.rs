@@ -12,6 +12,7 @@ mod fig7_external_support;
 mod fig8_rs_stiffness;
 mod fig9a_relaxed;
 mod fine_mesh_model;
+mod follicle_3d;
 mod frame_chains;
 mod frames;
 mod generic_study;
