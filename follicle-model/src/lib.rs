@@ -37,6 +37,7 @@ pub mod receptors;
 pub mod relaxed;
 pub mod reproduce;
 pub mod sections;
+pub mod space_figures;
 pub mod study;
 pub mod study_spec;
 

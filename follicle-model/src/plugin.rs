@@ -48,6 +48,9 @@ impl Plugin for Follicle {
         }
         extras.files.push(("profile.csv".into(), profile_csv(main)));
         extras.figures.push(("r_profile".into(), profile_figure(model, main)));
+        if let Some(fig) = crate::space_figures::transverse_figure(model, main) {
+            extras.figures.push(("r_profile_transverse".into(), fig));
+        }
         for f in &results[1..] {
             extras.files.push((format!("profile_{}.csv", f.name), profile_csv(f)));
             extras.figures.push((format!("r_profile_{}", f.name), profile_figure(model, f)));

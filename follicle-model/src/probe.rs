@@ -23,22 +23,27 @@ pub struct FollicleProbe {
     pub landmarks: Vec<(String, f64)>,
 }
 
-/// A beam chain's node positions (m) and the equation indices of its Uy and Rz DOFs.
+/// A beam chain's node positions (m) and the equation indices of its Uy and Rz DOFs; in a
+/// Space model also of Uz and Ry, with (sin ψ, cos ψ) of the follicle's `direction`.
 #[derive(Debug, Clone, PartialEq)]
 struct ChainDofs {
     x: Vec<f64>,
     uy: Vec<usize>,
     rz: Vec<usize>,
+    space: Option<(Vec<usize>, Vec<usize>, f64, f64)>,
 }
 
 impl ChainDofs {
     fn deflection(&self, u: &[f64], x: f64) -> Option<f64> {
-        Chain {
-            x: self.x.clone(),
-            u: self.uy.iter().map(|&i| u[i]).collect(),
-            theta: self.rz.iter().map(|&i| u[i]).collect(),
-        }
-        .deflection(x)
+        let (deflection, slope) = match &self.space {
+            None => (self.uy.iter().map(|&i| u[i]).collect(), self.rz.iter().map(|&i| u[i]).collect()),
+            // As the static result: the component along (0, cos ψ, sin ψ).
+            Some((uz, ry, s, c)) => (
+                self.uy.iter().zip(uz).map(|(&i, &j)| u[i] * c + u[j] * s).collect(),
+                self.rz.iter().zip(ry).map(|(&i, &j)| u[i] * c - u[j] * s).collect(),
+            ),
+        };
+        Chain { x: self.x.clone(), u: deflection, theta: slope }.deflection(x)
     }
 }
 
@@ -72,11 +77,12 @@ impl FollicleProbe {
                     message: "the nodes must be listed base first, with strictly increasing x".into(),
                 });
             }
-            Ok(ChainDofs {
-                x,
-                uy: nodes.iter().map(|&n| index(n, DofKind::Uy)).collect::<Result<_, _>>()?,
-                rz: nodes.iter().map(|&n| index(n, DofKind::Rz)).collect::<Result<_, _>>()?,
-            })
+            let indices = |kind| nodes.iter().map(|&n| index(n, kind)).collect::<Result<Vec<_>, _>>();
+            let space = match crate::profile::follicle_direction(model, 0, &instance.parameters) {
+                Some(psi) => Some((indices(DofKind::Uz)?, indices(DofKind::Ry)?, psi.sin(), psi.cos())),
+                None => None,
+            };
+            Ok(ChainDofs { x, uy: indices(DofKind::Uy)?, rz: indices(DofKind::Rz)?, space })
         };
         let (x_rs, landmarks) =
             crate::sections::follicle_depths(model, 0, &instance.parameters).expect("follicle present");

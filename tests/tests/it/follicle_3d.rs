@@ -120,3 +120,47 @@ fn space_only_fields_say_they_need_a_space_model() {
     let err = Model::from_ron_with::<Follicle>(&text, &path.display().to_string()).unwrap_err().to_string();
     assert!(err.contains("follicle field direction") && err.contains("dimension: Space"), "{err}");
 }
+
+#[test]
+fn the_transient_probe_reads_r_along_the_same_direction() {
+    // The probe's r(x) of a displacement vector is the static result's r for the static one.
+    let space = load("luo2021-3d.ron");
+    let (s, r) = solve(&space, &[("phi_deg", 40.0), ("k3_dv", 1e6)], BcMethod::Penalty);
+    let probe = follicle_model::probe::FollicleProbe::try_new(&space, &s.instance).unwrap();
+    for (k, &x) in r.profile.x.iter().enumerate().step_by(50) {
+        let p = probe.r(&s.solution.displacements, x).unwrap();
+        // The same cubic Hermite evaluation of the same projected nodal values.
+        assert!((p - r.profile.r[k]).abs() <= 1e-12 * scale(&r.profile.r), "x = {x}: {p} vs {}", r.profile.r[k]);
+    }
+}
+
+#[test]
+fn the_phi_study_records_the_vector_of_each_point() {
+    // Every point of models/studies/luo2021-3d-phi.ron against a single solve at its values.
+    let study = follicle_model::Study::from_file(integration_tests::model_path("studies/luo2021-3d-phi.ron")).unwrap();
+    let results = study.run(Some(2), false).unwrap();
+    assert_eq!(results.points.len(), 50, "2 values of k3_dv x 25 of phi");
+    let col = |n: &str| results.column(n).unwrap_or_else(|| panic!("no column {n}"));
+    let (k3, phi) = (col("k3_dv"), col("phi_deg"));
+    let (along, across, magnitude, angle) = (col("r_rs"), col("r_rs_across"), col("r_rs_magnitude"), col("r_rs_angle"));
+    let space = load("luo2021-3d.ron");
+    for k in (0..50).step_by(7) {
+        let (_, r) = solve(&space, &[("phi_deg", phi[k]), ("k3_dv", k3[k])], BcMethod::Penalty);
+        let t = r.transverse.unwrap();
+        // The same model at the same point; the study's sweep solver reuses what the varied
+        // parameters leave unchanged, so the two differ by rounding (1e-12 seen), not more.
+        for (got, want) in [(along[k], r.r_rs), (across[k], t.r_rs_across), (magnitude[k], t.r_rs_magnitude)] {
+            assert!((got - want).abs() <= 1e-9 * r.r_rs.abs().max(t.r_rs_magnitude), "point {k}: {got} vs {want}");
+        }
+        assert!((angle[k] - t.r_rs_angle).abs() <= 1e-9, "point {k}");
+    }
+    // Components other than `Along` need a Space follicle.
+    let text = std::fs::read_to_string(integration_tests::model_path("studies/luo2021-3d-phi.ron"))
+        .unwrap()
+        .replace("../luo2021-3d.ron", "../luo2021.ron")
+        .replace("Param(name: \"k3_dv\", values: List([1e5, 1e6])),", "")
+        .replace("Param(name: \"phi_deg\"", "Param(name: \"k3\"");
+    let path = integration_tests::model_path("studies/planar.ron");
+    let err = follicle_model::Study::from_ron(&text, &path).unwrap_err().to_string();
+    assert!(err.contains("field component") && err.contains("dimension: Space"), "{err}");
+}
