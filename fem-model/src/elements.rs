@@ -484,6 +484,14 @@ pub enum SectionSpec {
         #[serde(default)]
         torsion_constant: Option<ValueSpec>,
     },
+    /// `Beam` only: a solid circle whose radius varies linearly from `radius_from` at `from`
+    /// to `radius_to` at `to` (m); the beam is then exactly a [`TaperedBeamKind`] element.
+    Tapered {
+        /// Radius at `from`, in m.
+        radius_from: ValueSpec,
+        /// Radius at `to`, in m.
+        radius_to: ValueSpec,
+    },
 }
 
 /// A compiled section: value indices.
@@ -493,6 +501,8 @@ pub enum SectionDef {
     Circular(usize),
     /// I, A, Iy, Iz, J (each optional).
     General([Option<usize>; 5]),
+    /// Radii at `from` and `to`.
+    Tapered([usize; 2]),
 }
 
 /// A section's constants (SI); None where not given.
@@ -539,6 +549,9 @@ impl SectionDef {
                     c.optional("torsion_constant", torsion_constant)?,
                 ])
             }
+            SectionSpec::Tapered { radius_from, radius_to } => {
+                SectionDef::Tapered([c.value("radius_from", radius_from)?, c.value("radius_to", radius_to)?])
+            }
         })
     }
 
@@ -560,6 +573,8 @@ impl SectionDef {
                     torsion_constant: Some(2.0 * second),
                 })
             }
+            // Beams build their tapered sections first and rigid beams refuse them at compile.
+            SectionDef::Tapered(_) => Err((Some("section"), "a `Tapered` section has no uniform constants".into())),
             SectionDef::General([both, a, y, z, j]) => {
                 let get = |k: Option<usize>| k.map(|k| i.get(k));
                 Ok(SectionProps {
@@ -645,6 +660,9 @@ impl Kind for BeamKind {
     }
     fn build(&(e, section, density, frame): &BeamDef, i: &Inputs) -> Result<AnyElement, BuildError> {
         let rho = density.map(|d| i.non_negative(d, "kg/m^3")).transpose()?.unwrap_or(0.0);
+        if let SectionDef::Tapered([ra, rb]) = section {
+            return build_tapered(i.get(e), [i.get(ra), i.get(rb)], rho, &frame, i);
+        }
         if let Some(dim) = i.frame_dim() {
             let s = frame.section(i, dim, i.get(e), section.props(i)?, rho, false)?;
             let axes = i.axes(dim, 0, 1, frame.orientation(i))?;
@@ -705,6 +723,14 @@ impl Kind for RigidBeamKind {
         c.node("from", &s.from)?;
         c.node("to", &s.to)?;
         let e = c.value("youngs_modulus", &s.youngs_modulus)?;
+        if matches!(s.section, SectionSpec::Tapered { .. }) {
+            return Err(c.error(
+                "section",
+                "a `Tapered` section is for a `Beam` (a rigid stand-in has one uniform reference section); use \
+                 `Circular` or `General`"
+                    .into(),
+            ));
+        }
         let section = SectionDef::compile(&s.section, c)?;
         let factor = c.value("rigid_factor", &s.rigid_factor)?;
         Ok((e, section, factor, FrameFields::compile(c, &s.shear_modulus, &s.poissons_ratio, &s.orientation)?))
@@ -782,17 +808,23 @@ impl Kind for TaperedBeamKind {
     fn build(([e, ra, rb, density], frame): &Self::Def, i: &Inputs) -> Result<AnyElement, BuildError> {
         let v = |k: &Option<usize>| i.get(k.expect("compiled"));
         let rho = density.map(|d| i.non_negative(d, "kg/m^3")).transpose()?.unwrap_or(0.0);
-        if let Some(dim) = i.frame_dim() {
-            let g = frame.shear_modulus(i, dim, v(e), false)?;
-            let axes = i.axes(dim, 0, 1, frame.orientation(i))?;
-            let beam = FrameBeam::try_tapered(dim, i.node(0), i.node(1), axes, v(e), g, [v(ra), v(rb)], rho)
-                .map_err(element_error)?;
-            return Ok(AnyElement::Frame(Box::new(beam)));
-        }
-        let beam =
-            TaperedBeam::try_new(i.node(0), i.node(1), i.length(0, 1)?, v(e), v(ra), v(rb)).map_err(element_error)?;
-        Ok(AnyElement::Tapered(beam.try_with_density(rho).map_err(element_error)?))
+        build_tapered(v(e), [v(ra), v(rb)], rho, frame, i)
     }
+}
+
+/// The tapered beam of Young's modulus `e` (Pa), end radii (m) and density (kg/m³) between the
+/// element's two nodes: a [`TaperedBeam`] in a Line model, a tapered frame member in Plane and
+/// Space (a `TaperedBeam` and a `Beam` with a `Tapered` section are the same element).
+fn build_tapered(e: f64, radii: [f64; 2], rho: f64, frame: &FrameFields, i: &Inputs) -> Result<AnyElement, BuildError> {
+    if let Some(dim) = i.frame_dim() {
+        let g = frame.shear_modulus(i, dim, e, false)?;
+        let axes = i.axes(dim, 0, 1, frame.orientation(i))?;
+        let beam = FrameBeam::try_tapered(dim, i.node(0), i.node(1), axes, e, g, radii, rho).map_err(element_error)?;
+        return Ok(AnyElement::Frame(Box::new(beam)));
+    }
+    let beam =
+        TaperedBeam::try_new(i.node(0), i.node(1), i.length(0, 1)?, e, radii[0], radii[1]).map_err(element_error)?;
+    Ok(AnyElement::Tapered(beam.try_with_density(rho).map_err(element_error)?))
 }
 
 /// Fields of `Bar`: an axial-only member (a truss bar or a tendon), Plane and Space.

@@ -83,3 +83,91 @@ fn a_curved_chain_lies_on_its_parabola_and_refuses_an_existing_end_node() {
     let err = Model::from_ron(&dup, "curve.ron").unwrap_err().to_string();
     assert!(err.contains("\"T\" exists already") && err.contains("CurvedChain \"c\" field to"), "{err}");
 }
+
+#[test]
+fn a_tapered_space_chain_stretches_twists_and_bends_as_the_cone() {
+    // A conical cantilever (radius 3 mm to 1 mm over 1.2 m) along d = (1, 2, 2)/3, as 40
+    // generated TaperedBeams in Space, loaded at the tip along d (stretch), about d (twist) and
+    // along u = (2, −1, 0)/√5 ⊥ d (bending). For the cone, with s = (R1 − R0)/L:
+    //   stretch  P L / (E π R0 R1)                                 (each element exact)
+    //   twist    T 2 L (R0² + R0 R1 + R1²) / (3 G π R0³ R1³)      (each element exact)
+    //   bending  4P / (E π s³) [R1²/(3 R0³) − R1/R0² + 1/R0 − 1/(3 R1)]  (Hermite: converging)
+    use std::f64::consts::PI;
+    let (e, g, r0, r1, l) = (2.0e11_f64, 8.0e10_f64, 3e-3_f64, 1e-3_f64, 1.2_f64);
+    let (pa, t, pb) = (100.0_f64, 2.0_f64, 1.0_f64);
+    let d = [1.0 / 3.0, 2.0 / 3.0, 2.0 / 3.0];
+    let u = [2.0 / 5f64.sqrt(), -1.0 / 5f64.sqrt(), 0.0];
+    let f = |k: usize| pa * d[k] + pb * u[k];
+    let text = format!(
+        "Model(schema_version: 1, name: \"cone\", dimension: Space,
+           nodes: [Node(name: \"A\", x: 0), Node(name: \"B\", x: {x:e}, y: {y:e}, z: {z:e})],
+           generators: [BeamChain(name: \"s\", from: \"A\", to: \"B\", count: 40, youngs_modulus: {e:e},
+                        shear_modulus: {g:e}, section: Tapered(radius_from: {r0:e}, radius_to: {r1:e}))],
+           constraints: [{CLAMP}],
+           loads: [Force(node: \"B\", dof: Ux, value: {fx:e}), Force(node: \"B\", dof: Uy, value: {fy:e}),
+                   Force(node: \"B\", dof: Uz, value: {fz:e}), Force(node: \"B\", dof: Rx, value: {tx:e}),
+                   Force(node: \"B\", dof: Ry, value: {ty:e}), Force(node: \"B\", dof: Rz, value: {tz:e})])",
+        x = l * d[0],
+        y = l * d[1],
+        z = l * d[2],
+        fx = f(0),
+        fy = f(1),
+        fz = f(2),
+        tx = t * d[0],
+        ty = t * d[1],
+        tz = t * d[2],
+    );
+    let model = Model::from_ron(&text, "cone.ron").unwrap_or_else(|e| panic!("{e}"));
+    let s = model.solve(&[], BcMethod::Elimination).unwrap();
+    let v = |k: DofKind| value(&model, &s, "B", k);
+    let dot = |a: [f64; 3], b: [f64; 3]| a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+    let disp = [v(DofKind::Ux), v(DofKind::Uy), v(DofKind::Uz)];
+    let rot = [v(DofKind::Rx), v(DofKind::Ry), v(DofKind::Rz)];
+    let stretch = pa * l / (e * PI * r0 * r1);
+    let twist = t * 2.0 * l * (r0 * r0 + r0 * r1 + r1 * r1) / (3.0 * g * PI * r0.powi(3) * r1.powi(3));
+    let sl = (r1 - r0) / l;
+    let bend = 4.0 * pb / (e * PI * sl.powi(3))
+        * (r1 * r1 / (3.0 * r0.powi(3)) - r1 / (r0 * r0) + 1.0 / r0 - 1.0 / (3.0 * r1));
+    // Exact per element, so to the rounding of the solve.
+    assert!((dot(disp, d) - stretch).abs() <= 1e-9 * stretch, "stretch {} vs {stretch}", dot(disp, d));
+    assert!((dot(rot, d) - twist).abs() <= 1e-9 * twist, "twist {} vs {twist}", dot(rot, d));
+    // Hermite bending of a 3:1 taper is an approximation converging with the mesh (5e-7 seen
+    // with 40 elements); 1e-5 leaves room while a wrong I or direction is off by order 1.
+    assert!((dot(disp, u) - bend).abs() <= 1e-5 * bend, "bending {} vs {bend}", dot(disp, u));
+}
+
+#[test]
+fn a_beam_with_a_tapered_section_is_the_tapered_beam() {
+    // `Beam(section: Tapered(..))` and `TaperedBeam` build the same element in every dimension:
+    // the same solution, bit for bit, for an inclined Plane cantilever and a Line one.
+    for (dimension, b, fixes, loads) in [
+        ("Plane", "x: 0.6, y: 0.8", "Fix(node: \"A\", dof: Ux), ", "Force(node: \"B\", dof: Ux, value: 3), "),
+        ("Line", "x: 1", "", ""),
+    ] {
+        let model = |element: &str| {
+            let text = format!(
+                "Model(schema_version: 1, name: \"t\", dimension: {dimension},
+                   nodes: [Node(name: \"A\", x: 0), Node(name: \"B\", {b})],
+                   elements: [{element}],
+                   constraints: [{fixes}Fix(node: \"A\", dof: Uy), Fix(node: \"A\", dof: Rz)],
+                   loads: [{loads}Force(node: \"B\", dof: Uy, value: -2), Force(node: \"B\", dof: Rz, value: 0.1)])"
+            );
+            let m = Model::from_ron(&text, "t.ron").unwrap_or_else(|e| panic!("{e}"));
+            m.solve(&[], BcMethod::Elimination).unwrap().solution.displacements
+        };
+        let tapered = model(
+            "TaperedBeam(name: \"t\", from: \"A\", to: \"B\", youngs_modulus: 7e10, radius_from: 2e-2, radius_to: 1e-2)",
+        );
+        let beam = model(
+            "Beam(name: \"t\", from: \"A\", to: \"B\", youngs_modulus: 7e10, \
+             section: Tapered(radius_from: 2e-2, radius_to: 1e-2))",
+        );
+        assert_eq!(tapered, beam, "{dimension}");
+        assert!(tapered.iter().any(|v| *v != 0.0));
+    }
+    let rigid = "Model(schema_version: 1, name: \"t\", nodes: [Node(name: \"A\", x: 0), Node(name: \"B\", x: 1)],
+        elements: [RigidBeam(name: \"r\", from: \"A\", to: \"B\", youngs_modulus: 1e9, rigid_factor: 10,
+                   section: Tapered(radius_from: 2e-2, radius_to: 1e-2))])";
+    let err = Model::from_ron(rigid, "t.ron").unwrap_err().to_string();
+    assert!(err.contains("field section") && err.contains("for a `Beam`"), "{err}");
+}
