@@ -31,44 +31,10 @@ pub const MAX_GENERATED: usize = 1_000_000;
 /// How deep `extends` and `Include` may nest (a guard against cycles the path check misses).
 const MAX_DEPTH: usize = 16;
 
-/// Cross-section of a generated beam chain.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub enum ChainSection {
-    /// The same solid circle for every element, radius in m.
-    Circular {
-        /// Radius, in m.
-        radius: ValueSpec,
-    },
-    /// Any section, by its constants, as `Beam`'s `General` section: a `Line` chain needs I
-    /// (`second_moment_of_area` or `second_moment_z`), a `Plane` one A too, a `Space` one A, Iy, Iz
-    /// and J.
-    General {
-        /// Second moment of area I, in m⁴ (both bending planes).
-        #[serde(default)]
-        second_moment_of_area: Option<ValueSpec>,
-        /// Cross-section area A, in m².
-        #[serde(default)]
-        area: Option<ValueSpec>,
-        /// Second moment about the local y axis, in m⁴.
-        #[serde(default)]
-        second_moment_y: Option<ValueSpec>,
-        /// Second moment about the local z axis, in m⁴.
-        #[serde(default)]
-        second_moment_z: Option<ValueSpec>,
-        /// Saint-Venant torsion constant J, in m⁴ (Space).
-        #[serde(default)]
-        torsion_constant: Option<ValueSpec>,
-    },
-    /// A conical shaft: the radius varies linearly from `radius_from` at `from` to `radius_to` at
-    /// `to` (m); each element is a [`crate::spec::ElementSpec::TaperedBeam`].
-    Tapered {
-        /// Radius at the chain's first node, in m.
-        radius_from: ValueSpec,
-        /// Radius at the chain's last node, in m.
-        radius_to: ValueSpec,
-    },
-}
+/// Cross-section of a generated beam chain: a `Beam` section. A `Tapered` one varies linearly
+/// along the whole chain, from `radius_from` at its first node to `radius_to` at its last, and
+/// each element is a [`crate::spec::ElementSpec::TaperedBeam`] with its share of the taper.
+pub type ChainSection = SectionSpec;
 
 /// The plane curve of a [`GeneratorSpec::CurvedChain`], relative to its vertex node.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -613,24 +579,7 @@ fn chain_elements<S>(spec: &mut ModelSpec<S>, name: &str, nodes: &[String], m: &
     };
     for i in 0..n {
         spec.elements.push(match m.section {
-            ChainSection::Circular { radius } => beam(i, SectionSpec::Circular { radius: radius.clone() }),
-            ChainSection::General {
-                second_moment_of_area,
-                area,
-                second_moment_y,
-                second_moment_z,
-                torsion_constant,
-            } => beam(
-                i,
-                SectionSpec::General {
-                    second_moment_of_area: second_moment_of_area.clone(),
-                    area: area.clone(),
-                    second_moment_y: second_moment_y.clone(),
-                    second_moment_z: second_moment_z.clone(),
-                    torsion_constant: torsion_constant.clone(),
-                },
-            ),
-            ChainSection::Tapered { radius_from, radius_to } => {
+            SectionSpec::Tapered { radius_from, radius_to } => {
                 let (ra, rb) = (text(radius_from), text(radius_to));
                 let r = |k: usize| ValueSpec::Text(format!("{ra} + ({rb} - {ra}) * {k} / {n}"));
                 ElementSpec::TaperedBeam(TaperedBeamSpec {
@@ -646,6 +595,7 @@ fn chain_elements<S>(spec: &mut ModelSpec<S>, name: &str, nodes: &[String], m: &
                     orientation: m.orientation.clone(),
                 })
             }
+            uniform => beam(i, uniform.clone()),
         });
     }
 }

@@ -21,7 +21,7 @@ use fem_elements::{
     PointMass, RigidBeam, Spring, TaperedBeam, circular_second_moment,
 };
 use serde::de::VariantAccess;
-use serde::{Deserialize, Deserializer};
+use serde::{Deserialize, Deserializer, Serialize};
 
 use crate::error::ModelError;
 use crate::expr::Expr;
@@ -457,7 +457,7 @@ impl FrameFields {
 }
 
 /// A beam cross-section.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub enum SectionSpec {
     /// Solid circle of the given radius (m): A = π R², I = Iy = Iz = π R⁴ / 4, J = π R⁴ / 2.
