@@ -99,3 +99,34 @@ fn the_follicle_feels_the_contact_force_resultant_at_the_entrance() {
         }
     }
 }
+
+#[test]
+fn the_curved_shaft_converges_when_meshed_finer() {
+    // Under a prescribed contact displacement the contact force, and so r(x), depends on the
+    // shaft's compliance, which the chain of straight chords approximates: halving the elements
+    // must shrink the change of r(RS) by about 4 (the chords' O(h²) error; 4.05 seen at a = 20 /m),
+    // and the finest two meshes must agree to 1e-4 (1.4e-5 seen).
+    let path = integration_tests::model_path("whole-whisker-curved.ron");
+    let text = std::fs::read_to_string(&path).unwrap();
+    let r_rs = |scale: usize| {
+        let t = text.replacen("count: 20,", &format!("count: {},", 20 * scale), 1).replacen(
+            "count: 10,",
+            &format!("count: {},", 10 * scale),
+            1,
+        );
+        let spec = fem_model::compose::resolve_spec::<follicle_model::sections::FollicleSections>(
+            fem_model::model::parse_ron(&t, &path.display().to_string(), "Model").unwrap(),
+            &path,
+        )
+        .unwrap();
+        let spec = fem_model::compose::apply_load_case(spec, "contact_displacement", &path).unwrap();
+        let model = Model::from_spec_with::<Follicle>(spec, &path.display().to_string()).unwrap();
+        let (_, _, r) = solve(model, &[("a", 20.0)]);
+        r.r_rs
+    };
+    let (r1, r2, r4) = (r_rs(1), r_rs(2), r_rs(4));
+    let (d1, d2) = ((r2 - r1).abs(), (r4 - r2).abs());
+    assert!(d1 > 0.0, "the mesh changes nothing: the test would prove nothing");
+    assert!(d2 < d1 / 3.0, "no second-order convergence: {d1:e} then {d2:e}");
+    assert!(d2 < 1e-4 * r4.abs(), "finest meshes differ by {d2:e} of {r4:e}");
+}
