@@ -47,6 +47,13 @@ pub enum CurveSpec {
         /// Curvature coefficient a, in 1/m (the curvature at the vertex is 2a).
         a: ValueSpec,
     },
+    /// The circular arc of curvature κ through the vertex, tangent to +x there, with ξ its arc
+    /// length (m): x = ξ sinc(κξ), y = (κξ²/2) sinc²(κξ/2), i.e. sin(κξ)/κ and (1 − cos κξ)/κ,
+    /// written so that κ = 0 is the straight chain. κ > 0 bends toward +y (radius 1/κ).
+    Arc {
+        /// Curvature κ, in 1/m.
+        curvature: ValueSpec,
+    },
 }
 
 /// A generator of nodes and elements.
@@ -84,7 +91,8 @@ pub enum GeneratorSpec {
     /// `count` beams along a plane curve, from the existing node `from` to a new node `to`,
     /// an intrinsically curved member such as a whisker shaft. The curve is given in the x–y
     /// plane relative to the node `vertex` (its tangent there is the +x axis); the nodes sit at
-    /// evenly spaced values of the curve's parameter ξ from `start` to `end` (see [`CurveSpec`]).
+    /// evenly spaced values of the curve's parameter ξ from `start` to `end` (see [`CurveSpec`]:
+    /// the distance along the tangent for a parabola, the arc length for an arc).
     /// `from` keeps its own position (put it on the curve at ξ = `start`); the interior nodes are
     /// `{name}1` … `{name}{count−1}`, the elements `{name}_e1` … . Needs `dimension: Plane` or
     /// `Space` unless the curve is straight.
@@ -450,16 +458,21 @@ fn expand<S: Sections>(
                 ));
             }
             let (s0, s1) = (start.as_ref().map_or("0".to_string(), text), text(end));
-            let CurveSpec::Parabola { a } = curve;
-            let a = text(a);
             let (xv, yv) = (pv[0].clone().expect("x is always given"), pv[1].clone().unwrap_or("0".into()));
             let nodes = chain_node_names(name, from, to, n);
             for (i, node) in nodes.iter().enumerate().skip(1) {
                 let xi = format!("({s0} + ({s1} - {s0}) * {i} / {n})");
+                let (x, y) = match curve {
+                    CurveSpec::Parabola { a } => (xi.clone(), format!("{} * {xi} ^ 2", text(a))),
+                    CurveSpec::Arc { curvature } => {
+                        let k = text(curvature);
+                        (format!("{xi} * sinc({k} * {xi})"), format!("{k} * {xi} ^ 2 / 2 * sinc({k} * {xi} / 2) ^ 2"))
+                    }
+                };
                 spec.nodes.push(crate::spec::NodeSpec {
                     name: node.clone(),
-                    x: ValueSpec::Text(format!("{xv} + {xi}")),
-                    y: Some(ValueSpec::Text(format!("{yv} + {a} * {xi} ^ 2"))),
+                    x: ValueSpec::Text(format!("{xv} + {x}")),
+                    y: Some(ValueSpec::Text(format!("{yv} + {y}"))),
                     z: pv[2].clone().map(ValueSpec::Text),
                 });
             }

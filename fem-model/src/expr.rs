@@ -124,6 +124,9 @@ pub enum Func {
     Cos,
     /// Tangent (argument in rad).
     Tan,
+    /// sin(x)/x, 1 at x = 0 (argument in rad): curves such as a circular arc written without a
+    /// division by their curvature, so that zero curvature is the straight line.
+    Sinc,
 }
 
 impl Func {
@@ -137,6 +140,7 @@ impl Func {
             "sin" => Func::Sin,
             "cos" => Func::Cos,
             "tan" => Func::Tan,
+            "sinc" => Func::Sinc,
             _ => return None,
         })
     }
@@ -151,6 +155,9 @@ impl Func {
             Func::Sin => x.sin(),
             Func::Cos => x.cos(),
             Func::Tan => x.tan(),
+            // Below 1e-4 the series 1 − x²/6 is exact in double precision (x⁴/120 < 1e-18).
+            Func::Sinc if x.abs() < 1e-4 => 1.0 - x * x / 6.0,
+            Func::Sinc => x.sin() / x,
         }
     }
 }
@@ -508,7 +515,7 @@ impl Parser {
                     if self.tokens.get(self.pos + 1).is_some_and(|(_, t)| *t == Token::Sym('(')) {
                         let Some(func) = Func::from_name(&name) else {
                             return self.err(format!(
-                                "unknown function `{name}`; known: sqrt, abs, exp, ln, log10, sin, cos, tan"
+                                "unknown function `{name}`; known: sqrt, abs, exp, ln, log10, sin, cos, tan, sinc"
                             ));
                         };
                         self.open(Pending::Group { func: Some(func) })?;
@@ -782,6 +789,16 @@ mod tests {
 
     // Exact comparisons below: every case is either exactly representable or computed by the
     // same IEEE operations in the same order on both sides.
+    #[test]
+    fn sinc_is_continuous_through_zero() {
+        assert_eq!(eval("sinc(0)", &[]), 1.0);
+        // Either side of the series' switch at 1e-4 agrees with sin(x)/x to rounding.
+        for x in [0.5e-4, 0.99e-4, 1e-4, 2e-4, 0.3, -2.0, 10.0_f64] {
+            let got = eval("sinc(x)", &[("x", x)]);
+            assert!((got - x.sin() / x).abs() <= 2.0 * f64::EPSILON, "sinc({x}) = {got}");
+        }
+    }
+
     #[test]
     fn precedence_and_associativity() {
         assert_eq!(eval("1 + 2 * 3", &[]), 7.0);

@@ -171,3 +171,43 @@ fn a_beam_with_a_tapered_section_is_the_tapered_beam() {
     let err = Model::from_ron(rigid, "t.ron").unwrap_err().to_string();
     assert!(err.contains("field section") && err.contains("for a `Beam`"), "{err}");
 }
+
+#[test]
+fn a_quarter_circle_cantilever_deflects_as_castigliano_says() {
+    // A quarter circle of radius R generated as a CurvedChain Arc (curvature 1/R) from a clamp
+    // with tangent +x to the tip at (R, R), tip force P along y. Castigliano with bending only:
+    // M(θ) = P R (1 − sin θ), δ_y = ∫ M² / (P E I) R dθ = P R³ / EI (3π/4 − 2). The chain adds
+    // axial and chord errors: the axial part is of relative size I / (A R²) = r² / 4R² (1e-6
+    // here), the chords' O(h²) error 4e-5 (seen) with 64 elements, so 1e-3.
+    use std::f64::consts::PI;
+    let (e, r, big_r, p) = (2.0e11_f64, 2e-3_f64, 0.5_f64, 3.0_f64);
+    let text = |count: usize, curvature: f64, end: f64| {
+        format!(
+            "Model(schema_version: 1, name: \"arc\", dimension: Plane,
+               nodes: [Node(name: \"A\", x: 0)],
+               generators: [CurvedChain(name: \"c\", vertex: \"A\", from: \"A\", to: \"T\", end: {end:e},
+                            curve: Arc(curvature: {curvature:e}), count: {count}, youngs_modulus: {e:e},
+                            section: Circular(radius: {r:e}))],
+               constraints: [Fix(node: \"A\", dof: Ux), Fix(node: \"A\", dof: Uy), Fix(node: \"A\", dof: Rz)],
+               loads: [Force(node: \"T\", dof: Uy, value: {p:e})])"
+        )
+    };
+    let model = Model::from_ron(&text(64, 1.0 / big_r, PI * big_r / 2.0), "arc.ron").unwrap_or_else(|e| panic!("{e}"));
+    let [x, y, _] = model.node_position(model.node("T", "test").unwrap());
+    assert!((x - big_r).abs() < 1e-14 && (y - big_r).abs() < 1e-14, "tip at ({x}, {y})");
+    for k in 1..64 {
+        let [x, y, _] = model.node_position(model.node(&format!("c{k}"), "test").unwrap());
+        assert!((x.hypot(y - big_r) - big_r).abs() < 1e-14, "c{k} is off the circle");
+    }
+    let s = model.solve(&[], BcMethod::Elimination).unwrap();
+    let i = PI * r.powi(4) / 4.0;
+    let exact = p * big_r.powi(3) / (e * i) * (3.0 * PI / 4.0 - 2.0);
+    let tip = value(&model, &s, "T", DofKind::Uy);
+    assert!((tip - exact).abs() <= 1e-3 * exact, "tip {tip} vs {exact}");
+    // Zero curvature is the straight cantilever along x: P L³ / 3EI exactly (Hermite).
+    let l = 0.8;
+    let straight = Model::from_ron(&text(4, 0.0, l), "arc.ron").unwrap();
+    let s = straight.solve(&[], BcMethod::Elimination).unwrap();
+    let tip = value(&straight, &s, "T", DofKind::Uy);
+    assert!((tip - p * l.powi(3) / (3.0 * e * i)).abs() <= 1e-9 * tip, "straight tip {tip}");
+}
