@@ -95,7 +95,7 @@ pub enum GeneratorSpec {
     /// the distance along the tangent for a parabola, the arc length for an arc).
     /// `from` keeps its own position (put it on the curve at ξ = `start`); the interior nodes are
     /// `{name}1` … `{name}{count−1}`, the elements `{name}_e1` … . Needs `dimension: Plane` or
-    /// `Space` unless the curve is straight.
+    /// `Space` (the nodes get a y coordinate, even for a straight curve).
     CurvedChain {
         /// Prefix of the generated names.
         name: String,
@@ -409,24 +409,7 @@ fn expand<S: Sections>(
             orientation,
         } => {
             let n = chain_count(name, "BeamChain", *count, path)?;
-            let (pa, pb) = (node_xyz(spec, from, path, "from")?, node_xyz(spec, to, path, "to")?);
-            // Interpolates coordinate c between the ends; None when neither end gives it.
-            let between = |c: usize, i: usize| -> Option<ValueSpec> {
-                if pa[c].is_none() && pb[c].is_none() {
-                    return None;
-                }
-                let (a, b) = (pa[c].as_deref().unwrap_or("0"), pb[c].as_deref().unwrap_or("0"));
-                Some(ValueSpec::Text(format!("{a} + ({b} - {a}) * {i} / {n}")))
-            };
-            let nodes = chain_node_names(name, from, to, n);
-            for (i, node) in nodes.iter().enumerate().take(n).skip(1) {
-                spec.nodes.push(crate::spec::NodeSpec {
-                    name: node.clone(),
-                    x: between(0, i).expect("x is always given"),
-                    y: between(1, i),
-                    z: between(2, i),
-                });
-            }
+            let nodes = straight_nodes(spec, name, from, to, n, path)?;
             let member = ChainMember { youngs_modulus, section, density, shear_modulus, poissons_ratio, orientation };
             chain_elements(spec, name, &nodes, &member);
             Ok(())
@@ -448,34 +431,7 @@ fn expand<S: Sections>(
             orientation,
         } => {
             let n = chain_count(name, "CurvedChain", *count, path)?;
-            let pv = node_xyz(spec, vertex, path, "vertex")?;
-            node_xyz(spec, from, path, "from")?;
-            if spec.nodes.iter().any(|m| &m.name == to) {
-                return Err(invalid(
-                    path,
-                    format!("CurvedChain \"{name}\" field to"),
-                    format!("node \"{to}\" exists already; the generator creates its last node, so give a new name"),
-                ));
-            }
-            let (s0, s1) = (start.as_ref().map_or("0".to_string(), text), text(end));
-            let (xv, yv) = (pv[0].clone().expect("x is always given"), pv[1].clone().unwrap_or("0".into()));
-            let nodes = chain_node_names(name, from, to, n);
-            for (i, node) in nodes.iter().enumerate().skip(1) {
-                let xi = format!("({s0} + ({s1} - {s0}) * {i} / {n})");
-                let (x, y) = match curve {
-                    CurveSpec::Parabola { a } => (xi.clone(), format!("{} * {xi} ^ 2", text(a))),
-                    CurveSpec::Arc { curvature } => {
-                        let k = text(curvature);
-                        (format!("{xi} * sinc({k} * {xi})"), format!("{k} * {xi} ^ 2 / 2 * sinc({k} * {xi} / 2) ^ 2"))
-                    }
-                };
-                spec.nodes.push(crate::spec::NodeSpec {
-                    name: node.clone(),
-                    x: ValueSpec::Text(format!("{xv} + {x}")),
-                    y: Some(ValueSpec::Text(format!("{yv} + {y}"))),
-                    z: pv[2].clone().map(ValueSpec::Text),
-                });
-            }
+            let nodes = curved_nodes(spec, name, [vertex, from, to], [start.as_ref(), Some(end)], curve, n, path)?;
             let member = ChainMember { youngs_modulus, section, density, shear_modulus, poissons_ratio, orientation };
             chain_elements(spec, name, &nodes, &member);
             Ok(())
@@ -538,6 +494,80 @@ fn expand<S: Sections>(
             Ok(())
         }
     }
+}
+
+/// Adds the interior nodes of a straight chain of `n` elements from `from` to `to` (positions
+/// interpolated between theirs) and returns all its node names.
+fn straight_nodes<S>(
+    spec: &mut ModelSpec<S>,
+    name: &str,
+    from: &str,
+    to: &str,
+    n: usize,
+    path: &Path,
+) -> Result<Vec<String>, ModelError> {
+    let (pa, pb) = (node_xyz(spec, from, path, "from")?, node_xyz(spec, to, path, "to")?);
+    // Interpolates coordinate c between the ends; None when neither end gives it.
+    let between = |c: usize, i: usize| -> Option<ValueSpec> {
+        if pa[c].is_none() && pb[c].is_none() {
+            return None;
+        }
+        let (a, b) = (pa[c].as_deref().unwrap_or("0"), pb[c].as_deref().unwrap_or("0"));
+        Some(ValueSpec::Text(format!("{a} + ({b} - {a}) * {i} / {n}")))
+    };
+    let nodes = chain_node_names(name, from, to, n);
+    for (i, node) in nodes.iter().enumerate().take(n).skip(1) {
+        spec.nodes.push(crate::spec::NodeSpec {
+            name: node.clone(),
+            x: between(0, i).expect("x is always given"),
+            y: between(1, i),
+            z: between(2, i),
+        });
+    }
+    Ok(nodes)
+}
+
+/// Adds the nodes after `from` of a chain of `n` elements along `curve` (relative to `vertex`,
+/// at evenly spaced ξ from `start`, default 0, to `end`), the last one `to`, and returns all its
+/// node names.
+fn curved_nodes<S>(
+    spec: &mut ModelSpec<S>,
+    name: &str,
+    [vertex, from, to]: [&String; 3],
+    [start, end]: [Option<&ValueSpec>; 2],
+    curve: &CurveSpec,
+    n: usize,
+    path: &Path,
+) -> Result<Vec<String>, ModelError> {
+    let pv = node_xyz(spec, vertex, path, "vertex")?;
+    node_xyz(spec, from, path, "from")?;
+    if spec.nodes.iter().any(|m| &m.name == to) {
+        return Err(invalid(
+            path,
+            format!("CurvedChain \"{name}\" field to"),
+            format!("node \"{to}\" exists already; the generator creates its last node, so give a new name"),
+        ));
+    }
+    let (s0, s1) = (start.map_or("0".to_string(), text), end.map_or("0".to_string(), text));
+    let (xv, yv) = (pv[0].clone().expect("x is always given"), pv[1].clone().unwrap_or("0".into()));
+    let nodes = chain_node_names(name, from, to, n);
+    for (i, node) in nodes.iter().enumerate().skip(1) {
+        let xi = format!("({s0} + ({s1} - {s0}) * {i} / {n})");
+        let (x, y) = match curve {
+            CurveSpec::Parabola { a } => (xi.clone(), format!("{} * {xi} ^ 2", text(a))),
+            CurveSpec::Arc { curvature } => {
+                let k = text(curvature);
+                (format!("{xi} * sinc({k} * {xi})"), format!("{k} * {xi} ^ 2 / 2 * sinc({k} * {xi} / 2) ^ 2"))
+            }
+        };
+        spec.nodes.push(crate::spec::NodeSpec {
+            name: node.clone(),
+            x: ValueSpec::Text(format!("{xv} + {x}")),
+            y: Some(ValueSpec::Text(format!("{yv} + {y}"))),
+            z: pv[2].clone().map(ValueSpec::Text),
+        });
+    }
+    Ok(nodes)
 }
 
 /// `count` checked: at least 1 and at most [`MAX_GENERATED`].
