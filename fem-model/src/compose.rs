@@ -31,27 +31,28 @@ pub const MAX_GENERATED: usize = 1_000_000;
 /// How deep `extends` and `Include` may nest (a guard against cycles the path check misses).
 const MAX_DEPTH: usize = 16;
 
-/// Cross-section of a generated beam chain.
+/// Cross-section of a generated beam chain: a `Beam` section. A `Tapered` one varies linearly
+/// along the whole chain, from `radius_from` at its first node to `radius_to` at its last, and
+/// each element is a [`crate::spec::ElementSpec::TaperedBeam`] with its share of the taper.
+pub type ChainSection = SectionSpec;
+
+/// The plane curve of a [`GeneratorSpec::CurvedChain`], relative to its vertex node.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub enum ChainSection {
-    /// The same solid circle for every element, radius in m.
-    Circular {
-        /// Radius, in m.
-        radius: ValueSpec,
+pub enum CurveSpec {
+    /// The parabola y = a ξ², x = ξ (ξ the distance along the vertex tangent, in m), the form
+    /// used to describe rat whisker curvature (Towal et al. 2011, PLoS Comput Biol). a = 0 is a
+    /// straight chain along +x; a > 0 bends toward +y.
+    Parabola {
+        /// Curvature coefficient a, in 1/m (the curvature at the vertex is 2a).
+        a: ValueSpec,
     },
-    /// Any section, by its second moment of area (m⁴).
-    General {
-        /// Second moment of area, in m⁴.
-        second_moment_of_area: ValueSpec,
-    },
-    /// A conical shaft: the radius varies linearly from `radius_from` at `from` to `radius_to` at
-    /// `to` (m); each element is a [`crate::spec::ElementSpec::TaperedBeam`].
-    Tapered {
-        /// Radius at the chain's first node, in m.
-        radius_from: ValueSpec,
-        /// Radius at the chain's last node, in m.
-        radius_to: ValueSpec,
+    /// The circular arc of curvature κ through the vertex, tangent to +x there, with ξ its arc
+    /// length (m): x = ξ sinc(κξ), y = (κξ²/2) sinc²(κξ/2), i.e. sin(κξ)/κ and (1 − cos κξ)/κ,
+    /// written so that κ = 0 is the straight chain. κ > 0 bends toward +y (radius 1/κ).
+    Arc {
+        /// Curvature κ, in 1/m.
+        curvature: ValueSpec,
     },
 }
 
@@ -77,6 +78,58 @@ pub enum GeneratorSpec {
         /// Density, in kg/m³ (optional: massless without it).
         #[serde(default)]
         density: Option<ValueSpec>,
+        /// Shear modulus G, in Pa (Space; or `poissons_ratio`), as for `Beam`.
+        #[serde(default)]
+        shear_modulus: Option<ValueSpec>,
+        /// Poisson's ratio ν (Space; G = E / (2 (1 + ν))), as for `Beam`.
+        #[serde(default)]
+        poissons_ratio: Option<ValueSpec>,
+        /// Orientation vector of every element's local x–z plane (Space; default (0, 0, 1)).
+        #[serde(default)]
+        orientation: Option<[ValueSpec; 3]>,
+    },
+    /// `count` beams along a plane curve, from the existing node `from` to a new node `to`,
+    /// an intrinsically curved member such as a whisker shaft. The curve is given in the x–y
+    /// plane relative to the node `vertex` (its tangent there is the +x axis); the nodes sit at
+    /// evenly spaced values of the curve's parameter ξ from `start` to `end` (see [`CurveSpec`]:
+    /// the distance along the tangent for a parabola, the arc length for an arc).
+    /// `from` keeps its own position (put it on the curve at ξ = `start`); the interior nodes are
+    /// `{name}1` … `{name}{count−1}`, the elements `{name}_e1` … . Needs `dimension: Plane` or
+    /// `Space` (the nodes get a y coordinate, even for a straight curve).
+    CurvedChain {
+        /// Prefix of the generated names.
+        name: String,
+        /// The curve's origin (existing node): ξ = 0 there, with the tangent along +x.
+        vertex: String,
+        /// First node (existing), at ξ = `start`.
+        from: String,
+        /// Last node, created by the generator at ξ = `end`.
+        to: String,
+        /// Curve parameter at `from`, in m (default 0: `from` is the vertex).
+        #[serde(default)]
+        start: Option<ValueSpec>,
+        /// Curve parameter at `to`, in m.
+        end: ValueSpec,
+        /// The curve.
+        curve: CurveSpec,
+        /// Number of elements (≥ 1).
+        count: usize,
+        /// Young's modulus, in Pa.
+        youngs_modulus: ValueSpec,
+        /// Cross-section (a `Tapered` radius varies linearly in ξ).
+        section: ChainSection,
+        /// Density, in kg/m³ (optional: massless without it).
+        #[serde(default)]
+        density: Option<ValueSpec>,
+        /// Shear modulus G, in Pa (Space; or `poissons_ratio`).
+        #[serde(default)]
+        shear_modulus: Option<ValueSpec>,
+        /// Poisson's ratio ν (Space).
+        #[serde(default)]
+        poissons_ratio: Option<ValueSpec>,
+        /// Orientation vector of every element's local x–z plane (Space; default (0, 0, 1)).
+        #[serde(default)]
+        orientation: Option<[ValueSpec; 3]>,
     },
     /// A spring from every node of a generated chain to node `to`, named `{name}{i}`.
     SpringsAlong {
@@ -294,10 +347,12 @@ fn merge<S: Sections>(mut base: ModelSpec<S>, variant: ModelSpec<S>, path: &Path
         }
     }
     let removes_nodes = base.nodes.len() < base_nodes.len();
+    // A dimension the variant changes changes every node's DOFs.
+    let redimensions = variant.dimension.is_some_and(|d| d != base.dimension.unwrap_or_default());
     base.dof_order = match variant.dof_order {
         Some(order) => Some(order),
-        // An inherited explicit order only fits an unchanged node set.
-        None if adds_nodes || removes_nodes => None,
+        // An inherited explicit order only fits an unchanged node set and dimension.
+        None if adds_nodes || removes_nodes || redimensions => None,
         None => base.dof_order,
     };
     base.name = variant.name;
@@ -341,89 +396,44 @@ fn expand<S: Sections>(
     stack: &mut Vec<PathBuf>,
 ) -> Result<(), ModelError> {
     match g {
-        GeneratorSpec::BeamChain { name, from, to, count, youngs_modulus, section, density } => {
-            if *count == 0 || *count > MAX_GENERATED {
-                return Err(invalid(
-                    path,
-                    format!("BeamChain \"{name}\" field count"),
-                    format!("{count} elements: give at least 1 and at most {MAX_GENERATED}"),
-                ));
-            }
-            let n = *count;
-            let (pa, pb) = (node_xyz(spec, from, path, "from")?, node_xyz(spec, to, path, "to")?);
-            // Interpolates coordinate c between the ends; None when neither end gives it.
-            let between = |c: usize, i: usize| -> Option<ValueSpec> {
-                if pa[c].is_none() && pb[c].is_none() {
-                    return None;
-                }
-                let (a, b) = (pa[c].as_deref().unwrap_or("0"), pb[c].as_deref().unwrap_or("0"));
-                Some(ValueSpec::Text(format!("{a} + ({b} - {a}) * {i} / {n}")))
-            };
-            let node_name = |i: usize| -> String {
-                match i {
-                    0 => from.clone(),
-                    i if i == n => to.clone(),
-                    i => format!("{name}{i}"),
-                }
-            };
-            for i in 1..n {
-                spec.nodes.push(crate::spec::NodeSpec {
-                    name: node_name(i),
-                    x: between(0, i).expect("x is always given"),
-                    y: between(1, i),
-                    z: between(2, i),
-                });
-            }
-            for i in 0..n {
-                let (a, b) = (node_name(i), node_name(i + 1));
-                let element_name = format!("{name}_e{}", i + 1);
-                spec.elements.push(match section {
-                    ChainSection::Circular { radius } => ElementSpec::Beam(BeamSpec {
-                        name: element_name,
-                        from: a,
-                        to: b,
-                        youngs_modulus: youngs_modulus.clone(),
-                        section: SectionSpec::Circular { radius: radius.clone() },
-                        density: density.clone(),
-                        shear_modulus: None,
-                        poissons_ratio: None,
-                        orientation: None,
-                    }),
-                    ChainSection::General { second_moment_of_area } => ElementSpec::Beam(BeamSpec {
-                        name: element_name,
-                        from: a,
-                        to: b,
-                        youngs_modulus: youngs_modulus.clone(),
-                        section: SectionSpec::General {
-                            second_moment_of_area: Some(second_moment_of_area.clone()),
-                            area: None,
-                            second_moment_y: None,
-                            second_moment_z: None,
-                            torsion_constant: None,
-                        },
-                        density: density.clone(),
-                        shear_modulus: None,
-                        poissons_ratio: None,
-                        orientation: None,
-                    }),
-                    ChainSection::Tapered { radius_from, radius_to } => {
-                        let (ra, rb) = (text(radius_from), text(radius_to));
-                        let r = |k: usize| ValueSpec::Text(format!("{ra} + ({rb} - {ra}) * {k} / {n}"));
-                        ElementSpec::TaperedBeam(TaperedBeamSpec {
-                            name: element_name,
-                            from: a,
-                            to: b,
-                            youngs_modulus: youngs_modulus.clone(),
-                            radius_from: r(i),
-                            radius_to: r(i + 1),
-                            density: density.clone(),
-                            shear_modulus: None,
-                            poissons_ratio: None,
-                            orientation: None,
-                        })
-                    }
-                });
-            }
+        GeneratorSpec::BeamChain {
+            name,
+            from,
+            to,
+            count,
+            youngs_modulus,
+            section,
+            density,
+            shear_modulus,
+            poissons_ratio,
+            orientation,
+        } => {
+            let n = chain_count(name, "BeamChain", *count, path)?;
+            let nodes = straight_nodes(spec, name, from, to, n, path)?;
+            let member = ChainMember { youngs_modulus, section, density, shear_modulus, poissons_ratio, orientation };
+            chain_elements(spec, name, &nodes, &member);
+            Ok(())
+        }
+        GeneratorSpec::CurvedChain {
+            name,
+            vertex,
+            from,
+            to,
+            start,
+            end,
+            curve,
+            count,
+            youngs_modulus,
+            section,
+            density,
+            shear_modulus,
+            poissons_ratio,
+            orientation,
+        } => {
+            let n = chain_count(name, "CurvedChain", *count, path)?;
+            let nodes = curved_nodes(spec, name, [vertex, from, to], [start.as_ref(), Some(end)], curve, n, path)?;
+            let member = ChainMember { youngs_modulus, section, density, shear_modulus, poissons_ratio, orientation };
+            chain_elements(spec, name, &nodes, &member);
             Ok(())
         }
         GeneratorSpec::SpringsAlong { name, chain, to, stiffness, ends, dof } => {
@@ -483,6 +493,153 @@ fn expand<S: Sections>(
             spec.dof_order = None;
             Ok(())
         }
+    }
+}
+
+/// Adds the interior nodes of a straight chain of `n` elements from `from` to `to` (positions
+/// interpolated between theirs) and returns all its node names.
+fn straight_nodes<S>(
+    spec: &mut ModelSpec<S>,
+    name: &str,
+    from: &str,
+    to: &str,
+    n: usize,
+    path: &Path,
+) -> Result<Vec<String>, ModelError> {
+    let (pa, pb) = (node_xyz(spec, from, path, "from")?, node_xyz(spec, to, path, "to")?);
+    // Interpolates coordinate c between the ends; None when neither end gives it.
+    let between = |c: usize, i: usize| -> Option<ValueSpec> {
+        if pa[c].is_none() && pb[c].is_none() {
+            return None;
+        }
+        let (a, b) = (pa[c].as_deref().unwrap_or("0"), pb[c].as_deref().unwrap_or("0"));
+        Some(ValueSpec::Text(format!("{a} + ({b} - {a}) * {i} / {n}")))
+    };
+    let nodes = chain_node_names(name, from, to, n);
+    for (i, node) in nodes.iter().enumerate().take(n).skip(1) {
+        spec.nodes.push(crate::spec::NodeSpec {
+            name: node.clone(),
+            x: between(0, i).expect("x is always given"),
+            y: between(1, i),
+            z: between(2, i),
+        });
+    }
+    Ok(nodes)
+}
+
+/// Adds the nodes after `from` of a chain of `n` elements along `curve` (relative to `vertex`,
+/// at evenly spaced ξ from `start`, default 0, to `end`), the last one `to`, and returns all its
+/// node names.
+fn curved_nodes<S>(
+    spec: &mut ModelSpec<S>,
+    name: &str,
+    [vertex, from, to]: [&String; 3],
+    [start, end]: [Option<&ValueSpec>; 2],
+    curve: &CurveSpec,
+    n: usize,
+    path: &Path,
+) -> Result<Vec<String>, ModelError> {
+    let pv = node_xyz(spec, vertex, path, "vertex")?;
+    node_xyz(spec, from, path, "from")?;
+    if spec.nodes.iter().any(|m| &m.name == to) {
+        return Err(invalid(
+            path,
+            format!("CurvedChain \"{name}\" field to"),
+            format!("node \"{to}\" exists already; the generator creates its last node, so give a new name"),
+        ));
+    }
+    let (s0, s1) = (start.map_or("0".to_string(), text), end.map_or("0".to_string(), text));
+    let (xv, yv) = (pv[0].clone().expect("x is always given"), pv[1].clone().unwrap_or("0".into()));
+    let nodes = chain_node_names(name, from, to, n);
+    for (i, node) in nodes.iter().enumerate().skip(1) {
+        let xi = format!("({s0} + ({s1} - {s0}) * {i} / {n})");
+        let (x, y) = match curve {
+            CurveSpec::Parabola { a } => (xi.clone(), format!("{} * {xi} ^ 2", text(a))),
+            CurveSpec::Arc { curvature } => {
+                let k = text(curvature);
+                (format!("{xi} * sinc({k} * {xi})"), format!("{k} * {xi} ^ 2 / 2 * sinc({k} * {xi} / 2) ^ 2"))
+            }
+        };
+        spec.nodes.push(crate::spec::NodeSpec {
+            name: node.clone(),
+            x: ValueSpec::Text(format!("{xv} + {x}")),
+            y: Some(ValueSpec::Text(format!("{yv} + {y}"))),
+            z: pv[2].clone().map(ValueSpec::Text),
+        });
+    }
+    Ok(nodes)
+}
+
+/// `count` checked: at least 1 and at most [`MAX_GENERATED`].
+fn chain_count(name: &str, kind: &str, count: usize, path: &Path) -> Result<usize, ModelError> {
+    if count == 0 || count > MAX_GENERATED {
+        return Err(invalid(
+            path,
+            format!("{kind} \"{name}\" field count"),
+            format!("{count} elements: give at least 1 and at most {MAX_GENERATED}"),
+        ));
+    }
+    Ok(count)
+}
+
+/// The node names of a chain of `n` elements: `from`, `{name}1` … `{name}{n−1}`, `to`.
+fn chain_node_names(name: &str, from: &str, to: &str, n: usize) -> Vec<String> {
+    (0..=n)
+        .map(|i| match i {
+            0 => from.to_string(),
+            i if i == n => to.to_string(),
+            i => format!("{name}{i}"),
+        })
+        .collect()
+}
+
+/// The member fields every element of a generated chain shares.
+struct ChainMember<'a> {
+    youngs_modulus: &'a ValueSpec,
+    section: &'a ChainSection,
+    density: &'a Option<ValueSpec>,
+    shear_modulus: &'a Option<ValueSpec>,
+    poissons_ratio: &'a Option<ValueSpec>,
+    orientation: &'a Option<[ValueSpec; 3]>,
+}
+
+/// Appends the elements `{name}_e1` … joining consecutive `nodes`: a `Beam` each for a uniform
+/// section, a `TaperedBeam` each (end radii interpolated by element index) for a tapered one.
+fn chain_elements<S>(spec: &mut ModelSpec<S>, name: &str, nodes: &[String], m: &ChainMember) {
+    let n = nodes.len() - 1;
+    let beam = |i: usize, section: SectionSpec| {
+        ElementSpec::Beam(BeamSpec {
+            name: format!("{name}_e{}", i + 1),
+            from: nodes[i].clone(),
+            to: nodes[i + 1].clone(),
+            youngs_modulus: m.youngs_modulus.clone(),
+            section,
+            density: m.density.clone(),
+            shear_modulus: m.shear_modulus.clone(),
+            poissons_ratio: m.poissons_ratio.clone(),
+            orientation: m.orientation.clone(),
+        })
+    };
+    for i in 0..n {
+        spec.elements.push(match m.section {
+            SectionSpec::Tapered { radius_from, radius_to } => {
+                let (ra, rb) = (text(radius_from), text(radius_to));
+                let r = |k: usize| ValueSpec::Text(format!("{ra} + ({rb} - {ra}) * {k} / {n}"));
+                ElementSpec::TaperedBeam(TaperedBeamSpec {
+                    name: format!("{name}_e{}", i + 1),
+                    from: nodes[i].clone(),
+                    to: nodes[i + 1].clone(),
+                    youngs_modulus: m.youngs_modulus.clone(),
+                    radius_from: r(i),
+                    radius_to: r(i + 1),
+                    density: m.density.clone(),
+                    shear_modulus: m.shear_modulus.clone(),
+                    poissons_ratio: m.poissons_ratio.clone(),
+                    orientation: m.orientation.clone(),
+                })
+            }
+            uniform => beam(i, uniform.clone()),
+        });
     }
 }
 

@@ -3,6 +3,7 @@
 
 mod animations;
 mod calibration;
+mod curved_whisker;
 mod distributed_loads;
 mod dynamics_follicle;
 mod element_kinds;
@@ -15,6 +16,8 @@ mod fig8_rs_stiffness;
 mod fig9a_relaxed;
 mod figure_render;
 mod fine_mesh_model;
+mod follicle_3d;
+mod frame_chains;
 mod frames;
 mod generic_study;
 mod hostile_mutations;
