@@ -77,6 +77,32 @@ pub trait Element {
             MatrixKind::Damping => self.damping_into(out),
         }
     }
+
+    /// Writes the internal force vector f(u) into `f` (N or N·m per DOF, the forces the nodes
+    /// apply to the element, in [`Element::dofs`] order) at the element's total displacements
+    /// `u` from its reference configuration (m or rad, same order). The nonlinear solver
+    /// ([`crate::NonlinearSolver`]) seeks f(u) = external loads. Default: the linear K u.
+    fn internal_force_into(&self, u: &[f64], f: &mut [f64]) {
+        let n = u.len();
+        let mut k = vec![0.0; n * n];
+        self.stiffness_into(&mut k);
+        for (i, fi) in f.iter_mut().enumerate() {
+            *fi = (0..n).map(|j| k[j * n + i] * u[j]).sum();
+        }
+    }
+
+    /// Writes the tangent stiffness ∂f/∂u at displacements `u` into `k` (column-major, as
+    /// [`Element::stiffness_into`]). Default: the linear stiffness, whatever `u`.
+    fn tangent_into(&self, u: &[f64], k: &mut [f64]) {
+        let _ = u;
+        self.stiffness_into(k);
+    }
+
+    /// Whether [`Element::internal_force_into`] depends nonlinearly on `u` (a large-rotation
+    /// beam, a contact). Default: false (f = K u).
+    fn is_nonlinear(&self) -> bool {
+        false
+    }
 }
 
 impl<E: Element + ?Sized> Element for &E {
@@ -95,6 +121,15 @@ impl<E: Element + ?Sized> Element for &E {
     fn damping_into(&self, c: &mut [f64]) {
         (**self).damping_into(c)
     }
+    fn internal_force_into(&self, u: &[f64], f: &mut [f64]) {
+        (**self).internal_force_into(u, f)
+    }
+    fn tangent_into(&self, u: &[f64], k: &mut [f64]) {
+        (**self).tangent_into(u, k)
+    }
+    fn is_nonlinear(&self) -> bool {
+        (**self).is_nonlinear()
+    }
 }
 
 impl<E: Element + ?Sized> Element for Box<E> {
@@ -112,5 +147,14 @@ impl<E: Element + ?Sized> Element for Box<E> {
     }
     fn damping_into(&self, c: &mut [f64]) {
         (**self).damping_into(c)
+    }
+    fn internal_force_into(&self, u: &[f64], f: &mut [f64]) {
+        (**self).internal_force_into(u, f)
+    }
+    fn tangent_into(&self, u: &[f64], k: &mut [f64]) {
+        (**self).tangent_into(u, k)
+    }
+    fn is_nonlinear(&self) -> bool {
+        (**self).is_nonlinear()
     }
 }

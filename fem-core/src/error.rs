@@ -127,6 +127,24 @@ pub enum CoreError {
     /// No free DOF carries mass, so there is nothing to vibrate.
     #[error("no free DOF carries mass; give the beams a density or add point masses")]
     NoMass,
+    /// A nonlinear analysis could not reach the end of its load path: an increment failed to
+    /// converge even after the step was cut `cuts` times.
+    #[error(
+        "the nonlinear solve stopped at load factor {load_factor:.6} (the last converged state; path parameter {path:.6} of 1): the increment to path parameter {attempted:.6} did not converge even with the step cut to 2^-{cuts} of its initial size ({reason}); beyond a limit point use displacement control, otherwise allow more steps, iterations or cuts, or looser tolerances"
+    )]
+    NoConvergence {
+        /// The load factor λ of the last converged state (dimensionless; the loads were λ times
+        /// the model's).
+        load_factor: f64,
+        /// The path parameter t of the last converged state (0 to 1).
+        path: f64,
+        /// The path parameter the failed increment tried to reach.
+        attempted: f64,
+        /// How many times the step was halved before giving up.
+        cuts: usize,
+        /// Why the last attempt failed (iteration limit, non-finite state, singular tangent).
+        reason: String,
+    },
     /// A failure inside the linear-algebra backend (out of memory, invalid structure).
     #[error("linear-algebra backend failed: {0}")]
     Backend(String),

@@ -13,7 +13,9 @@
 //! 3. **Analyses**: the static solve ([`StaticSolver`]), which for parameter sweeps can condense
 //!    the system onto the few rows that change between solves ([`StaticSolver::set_varying`],
 //!    module `condense`); modal analysis ([`try_modes`]); Newmark / HHT-α time integration
-//!    ([`TransientSolver`]). They turn a failed factorization into a [`CoreError`] naming DOFs.
+//!    ([`TransientSolver`]); nonlinear statics by Newton–Raphson along a load path under load or
+//!    displacement control ([`NonlinearSolver`], on each element's internal forces and tangent,
+//!    [`Element::internal_force_into`]). They turn a failed factorization into a [`CoreError`] naming DOFs.
 //!
 //! # The mechanism check
 //!
@@ -87,6 +89,7 @@ mod element;
 mod error;
 mod linalg;
 mod modal;
+mod nonlinear;
 mod numbering;
 mod precision;
 mod solve;
@@ -103,6 +106,7 @@ pub use linalg::{
     Skyline, mechanism_rows,
 };
 pub use modal::{Modes, try_modes};
+pub use nonlinear::{Control, NonlinearSettings, NonlinearSolution, NonlinearSolver, NonlinearStep, ROUNDING_FLOOR};
 pub use numbering::DofMap;
 pub use precision::{DoubleDouble, Precision};
 pub use solve::{StaticSolution, StaticSolver};

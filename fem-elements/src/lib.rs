@@ -3,11 +3,14 @@
 //! Elements for [`fem_core`]: the planar [`EulerBernoulliBeam`] (Luo et al. 2021, Eq. 2), the
 //! [`RigidBeam`] for stiff bodies, the linear [`Spring`] (Eq. 3), and for dynamics the
 //! viscous [`Dashpot`] and the [`PointMass`]. The beam carries a consistent or lumped mass matrix.
+//! For large rotations, [`CorotationalBeam`] and [`CorotationalBar`] follow a plane
+//! [`FrameBeam`] or bar through any rigid motion, with small strains.
 //!
 //! Units are SI: m, rad, Pa, m⁴, N/m, kg, N·s/m. Elements know nothing about models; they are built from
 //! numbers and node identifiers.
 
 mod beam;
+mod corotational;
 mod dashpot;
 mod error;
 mod frame;
@@ -19,6 +22,7 @@ mod tapered_beam;
 pub use beam::{
     EulerBernoulliBeam, hermite_deflection, hermite_mass, hermite_shape, hermite_stiffness, hermite_stiffness_extended,
 };
+pub use corotational::{CorotationalBar, CorotationalBeam};
 pub use dashpot::Dashpot;
 pub use error::ElementError;
 pub use frame::{AxialLink, FrameAxes, FrameBeam, FrameDim, FrameParts, FrameSection, LinkKind};

@@ -5,4 +5,5 @@ mod condensation;
 mod conditioning;
 mod dynamics;
 mod fine_meshes;
+mod large_deflection;
 mod properties;
