@@ -308,6 +308,7 @@ fn merge<S: Sections>(mut base: ModelSpec<S>, variant: ModelSpec<S>, path: &Path
     base.dimension = variant.dimension.or(base.dimension);
     base.sections.extend(variant.sections);
     base.dynamics = variant.dynamics.or(base.dynamics);
+    base.analysis = variant.analysis.or(base.analysis);
     base.generators = variant.generators;
     Ok(base)
 }

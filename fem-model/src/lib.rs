@@ -10,7 +10,8 @@
 //!   also the elements and the condensed stiffness that do not depend on the varied
 //!   parameters ([`Model::sweep_solver`]).
 //! - [`results`]: spring forces (tension positive), reactions, element end forces, DOF values.
-//! - [`dynamics`]: modal and transient drivers.
+//! - [`dynamics`]: modal and transient drivers; [`nonlinear`]: large-rotation statics
+//!   (corotational Plane beams and bars, Newton–Raphson along a load path).
 //! - [`study`]: parameter studies (axes, outputs, rules, figures, shards).
 //! - [`plot`], [`heatmap`], [`output`]: figures (SVG, PNG), atomic files and CSV.
 //! - [`vtk`]: ParaView export (`.vtu` grids, `.pvd` time series).
@@ -38,6 +39,7 @@ pub mod expr;
 pub mod heatmap;
 pub mod io;
 pub mod model;
+pub mod nonlinear;
 pub mod output;
 pub mod params;
 pub mod plot;

@@ -135,6 +135,8 @@ pub struct Model {
     loads: Vec<(Dof, Expr, TimeDef)>,
     penalty: Option<Expr>,
     dynamics: DynamicsDef,
+    /// The model's nonlinear analysis, if it declares one.
+    analysis: Option<crate::nonlinear::NonlinearDef>,
     map: DofMap,
     assembler: Assembler,
     node_index: HashMap<String, NodeId>,
@@ -438,6 +440,11 @@ impl Model {
             },
         };
 
+        let analysis = match &spec.analysis {
+            None => None,
+            Some(a) => crate::nonlinear::NonlinearDef::compile(a, &node, &value)?,
+        };
+
         // Topology: build the elements once at the base values to learn their DOFs. The empty
         // numbering and assembler are replaced as soon as those are known.
         let empty = DofMap::from_elements::<AnyElement>(&[]);
@@ -456,6 +463,7 @@ impl Model {
             loads,
             penalty,
             dynamics,
+            analysis,
             node_index: HashMap::new(),
             element_dofs: Vec::new(),
             labels,
@@ -809,6 +817,11 @@ impl Model {
         };
         f.validate().map_err(|m| self.invalid(location.to_string(), format!("{m}; change the value")))?;
         Ok(f)
+    }
+
+    /// The nonlinear analysis the model file declares (`analysis: Nonlinear(...)`), if any.
+    pub fn analysis(&self) -> Option<&crate::nonlinear::NonlinearDef> {
+        self.analysis.as_ref()
     }
 
     /// The mass lumping declared in the model's `dynamics` section (consistent by default).

@@ -8,6 +8,7 @@
 use fem_core::{DofKind, MassLumping};
 use serde::{Deserialize, Serialize};
 
+pub use crate::nonlinear::{AnalysisSpec, ControlSpec};
 pub use crate::plugin::{NoSections, Sections};
 
 /// The current model-file schema version.
@@ -81,6 +82,9 @@ pub struct ModelSpec<S = NoSections> {
     /// Settings of dynamic analyses (mass lumping, Rayleigh damping). Optional: without it the
     /// mass matrix is consistent and there is no Rayleigh damping.
     pub dynamics: Option<DynamicsSpec>,
+    /// Which static analysis `solve` runs: `Linear` (default) or `Nonlinear(steps: ..,
+    /// tolerance: .., ...)` (large rotations; see [`crate::nonlinear`]). None: inherited.
+    pub analysis: Option<AnalysisSpec>,
     /// The plugin's sections.
     pub sections: S,
     /// Which file each entry came from (filled by [`crate::compose`]; not part of the file).
@@ -123,6 +127,7 @@ pub const MODEL_FIELDS: &[&str] = &[
     "loads",
     "penalty",
     "dynamics",
+    "analysis",
 ];
 
 impl<'de, S: Sections> Deserialize<'de> for ModelSpec<S> {
@@ -166,6 +171,7 @@ impl<'de, S: Sections> serde::de::Visitor<'de> for ModelVisitor<S> {
                 "loads" => spec.loads = map.next_value()?,
                 "penalty" => spec.penalty = map.next_value()?,
                 "dynamics" => spec.dynamics = map.next_value()?,
+                "analysis" => spec.analysis = Some(map.next_value()?),
                 other if S::FIELDS.contains(&other) => spec.sections.deserialize_field(other, &mut map)?,
                 other => return Err(unknown_model_field::<A::Error>(other, S::FIELDS)),
             }

@@ -1,4 +1,5 @@
-//! `solve MODEL.ron [--set NAME=VALUE ...] [--bc penalty|elimination] [--case NAME] [--json] [--out DIR]`
+//! `solve MODEL.ron [--set NAME=VALUE ...] [--bc penalty|elimination] [--case NAME] [--nonlinear
+//! [--steps N] [--tolerance TOL]] [--json] [--out DIR]`
 
 use std::fmt::Write as _;
 use std::path::PathBuf;
@@ -25,6 +26,18 @@ pub struct SolveArgs {
     /// Apply the model's named load case (its `load_cases` entry) on top of the model.
     #[arg(long, value_name = "NAME")]
     pub case: Option<String>,
+    /// Solve nonlinearly (large rotations of Plane beams and bars; Newton–Raphson along a load
+    /// path) with the model's `analysis: Nonlinear(...)` settings or the defaults. A model that
+    /// declares `analysis: Nonlinear(...)` is solved so without the flag.
+    #[arg(long)]
+    pub nonlinear: bool,
+    /// Number of load steps of a nonlinear solve (overrides the model's `steps`; default 10).
+    #[arg(long, value_name = "N")]
+    pub steps: Option<usize>,
+    /// Residual and increment tolerance of a nonlinear solve (relative; overrides the model's;
+    /// default 1e-8).
+    #[arg(long, value_name = "TOL")]
+    pub tolerance: Option<f64>,
     /// Output options.
     #[command(flatten)]
     pub output: OutputArgs,
@@ -47,9 +60,35 @@ pub fn solve_model<P: Plugin>(
 
 /// Runs `solve`.
 pub fn run<P: Plugin>(args: &SolveArgs) -> Result<(), ModelError> {
-    let (model, solution) = solve_model::<P>(&args.model, &args.set, args.bc, args.case.as_deref())?;
-    let extras = P::solve_extras(&model, &solution)?;
+    let model = Model::load::<P>(&args.model, args.case.as_deref())?;
+    let pairs = args.set.iter().map(|s| parse_override(s)).collect::<Result<Vec<_>, _>>()?;
+    let overrides = model.overrides(&pairs)?;
+    let nonlinear = args.nonlinear || model.analysis().is_some();
+    if !nonlinear && (args.steps.is_some() || args.tolerance.is_some()) {
+        return Err(model.invalid(
+            "options --steps and --tolerance".into(),
+            "they set up a nonlinear solve: add --nonlinear, or declare `analysis: Nonlinear(...)` in the model".into(),
+        ));
+    }
+    let (solution, path) = if nonlinear {
+        let values = model.evaluate(&overrides)?;
+        let o = crate::nonlinear::NonlinearOverrides { steps: args.steps, tolerance: args.tolerance };
+        let mut states = Vec::new();
+        let keep = args.output.out.is_some();
+        let (solution, nl) = crate::nonlinear::solve(&model, &values, o, &mut |s, u| {
+            if keep {
+                states.push((*s, u.to_vec()));
+            }
+        })?;
+        (solution, Some((nl, states)))
+    } else {
+        (model.solve(&overrides, args.bc)?, None)
+    };
+    let mut extras = P::solve_extras(&model, &solution)?;
     let mut report = SolveReport::new(&model, &solution, args.bc);
+    if let Some((nl, states)) = &path {
+        crate::nonlinear::add_to_outputs(&model, &solution, nl, states, &mut extras, &mut report);
+    }
     report.extras = extras.json.clone();
     if let Some(dir) = &args.output.out {
         ensure_dir(dir)?;
