@@ -15,6 +15,7 @@ mod frames;
 mod generic_study;
 mod hostile_mutations;
 mod luo2021_model;
+mod nonlinear_models;
 mod receptors;
 mod reproduce_paper;
 mod reproduce_study_errors;

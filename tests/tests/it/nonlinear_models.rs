@@ -1,0 +1,136 @@
+//! Nonlinear statics through the model layer (tracker issue 13, items 2 and 3): the shipped
+//! example models against published tables and closed forms, the linear limit, and the errors.
+
+use fem_core::{Dof, DofKind};
+use fem_model::nonlinear::{NonlinearOverrides, NonlinearReport, solve};
+use fem_model::{BcMethod, Model, Solution};
+use integration_tests::model_path;
+
+fn load(name: &str) -> Model {
+    Model::from_file(model_path(name)).unwrap_or_else(|e| panic!("{e}"))
+}
+
+fn run(model: &Model, set: &[(&str, f64)]) -> Result<(Solution, NonlinearReport), fem_model::ModelError> {
+    let pairs: Vec<(String, f64)> = set.iter().map(|(n, v)| (n.to_string(), *v)).collect();
+    let values = model.evaluate(&model.overrides(&pairs)?)?;
+    solve(model, &values, NonlinearOverrides::default(), &mut |_, _| ())
+}
+
+fn value(model: &Model, s: &Solution, node: &str, kind: DofKind) -> f64 {
+    let i = model.dof_map().index(Dof::new(model.node(node, "test").unwrap(), kind)).unwrap();
+    s.solution.displacements[i]
+}
+
+#[test]
+fn the_elastica_model_matches_the_published_table() {
+    let model = load("examples/elastica.ron");
+    // Mattiasson (1981), Table 1: (L − x)/L, y/L, θ (rad) at the tip; L = 1 m. The 40-element
+    // mesh's h² error is ~1e-5 at α = 1 and ~1e-4 at α = 10 (fem-elements' large_deflection
+    // test measures 1.5e-4 with 32 elements, ×(32/40)²), plus the table's rounding 5e-6.
+    for (alpha, table, tol) in [(1.0, [0.05643, 0.30172, 0.46135], 5e-5), (10.0, [0.55500, 0.81061, 1.43029], 1.5e-4)] {
+        let (s, report) = run(&model, &[("alpha", alpha)]).unwrap();
+        let tip = [
+            -value(&model, &s, "tip", DofKind::Ux),
+            value(&model, &s, "tip", DofKind::Uy),
+            value(&model, &s, "tip", DofKind::Rz),
+        ];
+        for (got, want) in tip.iter().zip(table) {
+            assert!((got - want).abs() < tol, "α = {alpha}: tip {tip:?}, table {table:?}");
+        }
+        assert_eq!(report.load_factors.len(), 10);
+        assert_eq!(report.corotational_elements, 40);
+        // The root reactions balance the dead tip load in its final position.
+        let p = alpha * 200e9 * std::f64::consts::PI * 5e-3f64.powi(4) / 4.0;
+        assert!((s.solution.reactions[1] + p).abs() < 1e-6 * p);
+        assert!((s.solution.reactions[2] + p * (1.0 - tip[0])).abs() < 1e-6 * p);
+    }
+}
+
+#[test]
+fn the_roll_up_model_closes_into_a_circle_with_a_total_tip_rotation_of_2_pi() {
+    let model = load("examples/roll-up.ron");
+    let pi = std::f64::consts::PI;
+    for turns in [0.5, 1.0] {
+        let (s, _) = run(&model, &[("turns", turns)]).unwrap();
+        let (x, y) = (1.0 + value(&model, &s, "tip", DofKind::Ux), value(&model, &s, "tip", DofKind::Uy));
+        let theta = value(&model, &s, "tip", DofKind::Rz);
+        // The polygon of 40 equal chords turning by 2π·turns: for one turn the tip is back at
+        // the root; for half a turn at the top of the circle, (0, 2R), R = h/(2 sin(φ/2)).
+        let phi = 2.0 * pi * turns / 40.0;
+        let r = (1.0 / 40.0) / (2.0 * (phi / 2.0).sin());
+        let want = if turns == 1.0 { (0.0, 0.0) } else { (0.0, 2.0 * r) };
+        assert!((x - want.0).abs() < 1e-8 && (y - want.1).abs() < 1e-8, "turns {turns}: tip ({x}, {y})");
+        assert!((theta - 2.0 * pi * turns).abs() < 1e-8, "turns {turns}: tip rotation {theta}, not wrapped");
+    }
+}
+
+#[test]
+fn the_von_mises_truss_follows_its_closed_form_through_the_snap() {
+    let model = load("examples/von-mises-truss.ron");
+    let (s, report) = run(&model, &[]).unwrap();
+    let (a, h, ea) = (1.0f64, 0.2f64, 200e9 * 1e-4);
+    let l0 = a.hypot(h);
+    let closed = |w: f64| {
+        let l = a.hypot(h - w);
+        2.0 * ea * (l0 - l) / l0 * (h - w) / l
+    };
+    let peak = closed(h * (1.0 - 1.0 / 3f64.sqrt()));
+    assert_eq!(report.control, "displacement");
+    for (t, lambda) in report.path.iter().zip(&report.load_factors) {
+        let w = 2.5 * h * t;
+        // λ is the apex force in N; to the Newton tolerance (1e-8 relative) of the peak.
+        assert!((lambda - closed(w)).abs() < 1e-7 * peak, "w = {w}: {lambda} vs {}", closed(w));
+    }
+    assert!(report.load_factors.iter().any(|&l| l < -0.5 * peak), "the negative branch was followed");
+    assert!((value(&model, &s, "apex", DofKind::Uy) + 2.5 * h).abs() < 1e-12);
+}
+
+#[test]
+fn under_load_control_past_the_limit_the_error_names_the_last_load_factor() {
+    let text = std::fs::read_to_string(model_path("examples/von-mises-truss.ron")).unwrap();
+    let text = text.replace(r#"control: Displacement(node: "apex", dof: Uy, value: "-2.5 * rise")"#, "control: Load");
+    assert!(text.contains("control: Load"));
+    let model = Model::from_ron(&text, "von-mises-load.ron").unwrap();
+    // The closed-form limit load (≈ 59 kN near w = h(1 − 1/√3)), sampled finely; ask 1.5 times
+    // it: the last converged load factor is just below 1/1.5 (within the smallest step, 1e-4).
+    let (a, h, ea) = (1.0f64, 0.2f64, 200e9 * 1e-4);
+    let closed = |w: f64| 2.0 * ea * (a.hypot(h) - a.hypot(h - w)) / a.hypot(h) * (h - w) / a.hypot(h - w);
+    let peak = (0..=100_000).map(|i| closed(h * i as f64 / 1e5)).fold(0.0, f64::max);
+    let err = run(&model, &[("reference_load", 1.5 * peak)]).unwrap_err().to_string();
+    assert!(err.contains("stopped at load factor 0.66"), "{err}");
+    assert!(err.contains("displacement control"), "{err}");
+}
+
+#[test]
+fn at_small_loads_the_model_solves_as_the_linear_one() {
+    let model = load("examples/elastica.ron");
+    let alpha = 1e-6;
+    let (s, _) = run(&model, &[("alpha", alpha)]).unwrap();
+    let overrides = model.overrides(&[("alpha".to_string(), alpha)]).unwrap();
+    let linear = model.solve(&overrides, BcMethod::Elimination).unwrap();
+    let scale = linear.solution.displacements.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    for (i, (a, b)) in s.solution.displacements.iter().zip(&linear.solution.displacements).enumerate() {
+        // The only first-order difference is the second-order shortening along x, ~0.2 α of
+        // the deflection; across the axis and in rotation they agree to the Newton tolerance.
+        let tol = if model.dof_map().dofs()[i].kind == DofKind::Ux { 0.3 * alpha } else { 1e-8 };
+        assert!((a - b).abs() <= tol * scale, "DOF {i}: nonlinear {a}, linear {b}");
+    }
+}
+
+#[test]
+fn bad_nonlinear_settings_are_refused_with_their_location() {
+    let text = std::fs::read_to_string(model_path("examples/von-mises-truss.ron")).unwrap();
+    let cases = [
+        ("analysis: Nonlinear(steps: 25,", "analysis: Nonlinear(steps: 0,", "steps = 0 is invalid"),
+        (r#"node: "apex", dof: Uy"#, r#"node: "left", dof: Uy"#, "is constrained"),
+        (r#"node: "apex", dof: Uy"#, r#"node: "nowhere", dof: Uy"#, "unknown node \"nowhere\""),
+        ("analysis: Nonlinear(steps: 25,", "analysis: Nonlinear(stepz: 25,", "stepz"),
+    ];
+    for (from, to, needle) in cases {
+        let bad = text.replace(from, to);
+        assert_ne!(bad, text, "{from}");
+        let err = Model::from_ron(&bad, "bad.ron").and_then(|m| run(&m, &[]).map(|_| ()));
+        let err = err.unwrap_err().to_string();
+        assert!(err.contains(needle) && err.contains("bad.ron"), "{to}: {err}");
+    }
+}
