@@ -244,3 +244,48 @@ fn follicles_under_extends_are_merged() {
     assert_eq!(v["r_rs"], p["r_rs"]);
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn nonlinear_solve_keeps_the_json_form_and_adds_its_path() {
+    // A Line model (no corotational elements) solved nonlinearly equals its linear elimination
+    // solve to the Newton tolerance, and the plugin's outputs stay.
+    let json = |extra: &[&str]| -> serde_json::Value {
+        let path = baseline_path();
+        let mut args = vec!["solve", path.to_str().unwrap(), "--json"];
+        args.extend_from_slice(extra);
+        let out = follicle(&args);
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        serde_json::from_slice(&out.stdout).unwrap()
+    };
+    let (linear, nonlinear) = (json(&["--bc", "elimination"]), json(&["--nonlinear", "--steps", "2"]));
+    let (a, b) = (linear["dofs"].as_array().unwrap(), nonlinear["dofs"].as_array().unwrap());
+    let scale = a.iter().fold(0.0f64, |m, v| m.max(v.as_f64().unwrap().abs()));
+    for (x, y) in a.iter().zip(b) {
+        assert!((x.as_f64().unwrap() - y.as_f64().unwrap()).abs() <= 1e-8 * scale);
+    }
+    let nl = &nonlinear["nonlinear"];
+    assert_eq!(nl["load_factors"].as_array().unwrap().len(), 2);
+    assert_eq!(nl["iterations"].as_array().unwrap().len(), 2);
+    assert_eq!(nl["corotational_elements"], 0);
+    assert!(nonlinear["r_rs"].as_f64().is_some() && nonlinear["dof_table"].as_array().is_some());
+
+    // A Plane rod rolled into a circle: its tip rotation is reported as 2π, not wrapped; with
+    // --out every step's state is written.
+    let dir = scratch("roll-up");
+    let model = Path::new(env!("CARGO_MANIFEST_DIR")).join("../models/examples/roll-up.ron");
+    let out = follicle(&["solve", model.to_str().unwrap(), "--json", "--out", dir.to_str().unwrap()]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let tip = v["dof_table"].as_array().unwrap().iter().find(|d| d["dof"] == "tip Rz").unwrap();
+    assert!((tip["value"].as_f64().unwrap() - 2.0 * std::f64::consts::PI).abs() < 1e-8, "{tip}");
+    assert_eq!(v["nonlinear"]["load_factors"].as_array().unwrap().last().unwrap().as_f64(), Some(1.0));
+    let steps = std::fs::read_to_string(dir.join("steps.csv")).unwrap();
+    assert_eq!(steps.lines().count(), 21, "header and 20 steps");
+    assert!(steps.starts_with("step,path (-),load_factor (-),iterations,root Ux (m)"));
+    let _ = std::fs::remove_dir_all(&dir);
+
+    // Nonlinear options on a linear solve are refused, not ignored.
+    let out = follicle(&["solve", baseline_path().to_str().unwrap(), "--steps", "3"]);
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--nonlinear"));
+}
