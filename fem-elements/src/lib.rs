@@ -28,7 +28,7 @@ pub use error::ElementError;
 pub use frame::{AxialLink, FrameAxes, FrameBeam, FrameDim, FrameParts, FrameSection, LinkKind};
 pub use point_mass::PointMass;
 pub use rigid_beam::RigidBeam;
-pub use spring::Spring;
+pub use spring::{SLACK_TANGENT, Spring, SpringLaw};
 pub use tapered_beam::TaperedBeam;
 
 /// Second moment of area of a solid circular section of `radius` (m): I = π R⁴ / 4, in m⁴.

@@ -444,6 +444,7 @@ fn expand<S: Sections>(
                     stiffness: stiffness.clone(),
                     dof: Some(*dof),
                     direction: None,
+                    law: None,
                 }));
             }
             Ok(())

@@ -18,7 +18,7 @@ use std::fmt::Debug;
 use fem_core::{Dof, DofKind, Element, MassLumping, NodeId};
 use fem_elements::{
     AxialLink, Dashpot, ElementError, EulerBernoulliBeam, FrameAxes, FrameBeam, FrameDim, FrameSection, LinkKind,
-    PointMass, RigidBeam, Spring, TaperedBeam, circular_second_moment,
+    PointMass, RigidBeam, Spring, SpringLaw, TaperedBeam, circular_second_moment,
 };
 use serde::de::VariantAccess;
 use serde::{Deserialize, Deserializer};
@@ -250,6 +250,15 @@ macro_rules! any_element {
             }
             fn damping_into(&self, c: &mut [f64]) {
                 match self { $(AnyElement::$variant(e) => e.damping_into(c),)* }
+            }
+            fn internal_force_into(&self, u: &[f64], f: &mut [f64]) {
+                match self { $(AnyElement::$variant(e) => e.internal_force_into(u, f),)* }
+            }
+            fn tangent_into(&self, u: &[f64], k: &mut [f64]) {
+                match self { $(AnyElement::$variant(e) => e.tangent_into(u, k),)* }
+            }
+            fn is_nonlinear(&self) -> bool {
+                match self { $(AnyElement::$variant(e) => e.is_nonlinear(),)* }
             }
         }
     };
@@ -924,6 +933,75 @@ pub struct SpringSpec {
     /// Instead of `dof`: the direction of an axial spring (Plane and Space).
     #[serde(default)]
     pub direction: Option<DirectionSpec>,
+    /// Force law of a `dof` spring in a nonlinear solve (default `Linear`); a linear solve
+    /// uses `stiffness`, its slope at zero elongation.
+    #[serde(default)]
+    pub law: Option<SpringLawSpec>,
+}
+
+/// A spring's force law F(e) of its elongation e = u_to − u_from, k its `stiffness`.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub enum SpringLawSpec {
+    /// F = k e.
+    Linear,
+    /// Pushes only: F = k e when compressed (e ≤ 0), 0 when stretched.
+    CompressionOnly,
+    /// Pulls only: F = k e when stretched (e ≥ 0), 0 when compressed.
+    TensionOnly,
+    /// Slope k up to |e| = `transition` (m), `stiffness_2` (N/m) beyond.
+    Bilinear {
+        /// Stiffness beyond the transition, in N/m.
+        stiffness_2: ValueSpec,
+        /// Elongation where the slope changes, in m.
+        transition: ValueSpec,
+    },
+    /// Exponential toe: F = k e₀ (exp(e/e₀) − 1) when stretched, k e when compressed.
+    ExponentialToe {
+        /// The characteristic elongation e₀, in m.
+        toe_elongation: ValueSpec,
+    },
+}
+
+/// A compiled spring law: value indices.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum LawDef {
+    /// No law given, or `Linear`.
+    Linear,
+    /// `CompressionOnly`.
+    CompressionOnly,
+    /// `TensionOnly`.
+    TensionOnly,
+    /// `Bilinear`: stiffness_2, transition.
+    Bilinear(usize, usize),
+    /// `ExponentialToe`: toe_elongation.
+    ExponentialToe(usize),
+}
+
+impl LawDef {
+    fn compile(law: &Option<SpringLawSpec>, c: &mut Compiler) -> Result<Self, ModelError> {
+        Ok(match law {
+            None | Some(SpringLawSpec::Linear) => LawDef::Linear,
+            Some(SpringLawSpec::CompressionOnly) => LawDef::CompressionOnly,
+            Some(SpringLawSpec::TensionOnly) => LawDef::TensionOnly,
+            Some(SpringLawSpec::Bilinear { stiffness_2, transition }) => {
+                LawDef::Bilinear(c.value("law stiffness_2", stiffness_2)?, c.value("law transition", transition)?)
+            }
+            Some(SpringLawSpec::ExponentialToe { toe_elongation }) => {
+                LawDef::ExponentialToe(c.value("law toe_elongation", toe_elongation)?)
+            }
+        })
+    }
+
+    fn law(self, i: &Inputs) -> SpringLaw {
+        match self {
+            LawDef::Linear => SpringLaw::Linear,
+            LawDef::CompressionOnly => SpringLaw::CompressionOnly,
+            LawDef::TensionOnly => SpringLaw::TensionOnly,
+            LawDef::Bilinear(k2, t) => SpringLaw::Bilinear { stiffness_2: i.get(k2), transition: i.get(t) },
+            LawDef::ExponentialToe(t) => SpringLaw::ExponentialToe { toe: i.get(t) },
+        }
+    }
 }
 
 /// The linear spring kind (Eq. 3 of the paper).
@@ -933,7 +1011,7 @@ pub struct SpringKind;
 impl Kind for SpringKind {
     const POSITIONED: bool = false;
     type Spec = SpringSpec;
-    type Def = (AxisDef, usize);
+    type Def = (AxisDef, usize, LawDef);
     fn name(s: &SpringSpec) -> &str {
         &s.name
     }
@@ -944,12 +1022,20 @@ impl Kind for SpringKind {
         c.node("from", &s.from)?;
         c.node("to", &s.to)?;
         let axis = AxisDef::compile(s.dof, &s.direction, c)?;
-        Ok((axis, c.value("stiffness", &s.stiffness)?))
+        let k = c.value("stiffness", &s.stiffness)?;
+        Ok((axis, k, LawDef::compile(&s.law, c)?))
     }
-    fn build(&(axis, k): &Self::Def, i: &Inputs) -> Result<AnyElement, BuildError> {
-        axis.build(LinkKind::Spring, i.get(k), i)
+    fn build(&(axis, k, law): &Self::Def, i: &Inputs) -> Result<AnyElement, BuildError> {
+        let spring = axis.build(LinkKind::Spring, i.get(k), i)?;
+        match (law, spring) {
+            (LawDef::Linear, spring) => Ok(spring),
+            (law, AnyElement::Spring(s)) => {
+                Ok(AnyElement::Spring(s.try_with_law(law.law(i)).map_err(|e| (Some("law"), e.to_string()))?))
+            }
+            _ => Err((Some("law"), "a spring `law` needs a `dof` spring, not one along a `direction`".into())),
+        }
     }
-    fn uses_positions(&(axis, _): &Self::Def) -> bool {
+    fn uses_positions(&(axis, _, _): &Self::Def) -> bool {
         axis == AxisDef::BetweenNodes
     }
 }

@@ -134,3 +134,67 @@ fn bad_nonlinear_settings_are_refused_with_their_location() {
         assert!(err.contains(needle) && err.contains("bad.ron"), "{to}: {err}");
     }
 }
+
+/// r at the RS (m) and the spring forces (N, tension positive) of a follicle solve.
+fn follicle_r_rs(model: &Model, theta_deg: f64, ratio: f64, nonlinear: bool) -> (f64, Vec<f64>, Vec<f64>) {
+    let set = [("theta_deg", theta_deg), ("k6_over_k5", ratio)];
+    let solution = if nonlinear {
+        run(model, &set).unwrap().0
+    } else {
+        let pairs: Vec<(String, f64)> = set.iter().map(|(n, v)| (n.to_string(), *v)).collect();
+        model.solve(&model.overrides(&pairs).unwrap(), BcMethod::Elimination).unwrap()
+    };
+    let r = follicle_model::profile::FollicleResult::try_new(model, &solution).unwrap();
+    let forces = fem_model::results::spring_forces(model, &solution).iter().map(|f| f.force).collect();
+    (r.r_rs, forces, solution.solution.displacements)
+}
+
+#[test]
+fn a_compression_only_apex_support_breaks_the_push_direction_symmetry_of_fig_7f() {
+    let pushing = follicle_model::load(model_path("luo2021-pushing-muscle.ron")).unwrap();
+    let baseline = follicle_model::load(model_path("luo2021.ron")).unwrap();
+    // Fig 7F's ends and middle of k6/k5.
+    for ratio in [0.05, 1.0, 20.0] {
+        // Pushed into the muscle: the linear solution already compresses k6 (force < 0), so it
+        // satisfies the compression-only law and is the nonlinear solution too (to the Newton
+        // tolerance).
+        let (r_lin, f_lin, u_lin) = follicle_r_rs(&baseline, 10.0, ratio, false);
+        assert!(f_lin[5] < 0.0, "k6 compressed in the linear solution");
+        let (r_nl, f_nl, u_nl) = follicle_r_rs(&pushing, 10.0, ratio, true);
+        let scale = u_lin.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        assert!(u_lin.iter().zip(&u_nl).all(|(a, b)| (a - b).abs() <= 1e-8 * scale), "k6/k5 = {ratio}");
+        assert!((r_nl - r_lin).abs() <= 1e-8 * r_lin.abs() + 1e-15, "k6/k5 = {ratio}: {r_nl} vs {r_lin}");
+        assert!((f_nl[5] - f_lin[5]).abs() <= 1e-6 * f_lin[5].abs());
+        // Pushed away: k6 stretched, slack, carries nothing; the follicle then turns about its
+        // base spring k5 as a rigid body (that motion strains nothing), so no spring carries
+        // load and r vanishes at the RS (to rounding of the 10° rotation's displacements)
+        // where the linear model has r ≠ 0.
+        let (r_lin, _, _) = follicle_r_rs(&baseline, -10.0, ratio, false);
+        let (r_nl, f_nl, _) = follicle_r_rs(&pushing, -10.0, ratio, true);
+        assert_eq!(f_nl[5], 0.0, "k6/k5 = {ratio}: a slack spring has no force");
+        assert!(r_lin > 1e-6 && r_nl.abs() < 1e-9 * r_lin, "k6/k5 = {ratio}: r {r_nl} (linear {r_lin})");
+        assert!(f_nl.iter().all(|f| f.abs() < 1e-9), "k6/k5 = {ratio}: {f_nl:?}");
+    }
+}
+
+#[test]
+fn spring_laws_are_checked_where_they_are_declared() {
+    let text = std::fs::read_to_string(model_path("examples/von-mises-truss.ron")).unwrap();
+    // A bilinear DOF spring from the apex to the left support: parses and solves.
+    let spring = r#"Spring(name: "s", from: "apex", to: "left", stiffness: 1e3, dof: Ux,
+        law: Bilinear(stiffness_2: 1e4, transition: 0.01)),"#;
+    let ok = text.replace("elements: [", &format!("elements: [{spring}"));
+    assert!(Model::from_ron(&ok, "ok.ron").and_then(|m| run(&m, &[]).map(|_| ())).is_ok());
+    for (law, needle) in [
+        ("law: ExponentialToe(toe_elongation: 0.0)", "toe_elongation"),
+        ("law: Sticky", "Sticky"),
+        ("law: CompressionOnly, direction: BetweenNodes", "needs a `dof` spring"),
+    ] {
+        let bad = text.replace(
+            "elements: [",
+            &format!(r#"elements: [Spring(name: "s", from: "apex", to: "left", stiffness: 1e3, {law}),"#),
+        );
+        let err = Model::from_ron(&bad, "bad.ron").map(|_| ()).unwrap_err().to_string();
+        assert!(err.contains(needle) && err.contains("bad.ron"), "{law}: {err}");
+    }
+}
