@@ -24,6 +24,10 @@ pub struct StudyArgs {
     /// `results.csv` and `shard.json` (no figures); join shards with `merge`.
     #[arg(long, value_name = "I/N", value_parser = parse_shard)]
     pub shard: Option<(usize, usize)>,
+    /// Solve every point nonlinearly (large rotations; see `solve --nonlinear`). Implied when
+    /// the study's model declares `analysis: Nonlinear(...)`.
+    #[arg(long)]
+    pub nonlinear: bool,
 }
 
 /// Parses `I/N` with 1 ≤ I ≤ N.
@@ -86,7 +90,8 @@ pub const MAX_KEPT_POINTS: usize = 1_000_000;
 /// Runs `study`.
 pub fn run<P: Plugin>(args: &StudyArgs) -> Result<(), ModelError> {
     let reading = Instant::now();
-    let study = Study::<P>::from_file(&args.study)?;
+    let mut study = Study::<P>::from_file(&args.study)?;
+    study.nonlinear = args.nonlinear;
     let grid = reading.elapsed();
     let total = study.points.len();
     let threads = args.threads.map(usize::from);

@@ -138,6 +138,9 @@ pub struct Study<P: Plugin> {
     pub ext: Option<P::Study>,
     /// FNV-1a 64 hash of the study text and its model file's text (recorded by shards).
     pub source_hash: u64,
+    /// Solve every point nonlinearly ([`crate::nonlinear`]): set by `study --nonlinear`, and
+    /// implied when the model declares `analysis: Nonlinear(...)`.
+    pub nonlinear: bool,
 }
 
 /// FNV-1a 64 of the byte strings, in order (a content hash, not a cryptographic one).
@@ -395,6 +398,7 @@ impl<P: Plugin> Study<P> {
             figures: Vec::new(),
             ext: None,
             source_hash: 0,
+            nonlinear: false,
         };
         let mut plugin_outputs = Vec::new();
         for (k, o) in spec.outputs.into_iter().enumerate() {

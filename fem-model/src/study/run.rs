@@ -97,7 +97,12 @@ impl<P: Plugin> Study<P> {
     fn solve_current(&self, w: &mut StudyWorker<'_, P>) -> Result<(PluginPoint<P>, bool), ModelError> {
         let model = &self.model;
         model.evaluate_into(&w.point.overrides, &mut w.values)?;
-        w.solver.solve_into(&w.values, &mut w.solution)?;
+        if self.nonlinear || model.analysis().is_some() {
+            let overrides = crate::nonlinear::NonlinearOverrides::default();
+            w.solution = crate::nonlinear::solve(model, &w.values, overrides, &mut |_, _| ())?.0;
+        } else {
+            w.solver.solve_into(&w.values, &mut w.solution)?;
+        }
         let (values, solution) = (&w.values, &w.solution);
         w.outputs.clear();
         w.outputs.extend(self.outputs.iter().map(|o| output_value(model, solution, values, &o.kind)));

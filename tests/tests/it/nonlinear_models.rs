@@ -198,3 +198,23 @@ fn spring_laws_are_checked_where_they_are_declared() {
         assert!(err.contains(needle) && err.contains("bad.ron"), "{law}: {err}");
     }
 }
+
+#[test]
+fn the_fig_7f_pushing_study_runs_nonlinearly_and_splits_by_push_direction() {
+    let dir = integration_tests::default_studies_dir();
+    let pushing = follicle_model::Study::from_file(dir.join("fig7f-pushing.ron")).unwrap();
+    let results = pushing.run(Some(1), false).unwrap();
+    let (theta, r) = (results.column("theta_deg").unwrap(), results.column("r_rs").unwrap());
+    let fig7f = follicle_model::Study::from_file(dir.join("fig7f.ron")).unwrap();
+    let linear = fig7f.run(Some(1), false).unwrap();
+    let r_linear = linear.column("r_rs").unwrap();
+    assert_eq!(r.len(), 2 * r_linear.len());
+    let n = r_linear.len();
+    // Away from the muscle (−10°, the baseline's direction): k6 slack, a rigid pivot, r = 0 to
+    // rounding where Fig 7F's linear model has 1.5 to 3 µm.
+    assert!(theta[..n].iter().all(|&t| t == -10.0));
+    assert!(r[..n].iter().zip(&r_linear).all(|(a, b)| a.abs() < 1e-9 * b.abs()), "{r:?}");
+    // Into it (+10°): the linear model mirrored, r(+θ) = −r(−θ), to the penalty method's 1e-7
+    // relative (fig7f.ron solves with the paper's penalty; the nonlinear solve eliminates).
+    assert!(r[n..].iter().zip(&r_linear).all(|(a, b)| (a + b).abs() < 1e-6 * b.abs()), "{r:?}");
+}
