@@ -304,6 +304,10 @@ pub fn chord_end_forces(model: &Model, solution: &Solution, e: usize) -> Option<
 /// A nonlinear solve's converged steps and their displacements (equation order, m and rad).
 pub type StepStates = Vec<(NonlinearStep, Vec<f64>)>;
 
+/// Most DOF values `solve --out` keeps for `steps.csv` (8e7 bytes); the steps beyond are left
+/// out of the file, and the summary says so.
+pub const MAX_STEP_VALUES: usize = 10_000_000;
+
 /// Adds a nonlinear solve to `solve`'s outputs: the `nonlinear` key of the JSON report, the
 /// chord-frame end forces of the corotational elements, the constraints reported as
 /// eliminated, a summary section and, when the states were kept, `steps.csv` (one row per
@@ -356,5 +360,13 @@ pub fn add_to_outputs(
             row
         });
         extras.files.push(("steps.csv".into(), crate::output::csv_bytes(&header, rows)));
+        if states.len() < nl.load_factors.len() {
+            let _ = writeln!(
+                t,
+                "  steps.csv holds the first {} of {} steps ({MAX_STEP_VALUES} values at most)",
+                states.len(),
+                nl.load_factors.len()
+            );
+        }
     }
 }

@@ -272,6 +272,7 @@ pub(crate) fn sweep<'py>(
         figures: Vec::new(),
         ext: None,
         source_hash: 0,
+        nonlinear: false,
     };
     let shape = if active { vec![(usize::MAX, OutputSpec::Shape)] } else { Vec::new() };
     study.ext = Some(Follicle::study(&study, shape, Vec::new(), Vec::new()).map_err(to_py)?);

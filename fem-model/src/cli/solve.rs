@@ -74,9 +74,14 @@ pub fn run<P: Plugin>(args: &SolveArgs) -> Result<(), ModelError> {
         let values = model.evaluate(&overrides)?;
         let o = crate::nonlinear::NonlinearOverrides { steps: args.steps, tolerance: args.tolerance };
         let mut states = Vec::new();
-        let keep = args.output.out.is_some();
+        // Bounded: step cuts can multiply the rows; steps.csv keeps the first ones.
+        let keep = if args.output.out.is_some() {
+            crate::nonlinear::MAX_STEP_VALUES / model.dof_map().len().max(1)
+        } else {
+            0
+        };
         let (solution, nl) = crate::nonlinear::solve(&model, &values, o, &mut |s, u| {
-            if keep {
+            if states.len() < keep {
                 states.push((*s, u.to_vec()));
             }
         })?;
