@@ -28,6 +28,10 @@ pub struct StudyArgs {
     /// compressed columns with the same names, for pandas/polars).
     #[arg(long, value_enum, default_value_t = Format::Csv)]
     pub format: Format,
+    /// Solve every point nonlinearly (large rotations; see `solve --nonlinear`). Implied when
+    /// the study's model declares `analysis: Nonlinear(...)`.
+    #[arg(long)]
+    pub nonlinear: bool,
 }
 
 /// Parses `I/N` with 1 ≤ I ≤ N.
@@ -90,7 +94,8 @@ pub const MAX_KEPT_POINTS: usize = 1_000_000;
 /// Runs `study`.
 pub fn run<P: Plugin>(args: &StudyArgs) -> Result<(), ModelError> {
     let reading = Instant::now();
-    let study = Study::<P>::from_file(&args.study)?;
+    let mut study = Study::<P>::from_file(&args.study)?;
+    study.nonlinear = args.nonlinear;
     let grid = reading.elapsed();
     let total = study.points.len();
     let threads = args.threads.map(usize::from);
