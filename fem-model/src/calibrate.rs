@@ -123,10 +123,10 @@ pub struct FitParam {
 impl FitParam {
     /// The optimiser's coordinate: 0 at `from`, 1 at `to`, linear in log10 x for `Log`, so
     /// that every parameter moves on the same scale whatever its unit.
-    fn to_u(&self, x: f64) -> f64 {
+    fn coordinate(&self, x: f64) -> f64 {
         (self.s(x) - self.s(self.from)) / (self.s(self.to) - self.s(self.from))
     }
-    fn from_u(&self, u: f64) -> f64 {
+    fn value_at(&self, u: f64) -> f64 {
         let y = self.s(self.from) + u * (self.s(self.to) - self.s(self.from));
         if self.scale == Scale::Log { 10f64.powf(y) } else { y }
     }
@@ -398,7 +398,7 @@ impl<P: Plugin> Calibration<P> {
             count: RefCell::new(0),
         };
         let p = self.fit.len();
-        let start: Vec<f64> = self.fit.iter().map(|f| f.to_u(f.start)).collect();
+        let start: Vec<f64> = self.fit.iter().map(|f| f.coordinate(f.start)).collect();
         // Nelder–Mead can stall in a curved valley: restart from the best point with a fresh
         // simplex (a tenth of the last step) until a restart no longer improves the cost.
         let (mut best_u, mut best_cost, mut iterations, mut stopped) = (start.clone(), f64::INFINITY, 0, String::new());
@@ -436,7 +436,7 @@ impl<P: Plugin> Calibration<P> {
         let (u, polish, why) = self.polish(&mut w, self.clamp(&best_u))?;
         let stopped = format!("Nelder–Mead: {stopped}; then {polish} Levenberg–Marquardt steps: {why}");
         drop(w);
-        let values: Vec<f64> = self.fit.iter().zip(&u).map(|(f, &u)| f.from_u(u)).collect();
+        let values: Vec<f64> = self.fit.iter().zip(&u).map(|(f, &u)| f.value_at(u)).collect();
         let mut w = problem.worker.borrow_mut();
         let model = self.evaluate(&mut w, &values)?;
         let residuals = self.residuals_of(&model);
@@ -481,7 +481,7 @@ impl<P: Plugin> Calibration<P> {
     /// Nelder–Mead creeps along a valley: least squares converge quadratically near a
     /// minimum with a small residual. Returns the point and the steps taken.
     fn polish(&self, w: &mut StudyWorker<'_, P>, mut u: Vec<f64>) -> Result<(Vec<f64>, u64, &'static str), ModelError> {
-        let at = |u: &[f64]| -> Vec<f64> { self.fit.iter().zip(u).map(|(f, &u)| f.from_u(u)).collect() };
+        let at = |u: &[f64]| -> Vec<f64> { self.fit.iter().zip(u).map(|(f, &u)| f.value_at(u)).collect() };
         let mut r = self.residuals_of(&self.evaluate(w, &at(&u))?);
         let mut cost = half_sum_sq(&r);
         let (mut mu, mut steps) = (1e-3, 0);
@@ -561,8 +561,8 @@ impl<P: Plugin> Calibration<P> {
             let h = 1e-4 * (hi - lo);
             let (a, b) = ((u[j] - h).max(lo), (u[j] + h).min(hi));
             let at = |x: f64| {
-                let mut v: Vec<f64> = self.fit.iter().zip(u).map(|(f, &u)| f.from_u(u)).collect();
-                v[j] = f.from_u(x);
+                let mut v: Vec<f64> = self.fit.iter().zip(u).map(|(f, &u)| f.value_at(u)).collect();
+                v[j] = f.value_at(x);
                 v
             };
             let ra = self.residuals_of(&self.evaluate(w, &at(a))?);
@@ -612,7 +612,7 @@ impl<P: Plugin> CostFunction for &Problem<'_, P> {
                 ((a - b) / (hi - lo)).powi(2)
             })
             .sum();
-        let values: Vec<f64> = cal.fit.iter().zip(&inside).map(|(f, &u)| f.from_u(u)).collect();
+        let values: Vec<f64> = cal.fit.iter().zip(&inside).map(|(f, &u)| f.value_at(u)).collect();
         *self.count.borrow_mut() += 1;
         match cal.evaluate(&mut self.worker.borrow_mut(), &values) {
             Ok(model) => Ok(half_sum_sq(&cal.residuals_of(&model)) * (1.0 + 1e6 * outside) + 1e6 * outside),
@@ -626,15 +626,13 @@ impl<P: Plugin> CostFunction for &Problem<'_, P> {
     }
 }
 
+/// Standard errors, correlation matrix (when all are determined) and singular values.
+type Uncertainty = (Vec<Option<f64>>, Option<Vec<Vec<f64>>>, Vec<f64>);
+
 /// Standard errors (scaled coordinates), correlation and singular values from the Jacobian.
 /// With stated sigmas the residuals are in units of their uncertainty (s² = 1); with weights
 /// s² = 2·cost/(n − p) estimates their scale from the misfit (when n > p).
-fn covariance(
-    jac: &[Vec<f64>],
-    cost: f64,
-    n: usize,
-    sigmas: bool,
-) -> (Vec<Option<f64>>, Option<Vec<Vec<f64>>>, Vec<f64>) {
+fn covariance(jac: &[Vec<f64>], cost: f64, n: usize, sigmas: bool) -> Uncertainty {
     let p = jac.first().map_or(0, Vec::len);
     let mut jtj = vec![vec![0.0; p]; p];
     for row in jac {
@@ -711,15 +709,15 @@ fn symmetric_eigen(mut a: Vec<Vec<f64>>) -> (Vec<f64>, Vec<Vec<f64>>) {
                 let t = if theta == 0.0 { 1.0 } else { t };
                 let c = 1.0 / (t * t + 1.0).sqrt();
                 let s = t * c;
-                for k in 0..n {
-                    let (akp, akq) = (a[k][p], a[k][q]);
-                    a[k][p] = c * akp - s * akq;
-                    a[k][q] = s * akp + c * akq;
+                for row in a.iter_mut() {
+                    let (akp, akq) = (row[p], row[q]);
+                    row[p] = c * akp - s * akq;
+                    row[q] = s * akp + c * akq;
                 }
-                for k in 0..n {
-                    let (apk, aqk) = (a[p][k], a[q][k]);
-                    a[p][k] = c * apk - s * aqk;
-                    a[q][k] = s * apk + c * aqk;
+                let (rp, rq) = (a[p].clone(), a[q].clone());
+                for (k, (x, y)) in rp.iter().zip(&rq).enumerate() {
+                    a[p][k] = c * x - s * y;
+                    a[q][k] = s * x + c * y;
                 }
                 for row in v.iter_mut() {
                     let (vkp, vkq) = (row[p], row[q]);
