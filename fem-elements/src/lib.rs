@@ -4,12 +4,14 @@
 //! [`RigidBeam`] for stiff bodies, the linear [`Spring`] (Eq. 3), and for dynamics the
 //! viscous [`Dashpot`] and the [`PointMass`]. The beam carries a consistent or lumped mass matrix.
 //! For large rotations, [`CorotationalBeam`] and [`CorotationalBar`] follow a plane
-//! [`FrameBeam`] or bar through any rigid motion, with small strains.
+//! [`FrameBeam`] or bar through any rigid motion, with small strains. [`PoleContact`] presses a rigid pole on a chain of them (frictionless,
+//! penalty), the contact point sliding along the deformed chain.
 //!
 //! Units are SI: m, rad, Pa, m⁴, N/m, kg, N·s/m. Elements know nothing about models; they are built from
 //! numbers and node identifiers.
 
 mod beam;
+mod contact;
 mod corotational;
 mod dashpot;
 mod error;
@@ -23,6 +25,7 @@ mod tapered_beam;
 pub use beam::{
     EulerBernoulliBeam, hermite_deflection, hermite_mass, hermite_shape, hermite_stiffness, hermite_stiffness_extended,
 };
+pub use contact::{ContactPoint, PENALTY_FACTOR, PoleContact};
 pub use corotational::{CorotationalBar, CorotationalBeam};
 pub use dashpot::Dashpot;
 pub use error::ElementError;
