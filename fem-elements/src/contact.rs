@@ -57,6 +57,9 @@ pub struct PoleContact {
     reference: Vec<[f64; 2]>,
     radius: f64,
     penalty: f64,
+    /// The side of the chain the pole is on: +1 left of the chain's direction (first node to
+    /// last), −1 right; from the reference configuration.
+    side: f64,
 }
 
 const NAME: &str = "pole contact";
@@ -102,7 +105,20 @@ impl PoleContact {
         }
         let mut reference = vec![pole];
         reference.extend(chain.iter().map(|(_, p)| *p));
-        Ok(Self { dofs, reference, radius, penalty })
+        let (place, _) = Self::closest(&reference);
+        let seg = match place {
+            Closest::Segment { seg, .. } | Closest::Vertex { seg, .. } => seg,
+        };
+        let side = signed_distance(&reference, seg).signum();
+        if signed_distance(&reference, seg) == 0.0 {
+            return Err(ElementError {
+                element: NAME,
+                field: "pole centre's distance from the chain's line (m)",
+                value: 0.0,
+                requirement: "non-zero: start the pole's centre off the chain, on the side it presses from",
+            });
+        }
+        Ok(Self { dofs, reference, radius, penalty, side })
     }
 
     /// The penalty stiffness, in N/m.
@@ -144,10 +160,21 @@ impl PoleContact {
         best
     }
 
+    /// The gap at the closest place `place` at distance `d` from the deformed positions `x`:
+    /// signed inside a segment (negative once the centre crosses the chord from its side), the
+    /// distance minus R at a vertex.
+    fn gap(&self, x: &[[f64; 2]], place: &Closest, d: f64) -> f64 {
+        match place {
+            Closest::Segment { seg, .. } => self.side * signed_distance(x, *seg) - self.radius,
+            Closest::Vertex { .. } => d - self.radius,
+        }
+    }
+
     /// The contact at local displacements `u` (m, in [`Element::dofs`] order).
     pub fn contact_point(&self, u: &[f64]) -> ContactPoint {
         let x = self.positions(u);
         let (place, d) = Self::closest(&x);
+        let gap = self.gap(&x, &place, d);
         let (seg, xi) = match place {
             Closest::Segment { seg, xi } | Closest::Vertex { seg, xi, .. } => (seg, xi),
         };
@@ -160,16 +187,17 @@ impl PoleContact {
         let s = (0..seg).map(length).sum::<f64>() + xi * length(seg);
         let mut f = vec![0.0; self.dofs.len()];
         self.internal_force_into(u, &mut f);
-        ContactPoint { segment: seg, xi, s, point, gap: d - self.radius, force: [f[0], f[1]] }
+        ContactPoint { segment: seg, xi, s, point, gap, force: [f[0], f[1]] }
     }
 
     /// The gap g (m), its gradient (local DOFs) and its Hessian (column-major), when the pole
-    /// penetrates; None when it does not (or its centre lies exactly on the chain, where the
+    /// penetrates; None when it does not (or its centre lies exactly on a chain node, where the
     /// normal is undefined).
     fn active(&self, u: &[f64]) -> Option<(f64, Vec<f64>, Vec<f64>)> {
         let x = self.positions(u);
         let (place, d) = Self::closest(&x);
-        if d - self.radius >= 0.0 || d == 0.0 {
+        let g = self.gap(&x, &place, d);
+        if g >= 0.0 || (d == 0.0 && matches!(place, Closest::Vertex { .. })) {
             return None;
         }
         let n = self.dofs.len();
@@ -192,26 +220,27 @@ impl PoleContact {
                     }
                 }
             }
-            Closest::Segment { seg, xi } => Self::segment_gap(&x, seg, xi, &mut grad, &mut hess),
+            Closest::Segment { seg, xi } => {
+                Self::segment_gap(&x, seg, xi, &mut grad, &mut hess);
+                grad.iter_mut().chain(hess.iter_mut()).for_each(|v| *v *= self.side);
+            }
         }
-        Some((d - self.radius, grad, hess))
+        Some((g, grad, hess))
     }
 
     /// Gradient and Hessian of the distance from the pole to the line of segment `seg` (the pole
     /// inside it, at ξ). With w = c − a, t = b − a, l = |t|, e = t/l, ν₀ = (−e_y, e_x) and the
     /// signed distance h = (t × w)/l: ∂h/∂w = ν₀, ∂h/∂t = −ξ ν₀, ∂²h/∂w² = 0,
-    /// ∂²h/∂w∂t = −e ν₀ᵀ/l, ∂²h/∂t² = ξ (ν₀eᵀ + eν₀ᵀ)/l − h ν₀ν₀ᵀ/l²; the distance is |h| = σh,
-    /// σ = sign h, and w, t map to (c, a, b) by w = c − a, t = b − a.
+    /// ∂²h/∂w∂t = −e ν₀ᵀ/l, ∂²h/∂t² = ξ (ν₀eᵀ + eν₀ᵀ)/l − h ν₀ν₀ᵀ/l²; w, t map to (c, a, b) by
+    /// w = c − a, t = b − a. The caller multiplies by the pole's side.
     fn segment_gap(x: &[[f64; 2]], seg: usize, xi: f64, grad: &mut [f64], hess: &mut [f64]) {
         let n = grad.len();
-        let (c, a, b) = (x[0], x[seg + 1], x[seg + 2]);
+        let (a, b) = (x[seg + 1], x[seg + 2]);
         let t = [b[0] - a[0], b[1] - a[1]];
-        let w = [c[0] - a[0], c[1] - a[1]];
         let l = t[0].hypot(t[1]);
         let e = [t[0] / l, t[1] / l];
         let nu0 = [-e[1], e[0]];
-        let h = (t[0] * w[1] - t[1] * w[0]) / l;
-        let sigma = if h >= 0.0 { 1.0 } else { -1.0 };
+        let h = signed_distance(x, seg);
         // Hessian of h in (w, t), 4×4 row-major.
         let mut hwt = [[0.0; 4]; 4];
         for i in 0..2 {
@@ -235,7 +264,7 @@ impl PoleContact {
         for (p, cp) in cols.iter().enumerate() {
             for comp in 0..2 {
                 let i = cp[comp];
-                grad[i] = sigma * (0..2).map(|r| jac(2 * r + comp, p) * g_wt[2 * r + comp]).sum::<f64>();
+                grad[i] = (0..2).map(|r| jac(2 * r + comp, p) * g_wt[2 * r + comp]).sum::<f64>();
                 for (q, cq) in cols.iter().enumerate() {
                     for comp2 in 0..2 {
                         let j = cq[comp2];
@@ -245,12 +274,20 @@ impl PoleContact {
                                 v += jac(2 * r + comp, p) * hwt[2 * r + comp][2 * s + comp2] * jac(2 * s + comp2, q);
                             }
                         }
-                        hess[j * n + i] = sigma * v;
+                        hess[j * n + i] = v;
                     }
                 }
             }
         }
     }
+}
+
+/// Signed distance (m) of the pole `x[0]` from the line of segment `seg` of the chain `x[1..]`,
+/// positive on its left.
+fn signed_distance(x: &[[f64; 2]], seg: usize) -> f64 {
+    let (c, a, b) = (x[0], x[seg + 1], x[seg + 2]);
+    let (t, w) = ([b[0] - a[0], b[1] - a[1]], [c[0] - a[0], c[1] - a[1]]);
+    (t[0] * w[1] - t[1] * w[0]) / t[0].hypot(t[1])
 }
 
 impl Element for PoleContact {
@@ -362,5 +399,10 @@ mod tests {
         assert!(PoleContact::try_new(NodeId(0), [0.5, 0.2], 0.1, &chain[..1], 1.0).is_err());
         let same = [(NodeId(1), [0.0, 0.0]), (NodeId(2), [0.0, 0.0])];
         assert!(PoleContact::try_new(NodeId(0), [0.5, 0.2], 0.1, &same, 1.0).is_err());
+        assert!(PoleContact::try_new(NodeId(0), [0.5, 0.0], 0.1, &chain, 1.0).is_err(), "no side");
+        // A point pole (R = 0) pushed through the chord from above is pushed back up.
+        let point = PoleContact::try_new(NodeId(0), [0.5, 0.2], 0.0, &chain, 1.0).unwrap();
+        let p = point.contact_point(&[0.0, -0.3, 0.0, 0.0, 0.0, 0.0]);
+        assert!((p.gap + 0.1).abs() < 1e-15 && (p.force[1] + 0.1).abs() < 1e-15, "{p:?}");
     }
 }
