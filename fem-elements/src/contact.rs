@@ -11,8 +11,8 @@
 //! The normal is the chord's normal inside a segment and the direction to the node at a vertex,
 //! so the force has no tangential part: frictionless. The internal force and the tangent are
 //! the exact first and second derivatives of that energy (the tangent carries the geometric
-//! term of the turning normal), so Newton converges quadratically while the contact point stays
-//! on one segment.
+//! term of the turning normal while the penetration is small, see [`GEOMETRIC_LIMIT`]), so
+//! Newton converges quadratically while the contact point stays on one segment.
 //!
 //! A penalty lets the pole penetrate by F/k: the error of a force against a rigid pole is
 //! about k_s/(k_s + k) relative, k_s the structure's stiffness at the contact point.
@@ -28,6 +28,12 @@ use crate::error::{ElementError, non_negative, positive};
 /// 3e-4 (h/a)³, while k stays within a few orders of magnitude of the beams' own stiffness
 /// (12 EI/h³ in bending, EA/h axially) for the factorization.
 pub const PENALTY_FACTOR: f64 = 1e4;
+
+/// The tangent keeps the geometric term of the turning normal while the penetration is below
+/// this fraction of the length over which the normal turns (a segment's length, or the distance
+/// to a vertex), and drops it beyond (a Newton overshoot), keeping the tangent positive
+/// semi-definite there.
+pub const GEOMETRIC_LIMIT: f64 = 1e-3;
 
 /// Where and how hard the pole touches the chain at one state.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -190,10 +196,11 @@ impl PoleContact {
         ContactPoint { segment: seg, xi, s, point, gap, force: [f[0], f[1]] }
     }
 
-    /// The gap g (m), its gradient (local DOFs) and its Hessian (column-major), when the pole
+    /// The gap g (m), its gradient (local DOFs), its Hessian (column-major) and the length (m)
+    /// over which its normal turns (the segment's length, or the distance to the vertex), when the pole
     /// penetrates; None when it does not (or its centre lies exactly on a chain node, where the
     /// normal is undefined).
-    fn active(&self, u: &[f64]) -> Option<(f64, Vec<f64>, Vec<f64>)> {
+    fn active(&self, u: &[f64]) -> Option<(f64, Vec<f64>, Vec<f64>, f64)> {
         let x = self.positions(u);
         let (place, d) = Self::closest(&x);
         let g = self.gap(&x, &place, d);
@@ -203,6 +210,7 @@ impl PoleContact {
         let n = self.dofs.len();
         let (mut grad, mut hess) = (vec![0.0; n], vec![0.0; n * n]);
         let c = x[0];
+        let mut scale = d;
         match place {
             Closest::Vertex { node, .. } => {
                 // g = |c − a| − R: gradient (ν, −ν), Hessian of |r| is (I − ννᵀ)/d.
@@ -222,10 +230,11 @@ impl PoleContact {
             }
             Closest::Segment { seg, xi } => {
                 Self::segment_gap(&x, seg, xi, &mut grad, &mut hess);
+                scale = (x[seg + 2][0] - x[seg + 1][0]).hypot(x[seg + 2][1] - x[seg + 1][1]);
                 grad.iter_mut().chain(hess.iter_mut()).for_each(|v| *v *= self.side);
             }
         }
-        Some((g, grad, hess))
+        Some((g, grad, hess, scale))
     }
 
     /// Gradient and Hessian of the distance from the pole to the line of segment `seg` (the pole
@@ -301,17 +310,21 @@ impl Element for PoleContact {
     }
     fn internal_force_into(&self, u: &[f64], f: &mut [f64]) {
         f.fill(0.0);
-        if let Some((g, grad, _)) = self.active(u) {
+        if let Some((g, grad, _, _)) = self.active(u) {
             f.iter_mut().zip(&grad).for_each(|(fi, gi)| *fi = self.penalty * g * gi);
         }
     }
     fn tangent_into(&self, u: &[f64], k: &mut [f64]) {
         k.fill(0.0);
         let n = self.dofs.len();
-        if let Some((g, grad, hess)) = self.active(u) {
+        if let Some((g, grad, hess, scale)) = self.active(u) {
+            // The turning normal's term k g ∂²g is indefinite; it is kept near a solution (Newton
+            // quadratic there) and dropped in a deep overshoot, where it would spoil the
+            // factorization (k g ∂²g ~ F/scale grows without bound with the penetration).
+            let geometric = if -g <= GEOMETRIC_LIMIT * scale { g } else { 0.0 };
             for j in 0..n {
                 for i in 0..n {
-                    k[j * n + i] = self.penalty * (grad[i] * grad[j] + g * hess[j * n + i]);
+                    k[j * n + i] = self.penalty * (grad[i] * grad[j] + geometric * hess[j * n + i]);
                 }
             }
         }
@@ -339,19 +352,29 @@ mod tests {
 
     /// The tangent is the derivative of the force: central differences (step 1e-6 m, error
     /// O(step²) ~ 1e-12 relative to entries of order k = 3) agree to 1e-7, inside a segment
-    /// and at the end vertex.
+    /// and at the end vertex, with the penetration 1e-5 m below [`GEOMETRIC_LIMIT`] times the
+    /// turning length; beyond, the tangent is k ∇g ∇gᵀ.
     #[test]
     fn tangent_is_the_derivative_of_the_force() {
-        let c = contact();
-        let n = c.dofs().len();
+        let n = contact().dofs().len();
         let states: [Vec<f64>; 2] = [
             vec![0.01, -0.02, 0.0, 0.0, 0.003, 0.01, -0.002, 0.004],
             // The pole beyond the far end: vertex contact with node 3.
             vec![1.45, -0.28, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
         ];
         for (state, u) in states.iter().enumerate() {
-            let p = c.contact_point(u);
+            let deep = contact();
+            let p = deep.contact_point(u);
             assert!(p.gap < 0.0, "state {state} must be in contact: {p:?}");
+            let mut k = vec![0.0; n * n];
+            deep.tangent_into(u, &mut k);
+            let (_, grad, _, _) = deep.active(u).unwrap();
+            let main = (0..n * n).all(|ij| (k[ij] - 3.0 * grad[ij % n] * grad[ij / n]).abs() < 1e-14);
+            assert!(main, "state {state}: deep overshoot keeps k grad grad^T");
+            let chain = [(NodeId(1), [0.0, 0.0]), (NodeId(2), [1.0, 0.1]), (NodeId(3), [2.0, -0.2])];
+            let radius = 0.1 + p.gap + 1e-5;
+            let c = PoleContact::try_new(NodeId(0), [0.6, 0.1], radius, &chain, 3.0).unwrap();
+            assert!((c.contact_point(u).gap + 1e-5).abs() < 1e-12);
             let mut k = vec![0.0; n * n];
             c.tangent_into(u, &mut k);
             let h = 1e-6;

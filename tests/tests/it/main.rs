@@ -23,6 +23,7 @@ mod generic_study;
 mod hostile_mutations;
 mod luo2021_model;
 mod nonlinear_models;
+mod pole_contact;
 mod receptors;
 mod reproduce_paper;
 mod reproduce_study_errors;
