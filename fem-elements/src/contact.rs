@@ -23,11 +23,12 @@ use fem_core::{Dof, DofKind, Element, NodeId};
 use crate::error::{ElementError, non_negative, positive};
 
 /// Default penalty stiffness, in units of EI/h³ of the chain (EI its largest bending stiffness
-/// in N·m², h its shortest element in m): k = 1e4 EI/h³ N/m. A cantilever of length a ≫ h
-/// pressed at its tip has k_s = 3EI/a³, so the force error k_s/(k_s + k) is below
-/// 3e-4 (h/a)³, while k stays within a few orders of magnitude of the beams' own stiffness
-/// (12 EI/h³ in bending, EA/h axially) for the factorization.
-pub const PENALTY_FACTOR: f64 = 1e4;
+/// in N·m², h its shortest element in m): k = 100 EI/h³ N/m. A cantilever of length a ≫ h
+/// pressed at a has k_s = 3EI/a³, so the force error k_s/(k_s + k) is 3e-2 (h/a)³ (3e-5 at
+/// a = 10 h). A stiffer penalty makes Newton's region of convergence shrink (an iterate's
+/// penetration error of the chain's second-order motion, times k, becomes a huge force):
+/// 1e4 EI/h³ needed steps cut eightfold where 100 EI/h³ converges in 4–5 iterations a step.
+pub const PENALTY_FACTOR: f64 = 1e2;
 
 /// The tangent keeps the geometric term of the turning normal while the penetration is below
 /// this fraction of the length over which the normal turns (a segment's length, or the distance
