@@ -150,8 +150,10 @@ fn constrained_indices(map: &DofMap, dofs: &[Dof]) -> Result<Vec<usize>, CoreErr
 #[derive(Debug, Clone)]
 struct ReactionRows {
     constrained: Vec<usize>,
-    /// (full position, constraint index, full column) of each entry in a constrained row.
-    terms: Vec<(usize, usize, usize)>,
+    /// (full position, constraint index, full column) of each entry in a constrained row; u32
+    /// as the other index arrays (a pattern stores fewer than 2^32 − 1 entries): a constraint to
+    /// a common ground has a term per node.
+    terms: Vec<(u32, u32, u32)>,
 }
 
 impl ReactionRows {
@@ -164,7 +166,7 @@ impl ReactionRows {
         for j in 0..pattern.n() {
             for (i, p) in pattern.column(j) {
                 if let Some(c) = constraint_of[i] {
-                    terms.push((p, c, j));
+                    terms.push((p as u32, c as u32, j as u32));
                 }
             }
         }
@@ -176,7 +178,7 @@ impl ReactionRows {
             *r = T::from(-f[i]);
         }
         for &(p, c, j) in &self.terms {
-            reactions[c] += k[p] * u[j];
+            reactions[c as usize] += k[p as usize] * u[j as usize];
         }
     }
 }
@@ -319,7 +321,7 @@ impl Elimination {
                         }
                     }
                     (true, false) => coupling.push((p as u32, si, sj - n_free)),
-                    (false, _) => terms.push((p, (si - n_free) as usize, j)),
+                    (false, _) => terms.push((p as u32, si - n_free, j as u32)),
                 }
             }
             if sj < n_free {

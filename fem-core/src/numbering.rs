@@ -17,24 +17,35 @@ pub struct DofMap {
 
 const NONE: u32 = u32::MAX;
 
-/// Marks every DOF the elements use in a node × kind table.
-fn used_table<E: Element>(elements: &[E]) -> Vec<[bool; DofKind::COUNT]> {
-    let nodes = elements.iter().flat_map(|e| e.dofs().iter().map(|d| d.node.0 + 1)).max().unwrap_or(0);
-    let mut used = vec![[false; DofKind::COUNT]; nodes];
+/// Marks every DOF the elements use in a node × kind table, in one pass over the elements (the
+/// table grows to the largest node seen), and counts the marks.
+fn used_table<E: Element>(elements: &[E]) -> (Vec<[bool; DofKind::COUNT]>, usize) {
+    let mut used: Vec<[bool; DofKind::COUNT]> = Vec::new();
+    let mut count = 0;
     for e in elements {
         for d in e.dofs() {
-            used[d.node.0][d.kind.slot()] = true;
+            if d.node.0 >= used.len() {
+                // Doubling keeps the growth amortised for nodes met in ascending order.
+                let len = (d.node.0 + 1).max(2 * used.len());
+                used.resize(len, [false; DofKind::COUNT]);
+            }
+            let mark = &mut used[d.node.0][d.kind.slot()];
+            count += usize::from(!*mark);
+            *mark = true;
         }
     }
-    used
+    // Trim to the largest node used, as the two-pass table had it.
+    let nodes = used.iter().rposition(|k| k.iter().any(|&u| u)).map_or(0, |i| i + 1);
+    used.truncate(nodes);
+    (used, count)
 }
 
 impl DofMap {
     /// Numbers every DOF the elements use, node by node in `NodeId` order and, within a node,
     /// kind by kind in [`DofKind`] order.
     pub fn from_elements<E: Element>(elements: &[E]) -> Self {
-        let used = used_table(elements);
-        let mut dofs = Vec::new();
+        let (used, count) = used_table(elements);
+        let mut dofs = Vec::with_capacity(count);
         for (node, kinds) in used.iter().enumerate() {
             for kind in DofKind::ALL {
                 if kinds[kind.slot()] {
@@ -49,7 +60,7 @@ impl DofMap {
     ///
     /// The order must list every DOF the elements use, each once, and nothing else.
     pub fn try_with_order<E: Element>(order: &[Dof], elements: &[E]) -> Result<Self, CoreError> {
-        let used = used_table(elements);
+        let (used, _) = used_table(elements);
         let is_used = |d: Dof| used.get(d.node.0).is_some_and(|k| k[d.kind.slot()]);
         let mut seen = vec![[false; DofKind::COUNT]; used.len()];
         for &dof in order {
@@ -104,7 +115,9 @@ impl DofMap {
 
     /// The equation index of `dof`, or [`CoreError::UnknownDof`].
     pub fn try_index(&self, dof: Dof) -> Result<usize, CoreError> {
-        self.index(dof).ok_or(CoreError::UnknownDof { dof })
+        // `ok_or_else`: building (and dropping) the error for every successful lookup cost a few
+        // per cent of a million-element pattern construction.
+        self.index(dof).ok_or_else(|| CoreError::UnknownDof { dof })
     }
 
     /// The DOF at equation `index`, if in range.
