@@ -35,7 +35,7 @@ pub struct StaticSolver {
     cholesky: CholeskySolver,
     /// The unconstrained pattern (for the diagnosis of a failed factorization).
     full_pattern: Arc<SparsePattern>,
-    dofs: Vec<Dof>,
+    dofs: Arc<[Dof]>,
     a: Vec<f64>,
     b: Vec<f64>,
     n_constraints: usize,
@@ -68,7 +68,7 @@ impl StaticSolver {
             cholesky,
             strategy,
             full_pattern: pattern,
-            dofs: map.dofs().to_vec(),
+            dofs: map.shared_dofs(),
             n_constraints: constrained.len(),
             full_nnz,
             condensation: None,

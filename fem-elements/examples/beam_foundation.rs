@@ -1,5 +1,6 @@
 //! Scale check: a beam of N elements on an elastic foundation (a spring to ground at every node),
-//! assembled and solved; prints wall time per phase and peak memory.
+//! assembled and solved; prints wall time per phase and peak memory (the maximum resident set
+//! so far, read after each phase: where the peak is reached).
 //!
 //! `cargo run --release -p fem-elements --example beam_foundation -- 1000000`
 
@@ -58,8 +59,10 @@ fn main() {
     }
     let map = DofMap::from_elements(&elements);
     let t_build = t0.elapsed();
+    let m_build = peak_rss_mib();
     let asm = Assembler::try_new(&map, &elements).unwrap();
     let t_pattern = t0.elapsed();
+    let m_pattern = peak_rss_mib();
     let k = asm.assemble(&elements, MatrixKind::Stiffness).unwrap();
     // A single solve needs neither the elements nor the scatter map any more: the assembled
     // values carry everything. The solver takes the last handle on the full pattern, which
@@ -68,15 +71,17 @@ fn main() {
     let pattern = asm.pattern().clone();
     drop(asm);
     let t_assemble = t0.elapsed();
+    let m_assemble = peak_rss_mib();
     let mut solver =
         StaticSolver::try_new(&map, pattern, &[Dof::new(ground, DofKind::Uy)], ConstraintMethod::Elimination).unwrap();
     let t_symbolic = t0.elapsed();
+    let m_symbolic = peak_rss_mib();
     let mut f = vec![0.0; map.len()];
     f[map.index(Dof::new(NodeId(n / 2), DofKind::Uy)).unwrap()] = 1.0;
     let sol = solver.solve(&k, &f, &[0.0]).unwrap();
     let t_solve = t0.elapsed();
     println!(
-        "N = {n}, DOFs = {}: elements {:.3}s, pattern {:.3}s, assemble {:.3}s, symbolic {:.3}s, numeric+solve {:.3}s, total {:.3}s, peak RSS {:.0} MiB, u_mid = {:.6e}",
+        "N = {n}, DOFs = {}: elements {:.3}s, pattern {:.3}s, assemble {:.3}s, symbolic {:.3}s, numeric+solve {:.3}s, total {:.3}s, peak RSS {:.0} MiB, u_mid = {:.6e}\n  peak RSS after each phase (MiB): elements {m_build:.0}, pattern {m_pattern:.0}, assemble {m_assemble:.0}, symbolic {m_symbolic:.0}",
         map.len(),
         t_build.as_secs_f64(),
         (t_pattern - t_build).as_secs_f64(),
