@@ -1,5 +1,7 @@
 //! The global DOF numbering: which equation index each DOF the elements use gets.
 
+use std::sync::Arc;
+
 use crate::dof::{Dof, DofKind, NodeId};
 use crate::element::Element;
 use crate::error::CoreError;
@@ -10,31 +12,44 @@ use crate::error::CoreError;
 /// costs one memory access and no hashing, and scales to millions of nodes.
 #[derive(Debug, Clone, PartialEq)]
 pub struct DofMap {
-    dofs: Vec<Dof>,
+    /// Shared (not copied) with the solvers built on this numbering, which name DOFs in their
+    /// errors: for a large model the list is one of the bigger arrays.
+    dofs: Arc<[Dof]>,
     /// `table[node][kind.slot()]` is the equation index, or `NONE`.
     table: Vec<[u32; DofKind::COUNT]>,
 }
 
 const NONE: u32 = u32::MAX;
 
-/// Marks every DOF the elements use in a node × kind table.
-fn used_table<E: Element>(elements: &[E]) -> Vec<[bool; DofKind::COUNT]> {
-    let nodes = elements.iter().flat_map(|e| e.dofs().iter().map(|d| d.node.0 + 1)).max().unwrap_or(0);
-    let mut used = vec![[false; DofKind::COUNT]; nodes];
+/// Marks every DOF the elements use in a node × kind table, in one pass over the elements (the
+/// table grows to the largest node seen), and counts the marks.
+fn used_table<E: Element>(elements: &[E]) -> (Vec<[bool; DofKind::COUNT]>, usize) {
+    let mut used: Vec<[bool; DofKind::COUNT]> = Vec::new();
+    let mut count = 0;
     for e in elements {
         for d in e.dofs() {
-            used[d.node.0][d.kind.slot()] = true;
+            if d.node.0 >= used.len() {
+                // Doubling keeps the growth amortised for nodes met in ascending order.
+                let len = (d.node.0 + 1).max(2 * used.len());
+                used.resize(len, [false; DofKind::COUNT]);
+            }
+            let mark = &mut used[d.node.0][d.kind.slot()];
+            count += usize::from(!*mark);
+            *mark = true;
         }
     }
-    used
+    // Trim to the largest node used, as the two-pass table had it.
+    let nodes = used.iter().rposition(|k| k.iter().any(|&u| u)).map_or(0, |i| i + 1);
+    used.truncate(nodes);
+    (used, count)
 }
 
 impl DofMap {
     /// Numbers every DOF the elements use, node by node in `NodeId` order and, within a node,
     /// kind by kind in [`DofKind`] order.
     pub fn from_elements<E: Element>(elements: &[E]) -> Self {
-        let used = used_table(elements);
-        let mut dofs = Vec::new();
+        let (used, count) = used_table(elements);
+        let mut dofs = Vec::with_capacity(count);
         for (node, kinds) in used.iter().enumerate() {
             for kind in DofKind::ALL {
                 if kinds[kind.slot()] {
@@ -49,7 +64,7 @@ impl DofMap {
     ///
     /// The order must list every DOF the elements use, each once, and nothing else.
     pub fn try_with_order<E: Element>(order: &[Dof], elements: &[E]) -> Result<Self, CoreError> {
-        let used = used_table(elements);
+        let (used, _) = used_table(elements);
         let is_used = |d: Dof| used.get(d.node.0).is_some_and(|k| k[d.kind.slot()]);
         let mut seen = vec![[false; DofKind::COUNT]; used.len()];
         for &dof in order {
@@ -76,7 +91,7 @@ impl DofMap {
         for (i, d) in dofs.iter().enumerate() {
             table[d.node.0][d.kind.slot()] = i as u32;
         }
-        Self { dofs, table }
+        Self { dofs: dofs.into(), table }
     }
 
     /// Number of equations.
@@ -104,7 +119,17 @@ impl DofMap {
 
     /// The equation index of `dof`, or [`CoreError::UnknownDof`].
     pub fn try_index(&self, dof: Dof) -> Result<usize, CoreError> {
-        self.index(dof).ok_or(CoreError::UnknownDof { dof })
+        // A match, not `ok_or`: `ok_or` built and dropped the error (an out-of-line drop of the
+        // whole error enum) at every successful lookup, 1.4 % of a million-element model's run.
+        match self.index(dof) {
+            Some(i) => Ok(i),
+            None => Err(CoreError::UnknownDof { dof }),
+        }
+    }
+
+    /// The DOFs in equation order, as a shared handle (no copy).
+    pub(crate) fn shared_dofs(&self) -> Arc<[Dof]> {
+        self.dofs.clone()
     }
 
     /// The DOF at equation `index`, if in range.
