@@ -16,12 +16,33 @@ fn follicle(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_follicle")).args(args).output().expect("the binary runs")
 }
 
-/// A fresh folder under the system temp dir for one test.
-fn scratch(name: &str) -> PathBuf {
+/// A fresh folder under the system temp dir for one test, removed when the test is done.
+struct Scratch(PathBuf);
+
+impl std::ops::Deref for Scratch {
+    type Target = Path;
+    fn deref(&self) -> &Path {
+        &self.0
+    }
+}
+
+impl AsRef<Path> for Scratch {
+    fn as_ref(&self) -> &Path {
+        &self.0
+    }
+}
+
+impl Drop for Scratch {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
+}
+
+fn scratch(name: &str) -> Scratch {
     let dir = std::env::temp_dir().join(format!("follicle-cli-{name}-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
-    dir
+    Scratch(dir)
 }
 
 /// Writes `text` as a model file and runs `follicle solve` on it; returns (exit ok, stderr).

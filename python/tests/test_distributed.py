@@ -36,12 +36,19 @@ def _chunk(model, k3):
     return model.sweep(k3=k3, as_frame=False)
 
 
-def test_dask_local_cluster_sweep_equals_single_process():
+def test_dask_local_cluster_sweep_equals_single_process(tmp_path):
     distributed = pytest.importorskip("dask.distributed")
+    import dask
+
+    # Dask's scratch space (worker folders, lock files) inside the test's own temporary folder,
+    # not a dask-scratch-space left in the system temp dir.
+    dask.config.set({"temporary-directory": str(tmp_path)})
     m = ff.load(LUO).with_overrides(k2=2e4)
     k3 = np.logspace(5, 6, 40)
     single = m.sweep(k3=k3, as_frame=False)
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
+    with distributed.LocalCluster(
+        n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None, local_directory=str(tmp_path)
+    ) as cluster:
         with distributed.Client(cluster) as client:
             futures = client.map(_chunk, [m] * 4, np.array_split(k3, 4))
             parts = client.gather(futures)
