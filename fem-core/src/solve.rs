@@ -109,6 +109,21 @@ impl StaticSolver {
         Ok(out)
     }
 
+    /// The input checks of both solves: lengths against the pattern and DOFs, finite loads and
+    /// prescribed values (and, where the caller checked it, a finite stiffness).
+    fn check_inputs(&self, k_len: usize, f: &[f64], prescribed: &[f64], k_finite: bool) -> Result<(), CoreError> {
+        check_len("matrix values", k_len, self.full_nnz)?;
+        check_len("load vector", f.len(), self.dofs.len())?;
+        check_len("prescribed values", prescribed.len(), self.n_constraints)?;
+        if !k_finite {
+            return Err(CoreError::NonFinite { what: "the stiffness, loads or prescribed values".into() });
+        }
+        if f.iter().chain(prescribed).any(|v| !v.is_finite()) {
+            return Err(CoreError::NonFinite { what: "the loads or prescribed values".into() });
+        }
+        Ok(())
+    }
+
     /// As [`StaticSolver::solve`], writing into `out` (resized as needed, no allocation after the
     /// first call).
     pub fn solve_into(
@@ -118,12 +133,7 @@ impl StaticSolver {
         prescribed: &[f64],
         out: &mut StaticSolution,
     ) -> Result<(), CoreError> {
-        check_len("matrix values", k.len(), self.full_nnz)?;
-        check_len("load vector", f.len(), self.dofs.len())?;
-        check_len("prescribed values", prescribed.len(), self.n_constraints)?;
-        if f.iter().chain(prescribed).any(|v| !v.is_finite()) {
-            return Err(CoreError::NonFinite { what: "the loads or prescribed values".into() });
-        }
+        self.check_inputs(k.len(), f, prescribed, true)?;
         self.strategy.reduce_matrix_into(k, &mut self.a);
         self.strategy.reduce_rhs_into(k, f, prescribed, &mut self.b);
         if !self.solve_condensed()
@@ -186,12 +196,8 @@ impl StaticSolver {
         prescribed: &[f64],
         out: &mut StaticSolution,
     ) -> Result<(), CoreError> {
-        check_len("matrix values", k.len(), self.full_nnz)?;
-        check_len("load vector", f.len(), self.dofs.len())?;
-        check_len("prescribed values", prescribed.len(), self.n_constraints)?;
-        if f.iter().chain(prescribed).any(|v| !v.is_finite()) || k.iter().any(|v| !v.is_finite()) {
-            return Err(CoreError::NonFinite { what: "the stiffness, loads or prescribed values".into() });
-        }
+        let k_finite = k.iter().all(|v| v.is_finite());
+        self.check_inputs(k.len(), f, prescribed, k_finite)?;
         let m = self.strategy.pattern();
         let mut a = vec![DoubleDouble::ZERO; m.nnz()];
         let mut b = vec![DoubleDouble::ZERO; m.n()];

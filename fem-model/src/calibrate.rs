@@ -254,6 +254,14 @@ impl<P: Plugin> Calibration<P> {
         if spec.fit.is_empty() || spec.targets.is_empty() {
             return Err(invalid("fit".into(), "give at least one parameter in `fit` and one target".into()));
         }
+        for (k, f) in spec.fit.iter().enumerate() {
+            if spec.fit[..k].iter().any(|g| g.param == f.param) {
+                return Err(invalid(
+                    format!("fit[{k}] (parameter \"{}\")", f.param),
+                    "fitted twice; list it once".into(),
+                ));
+            }
+        }
         // Every parameter a fit or a target sets is an axis of the evaluating study (one value
         // each), so that its sweep solver knows what varies.
         let mut axes: Vec<(String, f64)> = spec.fit.iter().map(|f| (f.param.clone(), f.start)).collect();
@@ -287,7 +295,8 @@ impl<P: Plugin> Calibration<P> {
         let mut fit = Vec::new();
         for (k, f) in spec.fit.iter().enumerate() {
             let loc = format!("fit[{k}] (parameter \"{}\")", f.param);
-            let index = model.overrides(&[(f.param.clone(), 0.0)])?[0].0;
+            let index =
+                model.overrides(&[(f.param.clone(), 0.0)]).map_err(|e| invalid(loc.clone(), e.to_string()))?[0].0;
             let scale = f.scale.unwrap_or(if f.from > 0.0 { Scale::Log } else { Scale::Linear });
             let ordered = f.from.is_finite() && f.to.is_finite() && f.from < f.to;
             if !ordered || !(f.from..=f.to).contains(&f.start) {
@@ -333,7 +342,13 @@ impl<P: Plugin> Calibration<P> {
                     ));
                 }
             };
-            let conditions = model.overrides(&t.at)?;
+            if !t.value.is_finite() {
+                return Err(invalid(loc, format!("value {} is not a finite number", t.value)));
+            }
+            if let Some((name, v)) = t.at.iter().find(|(_, v)| !v.is_finite()) {
+                return Err(invalid(loc, format!("at: {name} = {v} is not a finite number")));
+            }
+            let conditions = model.overrides(&t.at).map_err(|e| invalid(loc.clone(), e.to_string()))?;
             let mut overrides = fixed.clone();
             let mut fitted = Vec::new();
             for (k, f) in fit.iter().enumerate() {

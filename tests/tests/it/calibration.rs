@@ -120,6 +120,14 @@ fn bad_calibration_files_are_refused_with_their_location() {
             "fit: [], outputs: [Dof(name: \"tip\", node: \"N10\", dof: Uy)], targets: [Target(output: \"tip\", value: 1e-3)]",
             "at least one",
         ),
+        (
+            "fit: [Fit(param: \"E\", start: 2e11, from: 1e9, to: 1e12), Fit(param: \"E\", start: 2e11, from: 1e9, to: 1e12)], outputs: [Dof(name: \"tip\", node: \"N10\", dof: Uy)], targets: [Target(output: \"tip\", value: 1e-3)]",
+            "fit[1]",
+        ),
+        (
+            "fit: [Fit(param: \"E\", start: 2e11, from: 1e9, to: 1e12)], outputs: [Dof(name: \"tip\", node: \"N10\", dof: Uy)], targets: [Target(output: \"tip\", at: [(\"lenght\", 2.0)], value: 1e-3)]",
+            "lenght",
+        ),
     ];
     for (body, needle) in cases {
         let (path, text) = calibration("bad", &model, body);
