@@ -145,6 +145,21 @@ pub enum CoreError {
         /// Why the last attempt failed (iteration limit, non-finite state, singular tangent).
         reason: String,
     },
+    /// A nonlinear transient analysis could not complete a time step: Newton's iterations did
+    /// not converge even with that step halved `cuts` times.
+    #[error(
+        "the nonlinear transient stopped at t = {time:.6e} s (the last converged step): the step to t = {attempted:.6e} s did not converge even with the time step cut to 2^-{cuts} of dt ({reason}); use a smaller dt, or allow more iterations or cuts, or looser tolerances"
+    )]
+    TransientNoConvergence {
+        /// Time of the last converged step, in s.
+        time: f64,
+        /// The time the failed (smallest) step tried to reach, in s.
+        attempted: f64,
+        /// How many times the step was halved before giving up.
+        cuts: usize,
+        /// Why the last attempt failed (iteration limit, non-finite state, singular tangent).
+        reason: String,
+    },
     /// A failure inside the linear-algebra backend (out of memory, invalid structure).
     #[error("linear-algebra backend failed: {0}")]
     Backend(String),

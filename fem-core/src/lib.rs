@@ -15,7 +15,8 @@
 //!    module `condense`); modal analysis ([`try_modes`]); Newmark / HHT-α time integration
 //!    ([`TransientSolver`]); nonlinear statics by Newton–Raphson along a load path under load or
 //!    displacement control ([`NonlinearSolver`], on each element's internal forces and tangent,
-//!    [`Element::internal_force_into`]). They turn a failed factorization into a [`CoreError`] naming DOFs.
+//!    [`Element::internal_force_into`]); nonlinear transient analysis, Newmark / HHT-α with
+//!    Newton iterations in every step ([`NonlinearTransientSolver`]). They turn a failed factorization into a [`CoreError`] naming DOFs.
 //!
 //! # The mechanism check
 //!
@@ -90,6 +91,7 @@ mod error;
 mod linalg;
 mod modal;
 mod nonlinear;
+mod nonlinear_transient;
 mod numbering;
 mod precision;
 mod solve;
@@ -107,6 +109,9 @@ pub use linalg::{
 };
 pub use modal::{Modes, try_modes};
 pub use nonlinear::{Control, NonlinearSettings, NonlinearSolution, NonlinearSolver, NonlinearStep, ROUNDING_FLOOR};
+pub use nonlinear_transient::{
+    NonlinearTransientSettings, NonlinearTransientSolver, TransientRunSummary, TransientStep,
+};
 pub use numbering::DofMap;
 pub use precision::{DoubleDouble, Precision};
 pub use solve::{StaticSolution, StaticSolver};

@@ -168,12 +168,71 @@ impl<E: Element> Element for AtState<'_, E> {
     }
 }
 
-/// The internal forces and tangent at one state.
-struct Evaluation {
-    f_int: Vec<f64>,
-    k: Vec<f64>,
+/// The internal forces and tangent at one state (shared with the nonlinear transient solver).
+pub(crate) struct Evaluation {
+    /// Assembled internal forces f_int(u), N or N·m, equation order.
+    pub(crate) f_int: Vec<f64>,
+    /// Assembled tangent K_t(u), values on the assembler's pattern.
+    pub(crate) k: Vec<f64>,
     local_u: Vec<f64>,
     local_f: Vec<f64>,
+}
+
+impl Evaluation {
+    /// Buffers for `n` equations and `n_local` gathered element DOFs.
+    pub(crate) fn new(assembler: &Assembler, n: usize, n_local: usize) -> Self {
+        Self {
+            f_int: vec![0.0; n],
+            k: assembler.zero_values(),
+            local_u: vec![0.0; n_local],
+            local_f: vec![0.0; n_local],
+        }
+    }
+}
+
+/// The equation indices of each element's DOFs, concatenated, and where each element's part
+/// starts (one more offset than elements).
+pub(crate) fn element_rows<E: Element>(map: &DofMap, elements: &[E]) -> Result<(Vec<usize>, Vec<usize>), CoreError> {
+    let mut rows = Vec::new();
+    let mut offsets = vec![0];
+    for e in elements {
+        for &d in e.dofs() {
+            rows.push(map.try_index(d)?);
+        }
+        offsets.push(rows.len());
+    }
+    Ok((rows, offsets))
+}
+
+/// Internal forces and tangent of `elements` (DOFs at `rows`, split at `offsets`) at `u` into
+/// `eval`; a message when they are not finite or cannot be assembled.
+pub(crate) fn evaluate_into<E: Element>(
+    (rows, offsets): (&[usize], &[usize]),
+    elements: &[E],
+    assembler: &Assembler,
+    u: &[f64],
+    eval: &mut Evaluation,
+) -> Result<(), String> {
+    eval.f_int.fill(0.0);
+    for (e, element) in elements.iter().enumerate() {
+        let range = offsets[e]..offsets[e + 1];
+        let element_rows = &rows[range.clone()];
+        let (ul, fl) = (&mut eval.local_u[range.clone()], &mut eval.local_f[range]);
+        ul.iter_mut().zip(element_rows).for_each(|(x, &i)| *x = u[i]);
+        element.internal_force_into(ul, fl);
+        for (&i, &f) in element_rows.iter().zip(fl.iter()) {
+            eval.f_int[i] += f;
+        }
+    }
+    if eval.f_int.iter().any(|v| !v.is_finite()) {
+        return Err("the internal forces became non-finite".into());
+    }
+    let at: Vec<AtState<'_, E>> = elements
+        .iter()
+        .enumerate()
+        .map(|(e, element)| AtState { element, u: &eval.local_u[offsets[e]..offsets[e + 1]] })
+        .collect();
+    assembler.assemble_into(&at, MatrixKind::Stiffness, &mut eval.k).map_err(|e| e.to_string())
 }
 
 /// Newton–Raphson nonlinear static analysis of a fixed set of elements under Dirichlet
@@ -221,14 +280,7 @@ impl NonlinearSolver {
             held.push(d);
         }
         let solver = StaticSolver::try_new(map, assembler.pattern().clone(), &held, ConstraintMethod::Elimination)?;
-        let mut element_rows = Vec::new();
-        let mut offsets = vec![0];
-        for e in elements {
-            for &d in e.dofs() {
-                element_rows.push(map.try_index(d)?);
-            }
-            offsets.push(element_rows.len());
-        }
+        let (element_rows, offsets) = element_rows(map, elements)?;
         Ok(Self { settings, constrained: constrained_rows, free, element_rows, offsets, solver })
     }
 
@@ -261,12 +313,7 @@ impl NonlinearSolver {
                     .into(),
             });
         }
-        let mut eval = Evaluation {
-            f_int: vec![0.0; n],
-            k: assembler.zero_values(),
-            local_u: vec![0.0; self.element_rows.len()],
-            local_f: vec![0.0; self.element_rows.len()],
-        };
+        let mut eval = Evaluation::new(assembler, n, self.element_rows.len());
         let (mut u, mut lambda, mut t) = (vec![0.0; n], 0.0, 0.0);
         let step0 = 1.0 / self.settings.steps as f64;
         // The smallest step allowed: the initial one halved `max_cuts` times.
@@ -382,30 +429,11 @@ impl NonlinearSolver {
         u: &[f64],
         eval: &mut Evaluation,
     ) -> Result<(), String> {
-        eval.f_int.fill(0.0);
-        for (e, element) in elements.iter().enumerate() {
-            let range = self.offsets[e]..self.offsets[e + 1];
-            let rows = &self.element_rows[range.clone()];
-            let (ul, fl) = (&mut eval.local_u[range.clone()], &mut eval.local_f[range]);
-            ul.iter_mut().zip(rows).for_each(|(x, &i)| *x = u[i]);
-            element.internal_force_into(ul, fl);
-            for (&i, &f) in rows.iter().zip(fl.iter()) {
-                eval.f_int[i] += f;
-            }
-        }
-        if eval.f_int.iter().any(|v| !v.is_finite()) {
-            return Err("the internal forces became non-finite".into());
-        }
-        let at: Vec<AtState<'_, E>> = elements
-            .iter()
-            .enumerate()
-            .map(|(e, element)| AtState { element, u: &eval.local_u[self.offsets[e]..self.offsets[e + 1]] })
-            .collect();
-        assembler.assemble_into(&at, MatrixKind::Stiffness, &mut eval.k).map_err(|e| e.to_string())
+        evaluate_into((&self.element_rows, &self.offsets), elements, assembler, u, eval)
     }
 }
 
-fn check_len(what: &'static str, got: usize, expected: usize) -> Result<(), CoreError> {
+pub(crate) fn check_len(what: &'static str, got: usize, expected: usize) -> Result<(), CoreError> {
     if got == expected { Ok(()) } else { Err(CoreError::LengthMismatch { what, got, expected }) }
 }
 

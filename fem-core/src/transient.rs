@@ -142,7 +142,7 @@ pub enum Integrator {
 
 impl Integrator {
     /// (α, β, γ).
-    fn parameters(self) -> Result<(f64, f64, f64), CoreError> {
+    pub(crate) fn parameters(self) -> Result<(f64, f64, f64), CoreError> {
         let alpha = match self {
             Integrator::AverageAcceleration => 0.0,
             Integrator::Hht { alpha } => alpha,
@@ -182,7 +182,7 @@ pub struct TransientSolver {
 }
 
 /// Checks that the mass and damping matrices `m`, `c` (on `pattern`) have no negative diagonal.
-fn check_diagonals(map: &DofMap, pattern: &SparsePattern, m: &[f64], c: &[f64]) -> Result<(), CoreError> {
+pub(crate) fn check_diagonals(map: &DofMap, pattern: &SparsePattern, m: &[f64], c: &[f64]) -> Result<(), CoreError> {
     for (what, values) in [("mass", m), ("damping", c)] {
         let bad: Vec<Dof> = (0..pattern.n())
             .filter(|&i| values[pattern.position(i, i).expect("diagonal stored")] < 0.0)
@@ -200,7 +200,7 @@ fn check_diagonals(map: &DofMap, pattern: &SparsePattern, m: &[f64], c: &[f64]) 
     Ok(())
 }
 
-fn check_step(dt: f64) -> Result<(), CoreError> {
+pub(crate) fn check_step(dt: f64) -> Result<(), CoreError> {
     if dt.is_finite() && dt > 0.0 {
         Ok(())
     } else {
@@ -290,15 +290,7 @@ impl TransientSolver {
     /// Number of steps a run to `t_end` (s) takes: ⌈t_end / Δt⌉, ignoring a remainder below
     /// 1e-9 Δt (rounding of the division).
     pub fn steps_to(&self, t_end: f64) -> Result<usize, CoreError> {
-        if !(t_end.is_finite() && t_end >= self.dt) {
-            return Err(CoreError::InvalidAnalysis {
-                message: format!(
-                    "end time t_end = {t_end} s must be finite and at least one time step (dt = {} s)",
-                    self.dt
-                ),
-            });
-        }
-        Ok((t_end / self.dt - 1e-9).ceil() as usize)
+        steps_to(t_end, self.dt)
     }
 
     /// Integrates from t = 0 to `t_end` (s) from full initial displacements `u0` (m, rad) and
@@ -331,36 +323,58 @@ impl TransientSolver {
 
     /// Checks the lengths and values of a run's initial state and excitation.
     fn check_run(&self, excitation: &Excitation, u0: &[f64], v0: &[f64]) -> Result<(), CoreError> {
-        let n = self.n_full;
-        for (what, v) in [("initial displacements", u0), ("initial velocities", v0)] {
-            if v.len() != n {
-                return Err(CoreError::LengthMismatch { what, got: v.len(), expected: n });
-            }
-            if v.iter().any(|x| !x.is_finite()) {
-                return Err(CoreError::NonFinite { what: what.to_string() });
-            }
-        }
-        if excitation.prescribed.len() != self.constrained.len() {
-            return Err(CoreError::LengthMismatch {
-                what: "prescribed motions",
-                got: excitation.prescribed.len(),
-                expected: self.constrained.len(),
-            });
-        }
-        for (i, _, h) in &excitation.forces {
-            if *i >= n {
-                return Err(CoreError::LengthMismatch { what: "force equation index", got: *i, expected: n });
-            }
-            h.validate().map_err(|message| CoreError::InvalidAnalysis { message })?;
-        }
-        for (v, h) in &excitation.prescribed {
-            if !v.is_finite() {
-                return Err(CoreError::NonFinite { what: "a prescribed amplitude".into() });
-            }
-            h.validate().map_err(|message| CoreError::InvalidAnalysis { message })?;
-        }
-        Ok(())
+        check_run(self.n_full, self.constrained.len(), excitation, u0, v0)
     }
+}
+
+/// Number of steps of size `dt` (s) to `t_end` (s): ⌈t_end / Δt⌉, ignoring a remainder below
+/// 1e-9 Δt; an error unless t_end is finite and at least one step.
+pub(crate) fn steps_to(t_end: f64, dt: f64) -> Result<usize, CoreError> {
+    if !(t_end.is_finite() && t_end >= dt) {
+        return Err(CoreError::InvalidAnalysis {
+            message: format!("end time t_end = {t_end} s must be finite and at least one time step (dt = {dt} s)"),
+        });
+    }
+    Ok((t_end / dt - 1e-9).ceil() as usize)
+}
+
+/// Checks a run's initial state and excitation for `n` equations and `n_constrained`
+/// prescribed DOFs: lengths, finite values, valid time functions.
+pub(crate) fn check_run(
+    n: usize,
+    n_constrained: usize,
+    excitation: &Excitation,
+    u0: &[f64],
+    v0: &[f64],
+) -> Result<(), CoreError> {
+    for (what, v) in [("initial displacements", u0), ("initial velocities", v0)] {
+        if v.len() != n {
+            return Err(CoreError::LengthMismatch { what, got: v.len(), expected: n });
+        }
+        if v.iter().any(|x| !x.is_finite()) {
+            return Err(CoreError::NonFinite { what: what.to_string() });
+        }
+    }
+    if excitation.prescribed.len() != n_constrained {
+        return Err(CoreError::LengthMismatch {
+            what: "prescribed motions",
+            got: excitation.prescribed.len(),
+            expected: n_constrained,
+        });
+    }
+    for (i, _, h) in &excitation.forces {
+        if *i >= n {
+            return Err(CoreError::LengthMismatch { what: "force equation index", got: *i, expected: n });
+        }
+        h.validate().map_err(|message| CoreError::InvalidAnalysis { message })?;
+    }
+    for (v, h) in &excitation.prescribed {
+        if !v.is_finite() {
+            return Err(CoreError::NonFinite { what: "a prescribed amplitude".into() });
+        }
+        h.validate().map_err(|message| CoreError::InvalidAnalysis { message })?;
+    }
+    Ok(())
 }
 
 /// The state and buffers of one [`TransientSolver::run`] (allocated once per run): free
@@ -502,7 +516,7 @@ impl<'s> Run<'s> {
 
 /// The initial acceleration from M a = f − C v − K u on the DOFs that carry mass (reduced
 /// numbering); massless DOFs get 0.
-fn initial_acceleration(
+pub(crate) fn initial_acceleration(
     reduced: &SparsePattern,
     mr: &[f64],
     residual: &[f64],

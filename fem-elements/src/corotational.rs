@@ -72,6 +72,21 @@ impl CorotationalBeam {
     /// Basic forces (N in N, tension positive; M₁, M₂ in N·m) and the chord (lₙ, c, s) at
     /// element displacements `u` (Ux, Uy, Rz of both nodes; m, rad).
     pub fn basic_forces(&self, u: &[f64]) -> ([f64; 3], (f64, f64, f64)) {
+        let (p, chord) = self.basic_deformations(u);
+        let q = self.k_basic * nalgebra::Vector3::from(p);
+        ([q[0], q[1], q[2]], chord)
+    }
+
+    /// Strain energy ½ pᵀ K_b p (J) at element displacements `u` (m, rad), p the basic
+    /// deformations: the potential whose gradient is [`Element::internal_force_into`].
+    pub fn strain_energy(&self, u: &[f64]) -> f64 {
+        let (p, _) = self.basic_deformations(u);
+        let p = nalgebra::Vector3::from(p);
+        0.5 * p.dot(&(self.k_basic * p))
+    }
+
+    /// Basic deformations (ū in m, θ̄₁, θ̄₂ in rad) and the chord (lₙ, c, s) at `u`.
+    fn basic_deformations(&self, u: &[f64]) -> ([f64; 3], (f64, f64, f64)) {
         let (ln, stretch, c, s) = chord(self.x0, [u[3] - u[0], u[4] - u[1]]);
         let l0 = self.beam.axes.length;
         let (c0, s0) = (self.x0[0] / l0, self.x0[1] / l0);
@@ -81,9 +96,7 @@ impl CorotationalBeam {
             let (st, ct) = theta.sin_cos();
             (st * ca - ct * sa).atan2(ct * ca + st * sa)
         };
-        let p = nalgebra::Vector3::new(stretch, relative(u[2]), relative(u[5]));
-        let q = self.k_basic * p;
-        ([q[0], q[1], q[2]], (ln, c, s))
+        ([stretch, relative(u[2]), relative(u[5])], (ln, c, s))
     }
 }
 
@@ -267,6 +280,28 @@ mod tests {
                 assert!((d - kt[j * 6 + i]).abs() < 1e-6 * scale, "K[{i},{j}] {} vs {d}", kt[j * 6 + i]);
             }
         }
+    }
+
+    /// The internal force is the gradient of the strain energy: central differences (step
+    /// 1e-6, error O(h²) and rounding U·ε/h ~ 1e-9 relative) at a large state agree to 1e-6
+    /// of the largest force; a rigid rotation stores nothing.
+    #[test]
+    fn the_internal_force_is_the_gradient_of_the_strain_energy() {
+        let b = beam([0.0, 0.0, 0.0], [0.3, 0.4, 0.0]);
+        let u = [1e-3, -2e-3, 0.6, -0.1, 0.05, 0.9];
+        let f = force(&b, &u);
+        let scale = f.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        for j in 0..6 {
+            let (mut up, mut um) = (u, u);
+            up[j] += 1e-6;
+            um[j] -= 1e-6;
+            let d = (b.strain_energy(&up) - b.strain_energy(&um)) / 2e-6;
+            assert!((d - f[j]).abs() < 1e-6 * scale, "dU/du[{j}] = {d} vs f = {}", f[j]);
+        }
+        let phi = 2.0f64;
+        let (s, c) = phi.sin_cos();
+        let rigid = [0.0, 0.0, phi, 0.3 * c - 0.4 * s - 0.3, 0.3 * s + 0.4 * c - 0.4, phi];
+        assert!(b.strain_energy(&rigid) < 1e-12 * b.strain_energy(&u));
     }
 
     #[test]

@@ -6,4 +6,5 @@ mod conditioning;
 mod dynamics;
 mod fine_meshes;
 mod large_deflection;
+mod nonlinear_dynamics;
 mod properties;
