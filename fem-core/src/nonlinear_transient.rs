@@ -32,8 +32,8 @@
 //! of mixed units as in [`crate::NonlinearSolver`]), both must hold:
 //!
 //! - residual: ‖r‖ (free DOFs) ≤ `residual_tolerance` · max(‖M a₁‖, ‖C v₁‖, ‖f_int(u₁)‖, ‖f₁‖)
-//!   + [`ROUNDING_FLOOR`] · ε · max|K̂| · ‖u₁‖ (the rounding level of forces computed from a
-//!   state stored in f64, see [`crate::NonlinearSolver`]);
+//!   plus [`ROUNDING_FLOOR`] · ε · max|K̂| · ‖u₁‖ (the rounding level of forces computed from
+//!   a state stored in f64, see [`crate::NonlinearSolver`]);
 //! - increment: ‖δu‖ ≤ `increment_tolerance` · ‖u₁‖.
 //!
 //! A step that does not converge in `max_iterations`, or whose state becomes non-finite, or

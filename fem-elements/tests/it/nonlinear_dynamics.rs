@@ -194,11 +194,6 @@ fn whisk(dt: f64) -> Whisk {
 #[test]
 fn whisked_cantilever_makes_and_breaks_contact_with_the_work_balanced() {
     let run = whisk(1e-3);
-    let (first, last) = {
-        let on: Vec<usize> = (0..run.rows.len()).filter(|&i| run.rows[i].1 > 0.0).collect();
-        assert!(!on.is_empty(), "no contact");
-        (on[0], *on.last().unwrap())
-    };
     let mut intervals: Vec<(f64, f64)> = Vec::new();
     for w in run.rows.windows(2) {
         match (w[0].1 > 0.0, w[1].1 > 0.0) {
