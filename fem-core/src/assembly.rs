@@ -9,6 +9,7 @@ use std::sync::{Arc, OnceLock};
 
 use faer::sparse::SymbolicSparseColMatRef;
 
+use crate::constraints::Fixes;
 use crate::dof::Dof;
 use crate::element::{Element, MatrixKind};
 use crate::error::CoreError;
@@ -424,6 +425,179 @@ impl Assembler {
             }
         }
         Ok(values)
+    }
+}
+
+/// The reduced system of a single solve with fixed DOFs, assembled straight into the profile
+/// storage of its factor (natural order): no pattern, no scatter map and no value array on the
+/// full numbering exist at any time. Used by [`crate::StaticSolver::solve_once`].
+pub(crate) struct DirectSystem {
+    /// Column starts of the profile: column j holds rows `j + 1 − height..=j`, diagonal last.
+    pub(crate) start: Vec<u32>,
+    /// The profile, holding the reduced stiffness K_ff until it is factored in place.
+    pub(crate) u: Vec<f64>,
+    /// The right-hand side f_f − K_fp ū (with capacity for every DOF, for the expansion).
+    pub(crate) b: Vec<f64>,
+    /// An upper bound on the rows stored in the longest column of the reduced pattern.
+    pub(crate) longest: usize,
+}
+
+/// Calls `visit(element, slots)` for elements `0..count` of `element`, with the [`Fixes`] slot
+/// of each of its DOFs; `None` if a DOF is not numbered by `map`.
+pub(crate) fn visit_elements<E: Element>(
+    map: &DofMap,
+    fixes: &Fixes,
+    count: usize,
+    element: &impl Fn(usize) -> E,
+    mut visit: impl FnMut(&E, &[u32]),
+) -> Option<()> {
+    let mut slots = Vec::new();
+    for e in 0..count {
+        let el = element(e);
+        slots.clear();
+        for &d in el.dofs() {
+            slots.push(fixes.slot(map.index(d)?));
+        }
+        visit(&el, &slots);
+    }
+    Some(())
+}
+
+impl DirectSystem {
+    /// Assembles the reduced stiffness and right-hand side of `count` elements (from `element`)
+    /// for load `f` and the prescribed `values` of the fixed DOFs. `None` when this system is
+    /// not for the direct path: a DOF the map does not number, a non-finite entry, or a natural
+    /// profile longer than the general solver would factor (more than four times the stored
+    /// entries; then that solver reorders or uses a sparse factorization).
+    pub(crate) fn try_new<E: Element>(
+        map: &DofMap,
+        fixes: &Fixes,
+        count: usize,
+        element: &impl Fn(usize) -> E,
+        values: &[f64],
+        f: &[f64],
+    ) -> Option<Self> {
+        let (start, longest) = Self::profile(map, fixes, count, element)?;
+        let mut u = vec![0.0; *start.last()? as usize];
+        let mut b = fixes.reduce(f);
+        let n = fixes.n_free();
+        let mut k = Vec::new();
+        let mut finite = true;
+        visit_elements(map, fixes, count, element, |el, slots| {
+            let m = slots.len();
+            if m == 0 {
+                return;
+            }
+            k.resize(k.len().max(m * m), 0.0);
+            let k = &mut k[..m * m];
+            el.stiffness_into(k);
+            for (&c, column) in slots.iter().zip(k.chunks_exact(m)) {
+                let c = c as usize;
+                if c < n {
+                    // Row r ≤ c of column c sits (c − r) before the diagonal, the column's last slot.
+                    let diagonal = start[c + 1] as usize - 1;
+                    for (&r, &v) in slots.iter().zip(column) {
+                        finite &= v.is_finite();
+                        if r as usize <= c {
+                            let sum = u[diagonal - (c - r as usize)] + v;
+                            u[diagonal - (c - r as usize)] = sum;
+                            finite &= sum.is_finite();
+                        }
+                    }
+                } else {
+                    let value = values[c - n];
+                    for (&r, &v) in slots.iter().zip(column) {
+                        finite &= v.is_finite();
+                        if (r as usize) < n {
+                            b[r as usize] -= v * value;
+                        }
+                    }
+                }
+            }
+        })?;
+        finite.then_some(Self { start, u, b, longest })
+    }
+
+    /// For the probe `y` and the solution `x` (both on the reduced rows), the energy yᵀ K_ff y
+    /// and the weight Σᵢ (K_ff)ᵢᵢ yᵢ² of the mechanism check, summed element by element, and
+    /// the reactions: `reactions` (holding −f_p) plus the element forces K_e u_e at the fixed
+    /// DOFs, u being x on the free DOFs and the prescribed `values` on the fixed ones.
+    #[allow(clippy::too_many_arguments)] // the pass's inputs, each needed once
+    pub(crate) fn check_and_reactions<E: Element>(
+        map: &DofMap,
+        fixes: &Fixes,
+        count: usize,
+        element: &impl Fn(usize) -> E,
+        y: &[f64],
+        x: &[f64],
+        values: &[f64],
+        reactions: &mut [f64],
+    ) -> Option<(f64, f64)> {
+        let n = fixes.n_free();
+        let (mut energy, mut weight) = (0.0, 0.0);
+        let mut k = Vec::new();
+        visit_elements(map, fixes, count, element, |el, slots| {
+            let m = slots.len();
+            if m == 0 {
+                return;
+            }
+            k.resize(k.len().max(m * m), 0.0);
+            let k = &mut k[..m * m];
+            el.stiffness_into(k);
+            let probe = |s: u32| if (s as usize) < n { y[s as usize] } else { 0.0 };
+            let displacement = |s: u32| if (s as usize) < n { x[s as usize] } else { values[s as usize - n] };
+            for (&c, column) in slots.iter().zip(k.chunks_exact(m)) {
+                let (yc, uc) = (probe(c), displacement(c));
+                for (&r, &v) in slots.iter().zip(column) {
+                    if (r as usize) < n {
+                        energy += v * y[r as usize] * yc;
+                        if r == c {
+                            weight += v * yc * yc;
+                        }
+                    } else {
+                        reactions[r as usize - n] += v * uc;
+                    }
+                }
+            }
+        })?;
+        Some((energy, weight))
+    }
+
+    /// The column starts of the natural profile of the reduced system and an upper bound on its
+    /// longest column, from the elements' DOFs alone (one pass, no pattern); `None` if the
+    /// profile is too long (see [`DirectSystem::try_new`]).
+    fn profile<E: Element>(
+        map: &DofMap,
+        fixes: &Fixes,
+        count: usize,
+        element: &impl Fn(usize) -> E,
+    ) -> Option<(Vec<u32>, usize)> {
+        let n = fixes.n_free();
+        let mut first: Vec<u32> = (0..n as u32).collect();
+        // Per row, the sum and the largest of the free DOF counts of the elements touching it:
+        // bounds on its stored entries from above (with repeats) and from below.
+        let mut touch = vec![(0u32, 0u32); n];
+        visit_elements(map, fixes, count, element, |_, slots| {
+            let free = slots.iter().filter(|&&s| (s as usize) < n);
+            let (m, low) = free.clone().fold((0u32, u32::MAX), |(m, low), &s| (m + 1, low.min(s)));
+            for &s in free {
+                first[s as usize] = first[s as usize].min(low);
+                let t = &mut touch[s as usize];
+                *t = (t.0.saturating_add(m), t.1.max(m));
+            }
+        })?;
+        let longest = touch.iter().map(|t| t.0).max().unwrap_or(0) as usize;
+        let fewest_entries: usize = touch.iter().map(|t| t.1.max(1) as usize).sum();
+        drop(touch);
+        let mut start = Vec::with_capacity(n + 1);
+        start.push(0u32);
+        let mut len = 0usize;
+        for (j, &first) in first.iter().enumerate() {
+            len += j - first as usize + 1;
+            start.push(u32::try_from(len).ok()?);
+        }
+        // The general solver's rule (`CholeskySolver`): a profile of at most 4 nnz + n entries.
+        (len <= 4 * fewest_entries + n).then_some((start, longest))
     }
 }
 

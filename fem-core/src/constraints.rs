@@ -146,6 +146,78 @@ fn constrained_indices(map: &DofMap, dofs: &[Dof]) -> Result<Vec<usize>, CoreErr
         .collect()
 }
 
+/// The numbering of a single solve's reduced system without a table per DOF: free DOFs keep
+/// their order with the fixed ones cut out, so the reduced row of free DOF i is i minus the
+/// number of fixed DOFs before it (a binary search among the few fixed ones).
+#[derive(Debug, Clone)]
+pub(crate) struct Fixes {
+    /// (equation index, constraint index) of each fixed DOF, by equation index.
+    sorted: Vec<(u32, u32)>,
+    n_free: usize,
+}
+
+impl Fixes {
+    /// Checks that the fixed DOFs are numbered by `map` and distinct.
+    pub(crate) fn try_new(map: &DofMap, fixed: &[Dof]) -> Result<Self, CoreError> {
+        let mut sorted: Vec<(u32, u32)> =
+            constrained_indices(map, fixed)?.iter().enumerate().map(|(c, &i)| (i as u32, c as u32)).collect();
+        sorted.sort_unstable();
+        Ok(Self { sorted, n_free: map.len() - fixed.len() })
+    }
+
+    /// Number of free DOFs (rows of the reduced system).
+    pub(crate) fn n_free(&self) -> usize {
+        self.n_free
+    }
+
+    /// The slot of equation `i`: its reduced row if free (`< n_free`), else `n_free` plus its
+    /// constraint index (the encoding of [`Elimination`]'s table).
+    #[inline]
+    pub(crate) fn slot(&self, i: usize) -> u32 {
+        match self.sorted.binary_search_by_key(&(i as u32), |&(d, _)| d) {
+            Ok(k) => (self.n_free + self.sorted[k].1 as usize) as u32,
+            Err(k) => (i - k) as u32,
+        }
+    }
+
+    /// The free entries of `v` (one per equation), in order, with capacity for all of them.
+    pub(crate) fn reduce(&self, v: &[f64]) -> Vec<f64> {
+        let mut reduced = Vec::with_capacity(v.len());
+        let mut from = 0;
+        for &(d, _) in &self.sorted {
+            reduced.extend_from_slice(&v[from..d as usize]);
+            from = d as usize + 1;
+        }
+        reduced.extend_from_slice(&v[from..]);
+        reduced
+    }
+
+    /// −f at each fixed DOF, in constraint order: where the reactions K_p· u − f_p start.
+    pub(crate) fn minus_fixed_loads(&self, f: &[f64]) -> Vec<f64> {
+        let mut reactions = vec![0.0; self.sorted.len()];
+        for &(d, c) in &self.sorted {
+            reactions[c as usize] = -f[d as usize];
+        }
+        reactions
+    }
+
+    /// Expands reduced values `x` (length `n_free`, capacity for all DOFs) in place to all
+    /// equations, the fixed DOFs set to their prescribed `values`.
+    pub(crate) fn expand_in_place(&self, x: &mut Vec<f64>, values: &[f64]) {
+        let n = self.n_free + self.sorted.len();
+        x.resize(n, 0.0);
+        // Free DOF r moves to r + (fixed DOFs before it) ≥ r: from the end on, nothing is
+        // overwritten before it has moved.
+        let mut end = n;
+        for (k, &(d, c)) in self.sorted.iter().enumerate().rev() {
+            let d = d as usize;
+            x.copy_within(d - k..end - k - 1, d + 1);
+            x[d] = values[c as usize];
+            end = d;
+        }
+    }
+}
+
 /// The rows of K belonging to constrained DOFs, for reactions R = K_p· u − f_p.
 #[derive(Debug, Clone)]
 struct ReactionRows {

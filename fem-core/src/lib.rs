@@ -109,5 +109,5 @@ pub use modal::{Modes, try_modes};
 pub use nonlinear::{Control, NonlinearSettings, NonlinearSolution, NonlinearSolver, NonlinearStep, ROUNDING_FLOOR};
 pub use numbering::DofMap;
 pub use precision::{DoubleDouble, Precision};
-pub use solve::{StaticSolution, StaticSolver};
+pub use solve::{DIRECT_MIN_DOFS, OncePath, StaticSolution, StaticSolver};
 pub use transient::{Excitation, Integrator, TimeFunction, TransientSolver};

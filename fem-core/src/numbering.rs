@@ -23,7 +23,7 @@ const NONE: u32 = u32::MAX;
 
 /// Marks every DOF the elements use in a node × kind table, in one pass over the elements (the
 /// table grows to the largest node seen), and counts the marks.
-fn used_table<E: Element>(elements: &[E]) -> (Vec<[bool; DofKind::COUNT]>, usize) {
+fn used_table<E: Element>(elements: impl IntoIterator<Item = E>) -> (Vec<[bool; DofKind::COUNT]>, usize) {
     let mut used: Vec<[bool; DofKind::COUNT]> = Vec::new();
     let mut count = 0;
     for e in elements {
@@ -48,7 +48,17 @@ impl DofMap {
     /// Numbers every DOF the elements use, node by node in `NodeId` order and, within a node,
     /// kind by kind in [`DofKind`] order.
     pub fn from_elements<E: Element>(elements: &[E]) -> Self {
-        let (used, count) = used_table(elements);
+        Self::numbering(used_table(elements))
+    }
+
+    /// As [`DofMap::from_elements`] for elements `0..count`, element `e` being `element(e)`
+    /// (produced on demand, as for [`crate::StaticSolver::solve_once`]).
+    pub fn from_element_fn<E: Element>(count: usize, element: impl Fn(usize) -> E) -> Self {
+        Self::numbering(used_table((0..count).map(element)))
+    }
+
+    /// Numbers the DOFs marked in `used` (with their `count`) node by node, kind by kind.
+    fn numbering((used, count): (Vec<[bool; DofKind::COUNT]>, usize)) -> Self {
         let mut dofs = Vec::with_capacity(count);
         for (node, kinds) in used.iter().enumerate() {
             for kind in DofKind::ALL {

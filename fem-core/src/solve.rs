@@ -3,13 +3,15 @@
 
 use std::sync::Arc;
 
-use crate::assembly::{Assembler, SparsePattern};
+use crate::assembly::{Assembler, DirectSystem, SparsePattern};
 use crate::condense::Condensation;
-use crate::constraints::{ConstraintMethod, ConstraintStrategy, Elimination, Penalty};
+use crate::constraints::{Constraint, ConstraintMethod, ConstraintStrategy, Elimination, Fixes, Penalty};
 use crate::diagnosis::Failed;
 use crate::dof::Dof;
-use crate::element::Element;
+use crate::element::{Element, MatrixKind};
 use crate::error::CoreError;
+use crate::linalg::mechanism::{accept_threshold_for, start_direction};
+use crate::linalg::skyline::{factor_profile, substitute_pair};
 use crate::linalg::{CholeskySolver, FactorError};
 use crate::numbering::DofMap;
 use crate::precision::{DoubleDouble, Precision};
@@ -257,6 +259,107 @@ impl StaticSolver {
         };
         failed.error(failure)
     }
+}
+
+/// How [`StaticSolver::solve_once`] solved.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum OncePath {
+    /// Assembled straight into the profile factor of the reduced system, in f64.
+    Direct,
+    /// The general path (assembler, full stiffness, elimination, [`StaticSolver`]) in this
+    /// precision.
+    General(Precision),
+}
+
+/// Systems of at most this many free DOFs take the general path in
+/// [`StaticSolver::solve_once`]: small enough for its cost not to matter, and where the profile
+/// solver may reorder (reverse Cuthill–McKee), which the direct path does not.
+pub const DIRECT_MIN_DOFS: usize = 4096;
+
+impl StaticSolver {
+    /// A single static solve of `count` elements (element `e` is `element(e)`, produced on
+    /// demand, so that a large model need not be held in memory: it is visited three times)
+    /// numbered by `map`, under load `f` (N or N·m per DOF) with the DOFs of `fixed` prescribed
+    /// (m or rad), by elimination. Returns the solution (reactions in the order of `fixed`) and
+    /// the path taken.
+    ///
+    /// The direct path assembles the reduced stiffness K_ff straight into the profile storage of
+    /// its factor and K_fp ū into the right-hand side, factors in place, and takes the reactions
+    /// from the element forces K_e u_e: no full stiffness, pattern or scatter map is built. It
+    /// runs the mechanism check's fast path (the energies summed element by element). It is
+    /// taken for more than [`DIRECT_MIN_DOFS`] free DOFs whose natural profile the general
+    /// solver would factor as it is; then the displacements are those of the general path to
+    /// rounding (bit for bit for zero prescribed values: the same sums in the same order), the
+    /// reactions to rounding (summed per element). On any doubt (an error, a failed pivot, a
+    /// factor the fast check does not accept) the general path solves from scratch, so errors,
+    /// their diagnosis and the double-double fallback are exactly those of
+    /// [`StaticSolver::solve_elements_into`] with [`ConstraintMethod::Elimination`].
+    pub fn solve_once<E: Element>(
+        map: &DofMap,
+        count: usize,
+        element: impl Fn(usize) -> E,
+        fixed: &[Constraint],
+        f: &[f64],
+    ) -> Result<(StaticSolution, OncePath), CoreError> {
+        let dofs: Vec<Dof> = fixed.iter().map(|c| c.dof).collect();
+        let values: Vec<f64> = fixed.iter().map(|c| c.value).collect();
+        let finite = f.iter().chain(&values).all(|v| v.is_finite());
+        if f.len() == map.len()
+            && finite
+            && let Some(solution) = solve_direct(map, count, &element, &dofs, &values, f)
+        {
+            return Ok((solution, OncePath::Direct));
+        }
+        let elements: Vec<E> = (0..count).map(element).collect();
+        let assembler = Assembler::try_new(map, &elements)?;
+        let k = assembler.assemble(&elements, MatrixKind::Stiffness)?;
+        let mut solver = Self::try_new(map, assembler.pattern().clone(), &dofs, ConstraintMethod::Elimination)?;
+        let mut out = StaticSolution::default();
+        let precision = solver.solve_elements_into(&assembler, &elements, &k, f, &values, &mut out)?;
+        Ok((out, OncePath::General(precision)))
+    }
+}
+
+/// The direct path of [`StaticSolver::solve_once`]; `None` where the general path must solve.
+fn solve_direct<E: Element>(
+    map: &DofMap,
+    count: usize,
+    element: &impl Fn(usize) -> E,
+    fixed: &[Dof],
+    values: &[f64],
+    f: &[f64],
+) -> Option<StaticSolution> {
+    let fixes = Fixes::try_new(map, fixed).ok()?;
+    let n = fixes.n_free();
+    if n <= DIRECT_MIN_DOFS {
+        return None;
+    }
+    let DirectSystem { start, mut u, b: mut x, longest } =
+        DirectSystem::try_new(map, &fixes, count, element, values, f)?;
+    // The check's start vector z = D^½ w, as `CholeskySolver` forms it, before the factor
+    // overwrites the diagonal.
+    let mut y: Vec<f64> =
+        start[1..].iter().enumerate().map(|(j, &end)| start_direction(j) * u[end as usize - 1].sqrt()).collect();
+    factor_profile(&start, &mut u, |_, _| {}).ok()?;
+    substitute_pair(&start, &u, &mut y, &mut x);
+    drop((start, u));
+    let norm = y.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
+    if !(norm.is_finite() && norm > 0.0) {
+        return None;
+    }
+    let inv = 1.0 / norm;
+    y.iter_mut().for_each(|v| *v *= inv);
+    let mut reactions = fixes.minus_fixed_loads(f);
+    let (energy, weight) =
+        DirectSystem::check_and_reactions(map, &fixes, count, element, &y, &x, values, &mut reactions)?;
+    drop(y);
+    let rho = energy / weight;
+    if rho.is_nan() || rho < accept_threshold_for(longest, n) {
+        return None;
+    }
+    fixes.expand_in_place(&mut x, values);
+    let solution = StaticSolution { displacements: x, reactions };
+    solution.displacements.iter().chain(&solution.reactions).all(|v| v.is_finite()).then_some(solution)
 }
 
 fn check_len(what: &'static str, got: usize, expected: usize) -> Result<(), CoreError> {

@@ -158,6 +158,12 @@ pub(crate) fn scaled_rayleigh_quotient(
 pub(crate) fn accept_threshold(pattern: &SparsePattern) -> f64 {
     let n = pattern.n();
     let longest = (0..n).map(|j| pattern.column_rows(j).1.len()).max().unwrap_or(0);
+    accept_threshold_for(longest, n)
+}
+
+/// [`accept_threshold`] for a pattern of `n` rows whose longest column stores at most `longest`
+/// rows (an upper bound gives a higher threshold: safe, refining more often).
+pub(crate) fn accept_threshold_for(longest: usize, n: usize) -> f64 {
     MIN_SCALED_EIGENVALUE.max(16.0 * longest as f64 * (n as f64).sqrt() * f64::EPSILON)
 }
 

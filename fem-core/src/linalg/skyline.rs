@@ -153,6 +153,53 @@ fn sub_dot(acc: f64, x: &[f64], y: &[f64]) -> f64 {
     x.iter().zip(y).fold(acc, |s, (&a, &b)| s - a * b)
 }
 
+/// Active-column LDLᵀ (Bathe's COLSOL) of the profile `u` with column starts `start` (column j
+/// holds rows `j + 1 − height..=j`, diagonal last), in place, each diagonal slot becoming 1/d_j.
+/// `load(j, column)` fills column j first (a no-op when `u` already holds the matrix). On a pivot
+/// that is not positive returns `Err(j)`, in the factor's order.
+///
+/// Column j: g_ij = A_ij − Σₖ U_ki g_kj for its rows i (k ∈ max(first_i, first_j)..i), then
+/// U_ij = g_ij / d_i and d_j = A_jj − Σᵢ U_ij g_ij. For a narrow band the time is the chain from
+/// d_{j−1} to d_j; without a square root it is two products, a difference and a reciprocal.
+/// Slices instead of indices keep bounds checks out of the inner loops.
+#[inline(always)]
+pub(crate) fn factor_profile(
+    start: &[u32],
+    u: &mut [f64],
+    mut load: impl FnMut(usize, &mut [f64]),
+) -> Result<(), usize> {
+    for (j, range) in start.windows(2).enumerate() {
+        let (done, rest) = u.split_at_mut(range[0] as usize);
+        let column = &mut rest[..(range[1] - range[0]) as usize];
+        load(j, column);
+        let (diag, off) = column.split_last_mut().expect("a column holds its diagonal");
+        let fj = j - off.len();
+        for t in 1..off.len() {
+            let i = fj + t;
+            let ci = &done[start[i] as usize..start[i + 1] as usize - 1];
+            let fi = i - ci.len();
+            let (above, rest) = off.split_at_mut(t);
+            // Rows k ∈ max(fi, fj)..i are stored in both columns.
+            rest[0] = if fi >= fj {
+                sub_dot(rest[0], ci, &above[fi - fj..])
+            } else {
+                sub_dot(rest[0], &ci[fj - fi..], above)
+            };
+        }
+        let mut d = *diag;
+        for (g, &end) in off.iter_mut().zip(&start[fj + 1..]) {
+            let uij = *g * done[end as usize - 1];
+            d -= uij * *g;
+            *g = uij;
+        }
+        if !(d > 0.0 && d.is_finite()) {
+            return Err(j);
+        }
+        *diag = 1.0 / d;
+    }
+    Ok(())
+}
+
 impl Skyline {
     /// Builds the profile for `pattern`, in its own order or in reverse Cuthill–McKee order,
     /// whichever stores less. Returns `None` when even the better profile exceeds `max_entries`
@@ -193,50 +240,21 @@ impl Skyline {
     /// is not positive returns `Err(row)` with the original row.
     pub fn factor(&mut self, a: &[f64]) -> Result<(), usize> {
         let Self { order, start, source, u, .. } = self;
-        if let Source::Entries(source) = source {
-            for (u, &s) in u.iter_mut().zip(source.iter()) {
-                *u = if s == u32::MAX { 0.0 } else { a[s as usize] };
+        let result = match source {
+            Source::Entries(source) => {
+                for (u, &s) in u.iter_mut().zip(source.iter()) {
+                    *u = if s == u32::MAX { 0.0 } else { a[s as usize] };
+                }
+                factor_profile(start, u, |_, _| {})
             }
-        }
-        // Active-column LDLᵀ (Bathe's COLSOL), column j in place: g_ij = A_ij − Σₖ U_ki g_kj for
-        // its rows i (k ∈ max(first_i, first_j)..i), then U_ij = g_ij / d_i and
-        // d_j = A_jj − Σᵢ U_ij g_ij. For a narrow band the time is the chain from d_{j−1} to d_j;
-        // without a square root it is two products, a difference and a reciprocal. Slices
-        // instead of indices keep bounds checks out of the inner loops.
-        for (j, range) in start.windows(2).enumerate() {
-            let (done, rest) = u.split_at_mut(range[0] as usize);
-            let column = &mut rest[..(range[1] - range[0]) as usize];
-            if let Source::Columns(positions) = source {
-                // Copied here rather than in a pass of its own: the column is needed right now.
+            // Copied column by column rather than in a pass of its own: the column is needed
+            // right now.
+            Source::Columns(positions) => factor_profile(start, u, |j, column| {
                 let p = positions[j] as usize;
                 column.copy_from_slice(&a[p..p + column.len()]);
-            }
-            let (diag, off) = column.split_last_mut().expect("a column holds its diagonal");
-            let fj = j - off.len();
-            for t in 1..off.len() {
-                let i = fj + t;
-                let ci = &done[start[i] as usize..start[i + 1] as usize - 1];
-                let fi = i - ci.len();
-                let (above, rest) = off.split_at_mut(t);
-                // Rows k ∈ max(fi, fj)..i are stored in both columns.
-                rest[0] = if fi >= fj {
-                    sub_dot(rest[0], ci, &above[fi - fj..])
-                } else {
-                    sub_dot(rest[0], &ci[fj - fi..], above)
-                };
-            }
-            let mut d = *diag;
-            for (g, &end) in off.iter_mut().zip(&start[fj + 1..]) {
-                let uij = *g * done[end as usize - 1];
-                d -= uij * *g;
-                *g = uij;
-            }
-            if !(d > 0.0 && d.is_finite()) {
-                return Err(order.as_ref().map_or(j, |o| o[j]));
-            }
-            *diag = 1.0 / d;
-        }
-        Ok(())
+            }),
+        };
+        result.map_err(|j| order.as_ref().map_or(j, |o| o[j]))
     }
 
     /// Solves A x = b in place after a successful [`Skyline::factor`].
@@ -392,7 +410,7 @@ fn substitute(start: &[u32], u: &[f64], x: &mut [f64]) {
 }
 
 /// [`substitute`] for two right-hand sides at once, with the same operations on each.
-fn substitute_pair(start: &[u32], u: &[f64], x1: &mut [f64], x2: &mut [f64]) {
+pub(crate) fn substitute_pair(start: &[u32], u: &[f64], x1: &mut [f64], x2: &mut [f64]) {
     let n = x1.len();
     assert!(n + 1 == start.len() && x2.len() == n, "right-hand sides of the wrong length");
     for (j, range) in start.windows(2).enumerate() {

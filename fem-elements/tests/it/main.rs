@@ -7,3 +7,4 @@ mod dynamics;
 mod fine_meshes;
 mod large_deflection;
 mod properties;
+mod solve_once;
