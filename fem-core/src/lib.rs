@@ -114,5 +114,5 @@ pub use nonlinear_transient::{
 };
 pub use numbering::DofMap;
 pub use precision::{DoubleDouble, Precision};
-pub use solve::{StaticSolution, StaticSolver};
+pub use solve::{DIRECT_MIN_DOFS, OncePath, StaticSolution, StaticSolver};
 pub use transient::{Excitation, Integrator, TimeFunction, TransientSolver};

@@ -8,3 +8,4 @@ mod fine_meshes;
 mod large_deflection;
 mod nonlinear_dynamics;
 mod properties;
+mod solve_once;
