@@ -286,12 +286,13 @@ impl StudyExtension<Follicle> for FollicleStudy {
         }
         let (whisker, wall, xs) = (&w.whisker, &w.wall, &w.xs);
         let relative = Relative { whisker, wall };
-        let r_at = |depth: f64, what: &str| -> Result<f64, ModelError> {
+        // `what` names the item in the error only: no string is built at a point that succeeds.
+        let r_at = |depth: f64, what: &dyn Fn() -> String| -> Result<f64, ModelError> {
             match (whisker.deflection(depth), wall.deflection(depth)) {
                 (Some(u), Some(f)) => Ok(u - f),
                 _ => Err(ModelError::Invalid {
                     path: study.path.clone(),
-                    location: what.to_string(),
+                    location: what(),
                     message: format!(
                         "depth {depth} m lies outside the whisker chain [{x0} m, {x1} m]; give a depth inside the follicle"
                     ),
@@ -299,7 +300,7 @@ impl StudyExtension<Follicle> for FollicleStudy {
             }
         };
         let x_rs = follicle(model).expect("active").rs.eval(values);
-        let r_rs = r_at(x_rs, "follicle field rs")?;
+        let r_rs = r_at(x_rs, &|| "follicle field rs".to_string())?;
         let wants_across = self.r_components.iter().any(|&c| c != RComponent::Along);
         if wants_across {
             crate::profile::follicle_cross_chains_into(model, solution, 0, &mut w.across.0, &mut w.across.1)?;
@@ -307,7 +308,7 @@ impl StudyExtension<Follicle> for FollicleStudy {
         let psi = crate::profile::follicle_direction(model, 0, values).unwrap_or(0.0);
         for ((index, name, at), component) in self.r_outputs.iter().zip(&self.r_components) {
             let depth = depth_at(*at, values, x0, x1);
-            let along = r_at(depth, &format!("output {name}"))?;
+            let along = r_at(depth, &|| format!("output {name}"))?;
             outputs[*index] = match component {
                 RComponent::Along => along,
                 _ => {
@@ -332,12 +333,14 @@ impl StudyExtension<Follicle> for FollicleStudy {
         let mut rules_held = 0u64;
         for (k, rule) in self.rules.iter().enumerate() {
             let holds = match *rule {
-                Rule::MaxAbsR { at, below } => r_at(depth_at(at, values, x0, x1), "feasible")?.abs() < below,
+                Rule::MaxAbsR { at, below } => {
+                    r_at(depth_at(at, values, x0, x1), &|| "feasible".to_string())?.abs() < below
+                }
                 Rule::OneSign { from, to, side } => {
                     let (a, b) = (depth_at(from, values, x0, x1), depth_at(to, values, x0, x1));
                     let (a, b) = (a.min(b), a.max(b));
-                    r_at(a, "feasible")?;
-                    r_at(b, "feasible")?;
+                    r_at(a, &|| "feasible".to_string())?;
+                    r_at(b, &|| "feasible".to_string())?;
                     relative.one_sign(a, b, xs, matches!(side, SideSpec::OppositeToDeflection), scale)
                 }
             };

@@ -7,7 +7,7 @@ use crate::error::ModelError;
 use crate::output::{ensure_dir, write_atomic};
 use crate::plugin::{Plugin, StudyExtension};
 use crate::study::spec::DesignSpec;
-use crate::study::{Format, Study, StudyResults, feasible, figures, sensitivity};
+use crate::study::{Format, Study, StudyResults, figures, sensitivity};
 
 /// Arguments of `study`.
 #[derive(Debug, Clone, clap::Args)]
@@ -181,11 +181,9 @@ pub fn run<P: Plugin>(args: &StudyArgs) -> Result<(), ModelError> {
         ));
     }
     let writing = Instant::now();
-    let layout = study.csv_layout();
-    let region = if args.format == Format::Csv && layout.has_rules() {
-        Some(feasible::write(&table_path, layout.input_names(), &dir)?)
-    } else {
-        None
+    let region = match &summary.region {
+        Some(region) if args.format == Format::Csv => Some(region.write(&dir)?),
+        _ => None,
     };
     let files = match &summary.kept {
         Some(results) => write_extras(results, &dir)?,

@@ -3,8 +3,9 @@
 //! `feasible_marginals.csv` (the fraction of feasible points in each of [`BINS`] bins of each
 //! variable: the chance a point is feasible given that variable's value).
 //!
-//! Read back from `results.csv` in two streaming passes (ranges, then histograms of
-//! [`FINE_BINS`] bins), so that it costs no memory per point and works for any size. Bins and
+//! Accumulated in two passes over the points (ranges, then histograms of [`FINE_BINS`] bins):
+//! while a study streams ([`Region`]), or read back from a `results.csv` ([`write`]), so that
+//! it costs no memory per point and works for any size. Bins and
 //! quantiles are in log10 for a variable whose values are all positive and span more than a
 //! decade, else linear; quantiles are resolved to 1/[`FINE_BINS`] of the range.
 
@@ -29,6 +30,9 @@ struct Axis {
     feasible_min: f64,
     feasible_max: f64,
     log: bool,
+    /// The range's ends on the binning scale (set by [`Region::fix_scales`]).
+    lo: f64,
+    hi: f64,
     all: Vec<u64>,
     feasible: Vec<u64>,
 }
@@ -41,14 +45,14 @@ impl Axis {
         if self.log { 10f64.powf(y) } else { y }
     }
     fn bin(&self, x: f64, n: usize) -> usize {
-        let (lo, hi) = (self.scaled(self.min), self.scaled(self.max));
+        let (lo, hi) = (self.lo, self.hi);
         if hi <= lo {
             return 0;
         }
         (((self.scaled(x) - lo) / (hi - lo) * n as f64) as usize).min(n - 1)
     }
     fn edge(&self, k: usize, n: usize) -> f64 {
-        let (lo, hi) = (self.scaled(self.min), self.scaled(self.max));
+        let (lo, hi) = (self.lo, self.hi);
         self.unscaled(lo + (hi - lo) * k as f64 / n as f64)
     }
     /// The q-quantile of the feasible values (upper edge of the bin where it falls, clamped to
@@ -63,6 +67,134 @@ impl Axis {
             }
         }
         self.feasible_max
+    }
+}
+
+/// The feasible region of a study's points, accumulated in two passes over them: first the
+/// range of each variable ([`Region::widen`]), then the counts ([`Region::count`]) in bins of
+/// those ranges. Either pass may be split over threads and merged ([`Region::merge`]): the
+/// result does not depend on the order of the points, so a streamed study accumulates it as it
+/// solves, with no second reading of `results.csv`.
+#[derive(Debug, Clone)]
+pub struct Region {
+    axes: Vec<Axis>,
+    all: u64,
+    feasible: u64,
+}
+
+impl Region {
+    /// Empty accumulators for the variables `names` (CSV column names, units included).
+    pub fn new(names: &[String]) -> Self {
+        let axes = names
+            .iter()
+            .map(|name| Axis {
+                name: name.clone(),
+                min: f64::INFINITY,
+                max: f64::NEG_INFINITY,
+                feasible_min: f64::INFINITY,
+                feasible_max: f64::NEG_INFINITY,
+                log: false,
+                lo: 0.0,
+                hi: 0.0,
+                all: vec![0; FINE_BINS],
+                feasible: vec![0; FINE_BINS],
+            })
+            .collect();
+        Region { axes, all: 0, feasible: 0 }
+    }
+
+    /// Pass 1: widens each variable's range to a point's values (in `names` order).
+    pub fn widen(&mut self, values: impl IntoIterator<Item = f64>) {
+        for (a, x) in self.axes.iter_mut().zip(values) {
+            a.min = a.min.min(x);
+            a.max = a.max.max(x);
+        }
+    }
+
+    /// Ends pass 1: each variable is binned in log10 if its values are all positive and span
+    /// more than a decade, else linearly.
+    pub fn fix_scales(&mut self) {
+        for a in &mut self.axes {
+            a.log = a.min > 0.0 && a.max > 10.0 * a.min;
+            (a.lo, a.hi) = (a.scaled(a.min), a.scaled(a.max));
+        }
+    }
+
+    /// Pass 2: counts a point with `values` (in `names` order) that is `feasible` or not.
+    pub fn count(&mut self, values: impl IntoIterator<Item = f64>, feasible: bool) {
+        self.all += 1;
+        self.feasible += u64::from(feasible);
+        for (a, x) in self.axes.iter_mut().zip(values) {
+            let k = a.bin(x, FINE_BINS);
+            a.all[k] += 1;
+            if feasible {
+                a.feasible[k] += 1;
+                a.feasible_min = a.feasible_min.min(x);
+                a.feasible_max = a.feasible_max.max(x);
+            }
+        }
+    }
+
+    /// Adds what `other` (the same variables; in pass 2, the same scales) accumulated.
+    pub fn merge(&mut self, other: &Region) {
+        self.all += other.all;
+        self.feasible += other.feasible;
+        for (a, b) in self.axes.iter_mut().zip(&other.axes) {
+            a.min = a.min.min(b.min);
+            a.max = a.max.max(b.max);
+            a.feasible_min = a.feasible_min.min(b.feasible_min);
+            a.feasible_max = a.feasible_max.max(b.feasible_max);
+            a.all.iter_mut().zip(&b.all).for_each(|(x, y)| *x += y);
+            a.feasible.iter_mut().zip(&b.feasible).for_each(|(x, y)| *x += y);
+        }
+    }
+
+    /// Points counted in pass 2, and of them feasible.
+    pub fn counts(&self) -> (u64, u64) {
+        (self.feasible, self.all)
+    }
+
+    /// Writes `feasible.csv` and `feasible_marginals.csv` into `dir`; returns the number of
+    /// feasible points and of all points.
+    pub fn write(&self, dir: &Path) -> Result<(u64, u64), ModelError> {
+        let (all, feasible) = (self.all, self.feasible);
+        let header = ["variable", "points", "feasible", "fraction", "min", "q05", "median", "q95", "max", "scale"];
+        let summary = self.axes.iter().map(|a| {
+            let q = |p| if feasible > 0 { format!("{:e}", a.quantile(p, feasible)) } else { String::new() };
+            vec![
+                a.name.clone(),
+                all.to_string(),
+                feasible.to_string(),
+                format!("{:e}", feasible as f64 / all.max(1) as f64),
+                if feasible > 0 { format!("{:e}", a.feasible_min) } else { String::new() },
+                q(0.05),
+                q(0.5),
+                q(0.95),
+                if feasible > 0 { format!("{:e}", a.feasible_max) } else { String::new() },
+                (if a.log { "log10" } else { "linear" }).to_string(),
+            ]
+        });
+        write_atomic(&dir.join("feasible.csv"), csv_text(&header, summary).as_bytes())?;
+        let header = ["variable", "bin_from", "bin_to", "points", "feasible", "fraction"];
+        let mut marginals = Vec::new();
+        for a in &self.axes {
+            let per = FINE_BINS / BINS;
+            for b in 0..BINS {
+                let (pts, ok): (u64, u64) = (b * per..(b + 1) * per)
+                    .map(|k| (a.all[k], a.feasible[k]))
+                    .fold((0, 0), |s, x| (s.0 + x.0, s.1 + x.1));
+                marginals.push(vec![
+                    a.name.clone(),
+                    format!("{:e}", a.edge(b * per, FINE_BINS)),
+                    format!("{:e}", a.edge((b + 1) * per, FINE_BINS)),
+                    pts.to_string(),
+                    ok.to_string(),
+                    if pts > 0 { format!("{:e}", ok as f64 / pts as f64) } else { String::new() },
+                ]);
+            }
+        }
+        write_atomic(&dir.join("feasible_marginals.csv"), csv_text(&header, marginals).as_bytes())?;
+        Ok((feasible, all))
     }
 }
 
@@ -86,84 +218,14 @@ fn rows(path: &Path, n: usize, mut each: impl FnMut(&[f64], bool)) -> Result<(),
 }
 
 /// Writes `feasible.csv` and `feasible_marginals.csv` for the variables `names` (the first
-/// columns after `point` of `results`, with their units' CSV suffixes already in `names`).
-/// Returns the number of feasible points and of all points.
+/// columns after `point` of `results`, with their units' CSV suffixes already in `names`),
+/// reading `results` twice. Returns the number of feasible points and of all points.
 pub fn write(results: &Path, names: &[String], dir: &Path) -> Result<(u64, u64), ModelError> {
-    let n = names.len();
-    let mut axes: Vec<Axis> = names
-        .iter()
-        .map(|name| Axis {
-            name: name.clone(),
-            min: f64::INFINITY,
-            max: f64::NEG_INFINITY,
-            feasible_min: f64::INFINITY,
-            feasible_max: f64::NEG_INFINITY,
-            log: false,
-            all: vec![0; FINE_BINS],
-            feasible: vec![0; FINE_BINS],
-        })
-        .collect();
-    let (mut all, mut feasible) = (0u64, 0u64);
-    rows(results, n, |v, ok| {
-        all += 1;
-        feasible += u64::from(ok);
-        for (a, &x) in axes.iter_mut().zip(v) {
-            a.min = a.min.min(x);
-            a.max = a.max.max(x);
-            if ok {
-                a.feasible_min = a.feasible_min.min(x);
-                a.feasible_max = a.feasible_max.max(x);
-            }
-        }
-    })?;
-    for a in &mut axes {
-        a.log = a.min > 0.0 && a.max > 10.0 * a.min;
-    }
-    rows(results, n, |v, ok| {
-        for (a, &x) in axes.iter_mut().zip(v) {
-            let k = a.bin(x, FINE_BINS);
-            a.all[k] += 1;
-            if ok {
-                a.feasible[k] += 1;
-            }
-        }
-    })?;
-    let header = ["variable", "points", "feasible", "fraction", "min", "q05", "median", "q95", "max", "scale"];
-    let summary = axes.iter().map(|a| {
-        let q = |p| if feasible > 0 { format!("{:e}", a.quantile(p, feasible)) } else { String::new() };
-        vec![
-            a.name.clone(),
-            all.to_string(),
-            feasible.to_string(),
-            format!("{:e}", feasible as f64 / all.max(1) as f64),
-            if feasible > 0 { format!("{:e}", a.feasible_min) } else { String::new() },
-            q(0.05),
-            q(0.5),
-            q(0.95),
-            if feasible > 0 { format!("{:e}", a.feasible_max) } else { String::new() },
-            (if a.log { "log10" } else { "linear" }).to_string(),
-        ]
-    });
-    write_atomic(&dir.join("feasible.csv"), csv_text(&header, summary).as_bytes())?;
-    let header = ["variable", "bin_from", "bin_to", "points", "feasible", "fraction"];
-    let mut marginals = Vec::new();
-    for a in &axes {
-        let per = FINE_BINS / BINS;
-        for b in 0..BINS {
-            let (pts, ok): (u64, u64) =
-                (b * per..(b + 1) * per).map(|k| (a.all[k], a.feasible[k])).fold((0, 0), |s, x| (s.0 + x.0, s.1 + x.1));
-            marginals.push(vec![
-                a.name.clone(),
-                format!("{:e}", a.edge(b * per, FINE_BINS)),
-                format!("{:e}", a.edge((b + 1) * per, FINE_BINS)),
-                pts.to_string(),
-                ok.to_string(),
-                if pts > 0 { format!("{:e}", ok as f64 / pts as f64) } else { String::new() },
-            ]);
-        }
-    }
-    write_atomic(&dir.join("feasible_marginals.csv"), csv_text(&header, marginals).as_bytes())?;
-    Ok((feasible, all))
+    let mut region = Region::new(names);
+    rows(results, names.len(), |v, _| region.widen(v.iter().copied()))?;
+    region.fix_scales();
+    rows(results, names.len(), |v, ok| region.count(v.iter().copied(), ok))?;
+    region.write(dir)
 }
 
 #[cfg(test)]

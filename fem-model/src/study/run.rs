@@ -214,7 +214,8 @@ impl<P: Plugin> Study<P> {
         Ok(StudyResults { study: self, points })
     }
 
-    fn at_point(&self, p: &GridPoint, e: ModelError) -> ModelError {
+    /// `e` at point `p`, naming its variables.
+    pub(crate) fn at_point(&self, p: &GridPoint, e: ModelError) -> ModelError {
         let at: Vec<String> = self.variables.iter().zip(&p.vars).map(|(v, x)| format!("{} = {x:e}", v.name)).collect();
         ModelError::Invalid {
             path: self.path.clone(),
@@ -308,7 +309,18 @@ impl CsvLayout {
         params: &'a [f64],
         outputs: &'a [f64],
     ) -> impl Iterator<Item = &'a f64> {
-        vars.iter().chain(self.extra.iter().map(|&k| &params[k])).chain(outputs)
+        self.inputs(vars, params).chain(outputs)
+    }
+
+    /// The input columns of a row after `point`, in header order: variables and the parameters
+    /// a coupled axis sets (SI).
+    pub fn inputs<'a>(&'a self, vars: &'a [f64], params: &'a [f64]) -> impl Iterator<Item = &'a f64> {
+        vars.iter().chain(self.extra.iter().map(|&k| &params[k]))
+    }
+
+    /// Whether a coupled axis sets parameters that are recorded besides the variables.
+    pub fn has_coupled(&self) -> bool {
+        !self.extra.is_empty()
     }
 
     /// Numeric columns after `point` (variables, coupled parameters, outputs).

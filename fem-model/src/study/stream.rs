@@ -13,8 +13,9 @@ use std::sync::Mutex;
 use rayon::prelude::*;
 
 use super::columnar::{ColumnType, Columns, Format, ParquetRows};
+use super::feasible::Region;
 use super::run::{CsvLayout, PluginPoint, StudyWorker};
-use super::{PointResult, Study, StudyResults};
+use super::{GridPoint, PointResult, Study, StudyResults};
 use crate::error::ModelError;
 use crate::plugin::{Plugin, StudyExtension as _};
 
@@ -38,7 +39,13 @@ pub struct StreamSummary<'s, P: Plugin> {
     pub bytes: u64,
     /// Every point's results, when asked for (memory grows with the points).
     pub kept: Option<StudyResults<'s, P>>,
+    /// The feasible region over the input columns, for a study with rules (accumulated while
+    /// solving: `feasible.csv` needs no second reading of the results).
+    pub region: Option<Region>,
 }
+
+/// A pool thread's worker and its share of the feasible region.
+type Slot<'s, P> = Mutex<(StudyWorker<'s, P>, Option<Region>)>;
 
 /// One task's rows.
 struct Block<P: Plugin> {
@@ -174,13 +181,15 @@ impl<P: Plugin> Study<P> {
         let layout = self.csv_layout();
         let mut counted = Counted { inner: out, bytes: 0 };
         let mut sink = Sink::open(format, &mut counted, &layout, self.ext().column_types(), label)?;
-        let mut summary = StreamSummary { points: 0, feasible: 0, bytes: 0, kept: None };
+        let mut summary = StreamSummary { points: 0, feasible: 0, bytes: 0, kept: None, region: None };
         let mut kept = Vec::new();
-        self.in_pool(threads, || {
+        let region = self.in_pool(threads, || {
+            // The region's bins need each input's range first: from the points alone, no solve.
+            let ranges = if layout.has_rules() { Some(self.input_ranges(range.clone(), &layout)?) } else { None };
             // One worker per pool thread, created once: a task locks its thread's own worker,
             // so the lock is never contended.
-            let workers: Vec<Mutex<StudyWorker<'_, P>>> =
-                (0..rayon::current_num_threads()).map(|_| Mutex::new(template.clone())).collect();
+            let workers: Vec<Slot<'_, P>> =
+                (0..rayon::current_num_threads()).map(|_| Mutex::new((template.clone(), ranges.clone()))).collect();
             let mut pending: Option<Vec<Block<P>>> = None;
             let mut write = |blocks: Option<Vec<Block<P>>>, kept: &mut Vec<PointResult<P>>| {
                 let Some(blocks) = blocks else { return Ok(()) };
@@ -206,12 +215,20 @@ impl<P: Plugin> Study<P> {
                 pending = Some(solved);
                 bar.set_position((start - range.start) as u64);
             }
-            write(pending.take(), &mut kept)
+            write(pending.take(), &mut kept)?;
+            // Counts add up in any order: the region does not depend on the thread count.
+            Ok(workers.into_iter().filter_map(|m| m.into_inner().unwrap_or_else(|e| e.into_inner()).1).reduce(
+                |mut a, b| {
+                    a.merge(&b);
+                    a
+                },
+            ))
         })?;
         sink.finish(label)?;
         bar.finish_and_clear();
         summary.points = range.len();
         summary.bytes = counted.bytes;
+        summary.region = region;
         if keep {
             summary.kept = Some(StudyResults { study: self, points: kept });
         }
@@ -223,7 +240,7 @@ impl<P: Plugin> Study<P> {
         &self,
         chunk: Range<usize>,
         (layout, format): (&CsvLayout, Format),
-        workers: &[Mutex<StudyWorker<'_, P>>],
+        workers: &[Slot<'_, P>],
         keep: bool,
     ) -> Result<Vec<Block<P>>, ModelError> {
         let ext = self.ext();
@@ -232,13 +249,16 @@ impl<P: Plugin> Study<P> {
             .into_par_iter()
             .map(|b| {
                 let slot = rayon::current_thread_index().unwrap_or(0) % workers.len();
-                let mut w = workers[slot].lock().unwrap_or_else(|e| e.into_inner());
+                let mut guard = workers[slot].lock().unwrap_or_else(|e| e.into_inner());
+                let (w, region) = &mut *guard;
                 let points = chunk.start + b * BLOCK..(chunk.start + (b + 1) * BLOCK).min(chunk.end);
                 let mut block = Block::new(format, layout, points.len(), ext);
                 for i in points {
-                    let (point, feasible) = self.solve_index(&mut w, i)?;
-                    let w = &*w;
+                    let (point, feasible) = self.solve_index(w, i)?;
                     let row = (&w.point.vars[..], &w.params[..], &w.outputs[..]);
+                    if let Some(region) = region.as_mut() {
+                        region.count(layout.inputs(row.0, row.1).copied(), feasible);
+                    }
                     match &mut block.rows {
                         Rows::Csv(bytes) => layout.push_row::<P>(ext, i, row, &point, feasible, bytes),
                         Rows::Columns(c) => c.push::<P>(layout, ext, i, row, &point, feasible),
@@ -251,6 +271,41 @@ impl<P: Plugin> Study<P> {
                 Ok(block)
             })
             .collect()
+    }
+
+    /// Pass 1 of the feasible region of the points in `range`: each input column's range, from
+    /// the points' values alone (parameters are evaluated only for coupled axes), in parallel.
+    fn input_ranges(&self, range: Range<usize>, layout: &CsvLayout) -> Result<Region, ModelError> {
+        let names = layout.input_names();
+        let coupled = layout.has_coupled();
+        let mut region = (0..range.len().div_ceil(CHUNK))
+            .into_par_iter()
+            .map(|c| -> Result<Region, ModelError> {
+                let mut region = Region::new(names);
+                let mut point = GridPoint { vars: Vec::new(), overrides: Vec::new() };
+                let (mut values, mut params) = (Vec::new(), Vec::new());
+                for i in range.start + c * CHUNK..(range.start + (c + 1) * CHUNK).min(range.end) {
+                    self.points.fill(i, &mut point);
+                    if coupled {
+                        self.model
+                            .evaluate_into(&point.overrides, &mut values)
+                            .map_err(|e| self.at_point(&point, e))?;
+                        params.clear();
+                        params.extend(self.varied_params.iter().map(|&k| values[k]));
+                    }
+                    region.widen(layout.inputs(&point.vars, &params).copied());
+                }
+                Ok(region)
+            })
+            .try_reduce(
+                || Region::new(names),
+                |mut a, b| {
+                    a.merge(&b);
+                    Ok(a)
+                },
+            )?;
+        region.fix_scales();
+        Ok(region)
     }
 
     fn kept_point(&self, w: &StudyWorker<'_, P>, ext: PluginPoint<P>, feasible: bool) -> PointResult<P> {

@@ -73,7 +73,7 @@ fn assert_same_table(csv: &(Vec<String>, Vec<Vec<Cell>>), pq: &(Vec<String>, Vec
     }
 }
 
-struct Tmp(PathBuf);
+pub(crate) struct Tmp(pub(crate) PathBuf);
 impl Drop for Tmp {
     fn drop(&mut self) {
         let _ = std::fs::remove_dir_all(&self.0);

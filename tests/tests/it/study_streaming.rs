@@ -86,3 +86,35 @@ fn a_study_with_figures_refuses_more_points_than_it_can_hold() {
     assert!(!dir.join("out").join("results.csv").exists(), "nothing is written before the check");
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn the_streamed_feasible_region_equals_the_one_read_back_from_results_csv() {
+    // Two methods: accumulated while solving (any thread count, across chunks) and read back
+    // from the written table in two passes. Counts, ranges and quantiles must agree exactly,
+    // so the files are compared byte for byte.
+    let study = fine(190, "");
+    assert!(study.points.len() > fem_model::study::stream::CHUNK);
+    let names = study.csv_layout().input_names().to_vec();
+    let dir = crate::study_parquet::Tmp(std::env::temp_dir().join(format!("streamed-region-{}", std::process::id())));
+    let mut table = Vec::new();
+    study.run_streaming(0..study.points.len(), Some(1), false, false, &mut table, Path::new("t")).unwrap();
+    std::fs::create_dir_all(&dir.0).unwrap();
+    let csv = dir.0.join("results.csv");
+    std::fs::write(&csv, &table).unwrap();
+    let read_back = dir.0.join("read");
+    std::fs::create_dir_all(&read_back).unwrap();
+    let counts = fem_model::study::feasible::write(&csv, &names, &read_back).unwrap();
+    assert!(counts.0 > 0 && counts.0 < counts.1, "some but not all points are feasible: {counts:?}");
+    for threads in [1, 2, 3] {
+        let s = study
+            .run_streaming(0..study.points.len(), Some(threads), false, false, &mut std::io::sink(), Path::new("t"))
+            .unwrap();
+        let streamed = dir.0.join(format!("streamed{threads}"));
+        std::fs::create_dir_all(&streamed).unwrap();
+        assert_eq!(s.region.expect("the study has rules").write(&streamed).unwrap(), counts);
+        for file in ["feasible.csv", "feasible_marginals.csv"] {
+            let (a, b) = (std::fs::read(read_back.join(file)).unwrap(), std::fs::read(streamed.join(file)).unwrap());
+            assert!(a == b, "{threads} threads: {file} differs from the one read back from results.csv");
+        }
+    }
+}
