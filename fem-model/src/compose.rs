@@ -317,6 +317,12 @@ fn merge<S: Sections>(mut base: ModelSpec<S>, variant: ModelSpec<S>, path: &Path
         }
     }
     base.loads.extend(variant.loads);
+    for c in variant.contacts {
+        match base.contacts.iter_mut().find(|d| d.name() == c.name()) {
+            Some(d) => *d = c,
+            None => base.contacts.push(c),
+        }
+    }
     for case in variant.load_cases {
         match base.load_cases.iter_mut().find(|c| c.name == case.name) {
             Some(c) => *c = case,
@@ -325,7 +331,8 @@ fn merge<S: Sections>(mut base: ModelSpec<S>, variant: ModelSpec<S>, path: &Path
     }
     for name in &variant.remove {
         let before = (base.parameters.len(), base.nodes.len(), base.elements.len(), base.constraints.len());
-        base.parameters.retain(|p| &p.name != name);
+        let contacts = base.contacts.len();
+        base.contacts.retain(|c| c.name() != name);
         base.nodes.retain(|n| &n.name != name);
         base.elements.retain(|e| e.name() != name);
         // "NODE KIND", e.g. "W4 Rz", removes an inherited constraint.
@@ -335,13 +342,14 @@ fn merge<S: Sections>(mut base: ModelSpec<S>, variant: ModelSpec<S>, path: &Path
                 !(n == node && k.to_string() == kind)
             });
         }
-        if before == (base.parameters.len(), base.nodes.len(), base.elements.len(), base.constraints.len()) {
+        let unchanged = contacts == base.contacts.len();
+        if unchanged && before == (base.parameters.len(), base.nodes.len(), base.elements.len(), base.constraints.len()) {
             return Err(invalid(
                 path,
                 "remove".into(),
                 format!(
-                    "\"{name}\" is not a parameter, node or element of the extended model, nor a constrained \
-                     \"NODE KIND\" such as \"W4 Rz\""
+                    "\"{name}\" is not a parameter, node, element or contact of the extended model, nor a \
+                     constrained \"NODE KIND\" such as \"W4 Rz\""
                 ),
             ));
         }

@@ -22,7 +22,7 @@ const FIGURE_STATIONS: usize = 41;
 const SHAPE_STATIONS: usize = 17;
 
 /// Grey of the undeformed structure.
-const UNDEFORMED: RGBColor = RGBColor(150, 150, 150);
+pub(crate) const UNDEFORMED: RGBColor = RGBColor(150, 150, 150);
 
 /// One polyline of a panel, in display units.
 #[derive(Debug, Clone)]
@@ -219,6 +219,8 @@ pub fn frame_deflected_shape(model: &Model, solution: &Solution) -> FrameFigure 
         .map(|u| u.iter().map(|c| c * c).sum::<f64>().sqrt())
         .fold(0.0, f64::max);
     let factor = if largest > 0.0 && size > 0.0 { nice_below(0.1 * size / largest) } else { 1.0 };
+    // A pole touches the deflected shape only at true scale.
+    let factor = if model.contacts().is_empty() { factor } else { 1.0 };
     let (lf, unit) = scale_for_all([size], "m");
     let view = |p: [f64; 3], u: [f64; 3]| {
         let (x, y) = project(dim, std::array::from_fn(|k| p[k] + factor * u[k]));
@@ -245,6 +247,11 @@ pub fn frame_deflected_shape(model: &Model, solution: &Solution) -> FrameFigure 
             color: PALETTE[2],
             width: 2,
         });
+    }
+    for (k, (centre, radius)) in crate::contacts::poles(model, solution).into_iter().enumerate() {
+        let points = crate::contacts::circle(centre, radius.max(0.005 * size)).map(|p| view(p, zero)).collect();
+        let label = if k == 0 { "pole (deflected position)".into() } else { String::new() };
+        lines.push(Polyline { label, points, color: PALETTE[1], width: 2 });
     }
     if let Some(first) = lines.iter_mut().find(|l| l.color == UNDEFORMED) {
         first.label = "undeformed".into();

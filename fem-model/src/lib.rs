@@ -33,6 +33,7 @@
 pub mod calibrate;
 pub mod cli;
 pub mod compose;
+pub mod contacts;
 pub mod diagrams;
 pub mod dynamics;
 pub mod elements;

@@ -140,6 +140,8 @@ pub struct Model {
     dynamics: DynamicsDef,
     /// The model's nonlinear analysis, if it declares one.
     analysis: Option<crate::nonlinear::NonlinearDef>,
+    /// The contacts ([`crate::contacts`]), acting in the nonlinear solve.
+    contacts: Vec<crate::contacts::ContactDef>,
     map: DofMap,
     assembler: Assembler,
     node_index: HashMap<String, NodeId>,
@@ -462,10 +464,25 @@ impl Model {
             },
         };
 
-        let analysis = match &spec.analysis {
+        let contacts = crate::contacts::compile(&spec.contacts, &node, &value, &invalid)?;
+        let mut analysis = match &spec.analysis {
             None => None,
             Some(a) => crate::nonlinear::NonlinearDef::compile(a, &node, &value)?,
         };
+        // Contacts act only in the nonlinear solve: a model with contacts solves nonlinearly.
+        if !spec.contacts.is_empty() && analysis.is_none() {
+            if spec.analysis.is_some() {
+                return Err(invalid(
+                    "analysis".into(),
+                    format!(
+                        "`Linear`, but the model has contacts (\"{}\"), which act only in a nonlinear solve; \
+                         remove `analysis: Linear` or write `analysis: Nonlinear(...)`",
+                        spec.contacts[0].name()
+                    ),
+                ));
+            }
+            analysis = Some(crate::nonlinear::NonlinearDef::default());
+        }
 
         // Topology: build the elements once at the base values to learn their DOFs. The empty
         // numbering and assembler are replaced as soon as those are known.
@@ -487,6 +504,7 @@ impl Model {
             penalty,
             dynamics,
             analysis,
+            contacts,
             node_index: HashMap::new(),
             element_dofs: Vec::new(),
             labels,
@@ -503,15 +521,32 @@ impl Model {
             model.node_yz_into(&base, &mut yz)?;
             model.base_positions = xs.iter().zip(&yz).map(|(&x, &[y, z])| [x, y, z]).collect();
             model.build_elements_into(&base, &xs, &yz, &mut elements)?;
+            crate::contacts::resolve_chains(&mut model.contacts, &elements, &node_names, &invalid)?;
         }
+        // The contacts join the numbering and the pattern (their pole's Ux, Uy and the
+        // coupling of the pole with the whole chain); the linear analyses do not use them.
+        let contacts = if model.contacts.is_empty() {
+            Vec::new()
+        } else {
+            let instance = Instance {
+                parameters: base.clone(),
+                node_x: model.base_positions.iter().map(|p| p[0]).collect(),
+                node_yz: model.base_positions.iter().map(|p| [p[1], p[2]]).collect(),
+                elements: elements.clone(),
+                ..Instance::default()
+            };
+            crate::contacts::build_all(&model, &instance)?
+        };
+        let topology: Vec<&dyn Element> =
+            elements.iter().map(|e| e as &dyn Element).chain(contacts.iter().map(|c| c as &dyn Element)).collect();
         let map = match &spec.dof_order {
-            None => DofMap::from_elements(&elements),
+            None => DofMap::from_elements(&topology),
             Some(order) => {
                 let dofs = order
                     .iter()
                     .map(|(n, k)| Ok(Dof::new(node(n, "dof_order")?, *k)))
                     .collect::<Result<Vec<_>, ModelError>>()?;
-                DofMap::try_with_order(&dofs, &elements)
+                DofMap::try_with_order(&dofs, &topology)
                     .map_err(|e| invalid("dof_order".into(), model.describe_core(&e)))?
             }
         };
@@ -539,7 +574,7 @@ impl Model {
                 ));
             }
         }
-        let assembler = Assembler::try_new(&map, &elements).map_err(|e| model.core_error(e))?;
+        let assembler = Assembler::try_new(&map, &topology).map_err(|e| model.core_error(e))?;
         model.map = map;
         model.assembler = assembler;
         model.node_index = node_index;
@@ -862,9 +897,30 @@ impl Model {
         Ok(f)
     }
 
-    /// The nonlinear analysis the model file declares (`analysis: Nonlinear(...)`), if any.
+    /// The nonlinear analysis the model file declares (`analysis: Nonlinear(...)`; the
+    /// default one for a model with contacts), if any.
     pub fn analysis(&self) -> Option<&crate::nonlinear::NonlinearDef> {
         self.analysis.as_ref()
+    }
+
+    /// The contacts of the model file ([`crate::contacts`]).
+    pub fn contacts(&self) -> &[crate::contacts::ContactDef] {
+        &self.contacts
+    }
+
+    /// Refuses a linear analysis (`what`) of a model with contacts, which act only in the
+    /// nonlinear solve.
+    pub fn refuse_contacts(&self, what: &str) -> Result<(), ModelError> {
+        match self.contacts.first() {
+            None => Ok(()),
+            Some(c) => Err(self.invalid(
+                c.label.clone(),
+                format!(
+                    "{what} cannot take contacts (they act only in a nonlinear solve); use `solve --nonlinear` / \
+                     `analysis: Nonlinear(...)` (fem_model::nonlinear::solve from Rust), or remove the contact"
+                ),
+            )),
+        }
     }
 
     /// The mass lumping declared in the model's `dynamics` section (consistent by default).
@@ -920,6 +976,7 @@ impl Model {
 
     /// A solver for this model with constraints imposed by `method`.
     pub fn solver(&self, method: BcMethod) -> Result<ModelSolver<'_>, ModelError> {
+        self.refuse_contacts("a linear static solve")?;
         Ok(ModelSolver {
             model: self,
             method,

@@ -9,7 +9,7 @@
 //! for the iteration and its convergence test.
 
 use fem_core::{Control, Dof, DofKind, Element, MassLumping, NonlinearSettings, NonlinearSolver, NonlinearStep};
-use fem_elements::{CorotationalBar, CorotationalBeam, FrameDim, LinkKind};
+use fem_elements::{CorotationalBar, CorotationalBeam, FrameDim, LinkKind, PoleContact};
 use serde::{Deserialize, Serialize};
 
 use crate::error::ModelError;
@@ -152,6 +152,8 @@ pub enum NonlinearElement<'a> {
     Bar(CorotationalBar),
     /// Any other element, linear.
     Linear(&'a AnyElement),
+    /// A contact of the model's `contacts` ([`crate::contacts`]).
+    Contact(Box<PoleContact>),
 }
 
 impl<'a> NonlinearElement<'a> {
@@ -177,6 +179,7 @@ impl<'a> NonlinearElement<'a> {
             NonlinearElement::Beam(b) => &**b,
             NonlinearElement::Bar(b) => b,
             NonlinearElement::Linear(e) => *e,
+            NonlinearElement::Contact(c) => &**c,
         }
     }
 }
@@ -245,8 +248,13 @@ pub fn solve(
 ) -> Result<(Solution, NonlinearReport), ModelError> {
     let s = settings(model, values, overrides)?;
     let instance = model.instance(values)?;
-    let elements: Vec<NonlinearElement> =
-        instance.elements.iter().map(|e| NonlinearElement::of(&instance, e)).collect();
+    let contacts = crate::contacts::build_all(model, &instance)?;
+    let elements: Vec<NonlinearElement> = instance
+        .elements
+        .iter()
+        .map(|e| NonlinearElement::of(&instance, e))
+        .chain(contacts.into_iter().map(|c| NonlinearElement::Contact(Box::new(c))))
+        .collect();
     let constrained: Vec<Dof> = model.constraints().iter().map(|c| c.dof).collect();
     let mut solver = NonlinearSolver::try_new(model.dof_map(), model.assembler(), &elements, &constrained, s)
         .map_err(|e| model.core_error(e))?;
@@ -267,8 +275,11 @@ pub fn solve(
         iterations: sol.steps.iter().map(|s| s.iterations).collect(),
         residuals: sol.steps.iter().map(|s| s.residual).collect(),
         tolerances: [s.residual_tolerance, s.increment_tolerance],
-        corotational_elements: elements.iter().filter(|e| e.is_nonlinear()).count(),
-        elements: elements.len(),
+        corotational_elements: elements
+            .iter()
+            .filter(|e| !matches!(e, NonlinearElement::Contact(_)) && e.is_nonlinear())
+            .count(),
+        elements: elements.len() - model.contacts().len(),
     };
     let solution = fem_core::StaticSolution { displacements: sol.displacements, reactions: sol.reactions };
     Ok((Solution { instance, solution }, report))
@@ -296,7 +307,7 @@ pub fn chord_end_forces(model: &Model, solution: &Solution, e: usize) -> Option<
             let (n, _) = b.axial_force(&u);
             ([-n, n], [0.0; 2], [0.0; 2])
         }
-        NonlinearElement::Linear(_) => return None,
+        NonlinearElement::Linear(_) | NonlinearElement::Contact(_) => return None,
     };
     Some(EndForces { name, axial, shear, moment, torsion: None, shear_z: None, moment_y: None })
 }

@@ -85,6 +85,9 @@ pub struct ModelSpec<S = NoSections> {
     /// Which static analysis `solve` runs: `Linear` (default) or `Nonlinear(steps: ..,
     /// tolerance: .., ...)` (large rotations; see [`crate::nonlinear`]). None: inherited.
     pub analysis: Option<AnalysisSpec>,
+    /// Contacts (a rigid pole against a chain of Plane beams; see [`crate::contacts`]). They
+    /// act in the nonlinear solve only; a model with contacts solves nonlinearly.
+    pub contacts: Vec<crate::contacts::ContactSpec>,
     /// The plugin's sections.
     pub sections: S,
     /// Which file each entry came from (filled by [`crate::compose`]; not part of the file).
@@ -128,6 +131,7 @@ pub const MODEL_FIELDS: &[&str] = &[
     "penalty",
     "dynamics",
     "analysis",
+    "contacts",
 ];
 
 impl<'de, S: Sections> Deserialize<'de> for ModelSpec<S> {
@@ -172,6 +176,7 @@ impl<'de, S: Sections> serde::de::Visitor<'de> for ModelVisitor<S> {
                 "penalty" => spec.penalty = map.next_value()?,
                 "dynamics" => spec.dynamics = map.next_value()?,
                 "analysis" => spec.analysis = Some(map.next_value()?),
+                "contacts" => spec.contacts = map.next_value()?,
                 other if S::FIELDS.contains(&other) => spec.sections.deserialize_field(other, &mut map)?,
                 other => return Err(unknown_model_field::<A::Error>(other, S::FIELDS)),
             }

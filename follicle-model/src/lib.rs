@@ -12,6 +12,7 @@
 //! - [`probe`]: r(x, t) in transient runs; [`paper`], [`reproduce`]: the paper's Results;
 //!   [`relaxed`]: Fig 9A (the relaxed RS bound) and the search of the unstated geometry;
 //!   [`receptors`]: mechanoreceptor rate models and PSTHs from transient runs (Fig 9B).
+//! - [`entrance`]: the force and moment a shaft outside the follicle passes in at the entrance.
 //! - [`Follicle`]: the [`fem_model::Plugin`] that ties them in; `follicle` is the generic
 //!   command line with this plugin and `reproduce`.
 //!
@@ -28,6 +29,7 @@
 //! assert!(result.r_rs > 0.0); // the whisker at the RS moves opposite to the deflection
 //! ```
 
+pub mod entrance;
 pub mod figures;
 pub mod paper;
 pub mod plugin;

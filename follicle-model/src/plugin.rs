@@ -10,7 +10,7 @@ use crate::probe::FollicleProbe;
 use crate::profile::{FollicleResult, profile_csv, profile_figure};
 use crate::sections::{FollicleSections, follicle, follicle_depths, follicles};
 use crate::study::FollicleStudy;
-use crate::study_spec::{FigureSpec, OutputSpec, RComponent, RuleSpec};
+use crate::study_spec::{EntranceComponent, FigureSpec, OutputSpec, RComponent, RuleSpec};
 
 /// The follicle plugin: `follicle`/`follicles` sections, r-based outputs, rules and figures.
 #[derive(Debug, Clone, Copy, Default)]
@@ -56,6 +56,18 @@ impl Plugin for Follicle {
             extras.figures.push((format!("r_profile_{}", f.name), profile_figure(model, f)));
         }
         extras.text = summary(&results);
+        // The load the shaft passes into the follicle, for models pressed by a contact.
+        if !model.contacts().is_empty()
+            && let Some(e) = crate::entrance::entrance(model, solution)
+        {
+            let _ = writeln!(
+                extras.text,
+                "shaft load on the follicle at the entrance {} (element {}): Fx = {:+.6e} N, Fy = {:+.6e} N, \
+                 M = {:+.6e} N·m",
+                e.node, e.element, e.force[0], e.force[1], e.moment
+            );
+            extras.json.insert("entrance".into(), serde_json::to_value(&e).expect("serializable"));
+        }
         Ok(extras)
     }
 
@@ -88,6 +100,8 @@ impl Plugin for Follicle {
         match output {
             OutputSpec::R { name, component: RComponent::Angle, .. } => Some((name.clone(), "rad".into())),
             OutputSpec::R { name, .. } => Some((name.clone(), "m".into())),
+            OutputSpec::Entrance { name, component: EntranceComponent::Moment } => Some((name.clone(), "N·m".into())),
+            OutputSpec::Entrance { name, .. } => Some((name.clone(), "N".into())),
             OutputSpec::Shape | OutputSpec::Profiles { .. } => None,
         }
     }

@@ -12,7 +12,7 @@ use crate::profile::{
     Chain, PROFILE_POINTS, Relative, Shape, follicle_chains_into, profile_depths_into, r_scale, shape_sign_changes,
 };
 use crate::sections::{follicle, follicle_depths};
-use crate::study_spec::{DepthSpec, FigureSpec, OutputSpec, RComponent, RuleSpec, SideSpec};
+use crate::study_spec::{DepthSpec, EntranceComponent, FigureSpec, OutputSpec, RComponent, RuleSpec, SideSpec};
 
 /// A depth, resolved against the model.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -55,6 +55,8 @@ pub struct FollicleStudy {
     pub r_outputs: Vec<(usize, String, Depth)>,
     /// The component each of `r_outputs` records (`Along` but in Space studies that ask).
     pub r_components: Vec<RComponent>,
+    /// The `Entrance` outputs: (output index, component).
+    pub entrance_outputs: Vec<(usize, EntranceComponent)>,
     /// Whether the shape class is recorded.
     pub record_shape: bool,
     /// Samples per profile in `profiles.csv` (None: not written).
@@ -142,6 +144,7 @@ impl FollicleStudy {
             active,
             r_outputs: Vec::new(),
             r_components: Vec::new(),
+            entrance_outputs: Vec::new(),
             record_shape: false,
             profile_samples: None,
             rules: Vec::new(),
@@ -168,6 +171,7 @@ impl FollicleStudy {
                     s.r_outputs.push((index, name, at));
                     s.r_components.push(component);
                 }
+                OutputSpec::Entrance { component, .. } => s.entrance_outputs.push((index, component)),
                 OutputSpec::Shape => s.record_shape = true,
                 OutputSpec::Profiles { samples } => {
                     let n = PROFILE_POINTS - 1;
@@ -321,6 +325,22 @@ impl StudyExtension<Follicle> for FollicleStudy {
                     }
                 }
             };
+        }
+        if !self.entrance_outputs.is_empty() {
+            let e = crate::entrance::entrance(model, solution).ok_or_else(|| ModelError::Invalid {
+                path: study.path.clone(),
+                location: "outputs (Entrance)".into(),
+                message: "the model has no shaft outside the follicle (a Plane beam from the entrance node); \
+                          remove the Entrance outputs or use a model with a shaft"
+                    .into(),
+            })?;
+            for &(index, component) in &self.entrance_outputs {
+                outputs[index] = match component {
+                    EntranceComponent::Fx => e.force[0],
+                    EntranceComponent::Fy => e.force[1],
+                    EntranceComponent::Moment => e.moment,
+                };
+            }
         }
         // Only what the study asks for: the shape class (a scan of the profile) for `Shape`,
         // profiles and figures; the scale of r for them and for `OneSign` rules.

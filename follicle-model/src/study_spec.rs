@@ -31,12 +31,31 @@ pub enum OutputSpec {
     },
     /// The shape class C / S1 / S2 and the number of sign changes (columns `shape`, `sign_changes`).
     Shape,
+    /// The shaft's load on the follicle at the entrance ([`crate::entrance`]), in N or N·m;
+    /// CSV column `<name>_N` (`<name>_N·m` for `Moment`).
+    Entrance {
+        /// Column stem (e.g. "entrance_fy").
+        name: String,
+        /// Which component.
+        component: EntranceComponent,
+    },
     /// The whole profile r(x), written to `profiles.csv` with `samples` evenly spaced depths
     /// (samples − 1 must divide 500, e.g. 51, 101, 501).
     Profiles {
         /// Depths per profile.
         samples: usize,
     },
+}
+
+/// A component of the entrance load (global axes).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+pub enum EntranceComponent {
+    /// Force along x, N.
+    Fx,
+    /// Force along y, N.
+    Fy,
+    /// Moment about z, N·m.
+    Moment,
 }
 
 /// Which part of r an `R` output records. In a Space model r is a vector across the whisker
@@ -157,6 +176,6 @@ pub enum FigureSpec {
     },
 }
 
-fem_model::derived_variants!(OutputSpec, ["R", "Shape", "Profiles"]);
+fem_model::derived_variants!(OutputSpec, ["R", "Shape", "Profiles", "Entrance"]);
 fem_model::derived_variants!(RuleSpec, ["MaxAbsR", "OneSign"]);
 fem_model::derived_variants!(FigureSpec, ["Bands", "Profiles", "ShapeMap", "Response"]);

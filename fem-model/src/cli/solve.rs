@@ -94,6 +94,7 @@ pub fn run<P: Plugin>(args: &SolveArgs) -> Result<(), ModelError> {
     let mut report = SolveReport::new(&model, &solution, args.bc);
     if let Some((nl, states)) = &path {
         crate::nonlinear::add_to_outputs(&model, &solution, nl, states, &mut extras, &mut report);
+        crate::contacts::add_to_outputs(&model, &solution, states, &mut extras)?;
     }
     report.extras = extras.json.clone();
     if let Some(dir) = &args.output.out {
@@ -113,6 +114,9 @@ pub fn run<P: Plugin>(args: &SolveArgs) -> Result<(), ModelError> {
         } else {
             let shape = crate::diagrams::frame_deflected_shape(&model, &solution);
             shape.write(&dir.join("deflected_shape"), shape.size())?;
+        }
+        if let Some(fig) = path.as_ref().and_then(|(_, states)| crate::contacts::steps_figure(&model, &solution, states)) {
+            fig.write(&dir.join("contact_steps"), fig.size())?;
         }
         if let Some(d) = crate::diagrams::internal_force_diagrams(&model, &solution) {
             d.write(&dir.join("internal_forces"), d.size())?;
