@@ -333,6 +333,7 @@ fn merge<S: Sections>(mut base: ModelSpec<S>, variant: ModelSpec<S>, path: &Path
         let before = (base.parameters.len(), base.nodes.len(), base.elements.len(), base.constraints.len());
         let contacts = base.contacts.len();
         base.contacts.retain(|c| c.name() != name);
+        base.parameters.retain(|p| &p.name != name);
         base.nodes.retain(|n| &n.name != name);
         base.elements.retain(|e| e.name() != name);
         // "NODE KIND", e.g. "W4 Rz", removes an inherited constraint.
@@ -343,7 +344,8 @@ fn merge<S: Sections>(mut base: ModelSpec<S>, variant: ModelSpec<S>, path: &Path
             });
         }
         let unchanged = contacts == base.contacts.len();
-        if unchanged && before == (base.parameters.len(), base.nodes.len(), base.elements.len(), base.constraints.len()) {
+        if unchanged && before == (base.parameters.len(), base.nodes.len(), base.elements.len(), base.constraints.len())
+        {
             return Err(invalid(
                 path,
                 "remove".into(),

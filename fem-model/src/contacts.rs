@@ -18,10 +18,10 @@ use fem_core::{DofKind, Element, NodeId};
 use fem_elements::{ContactPoint, FrameDim, PENALTY_FACTOR, PoleContact};
 use serde::{Deserialize, Serialize};
 
+use crate::diagrams::{FrameFigure, Panel, Polyline, UNDEFORMED};
 use crate::error::ModelError;
 use crate::expr::Expr;
 use crate::model::{AnyElement, Instance, Model, Solution};
-use crate::diagrams::{FrameFigure, Panel, Polyline, UNDEFORMED};
 use crate::plot::PALETTE;
 use crate::spec::ValueSpec;
 
@@ -123,7 +123,10 @@ pub fn compile(
             }
             (None, Some(f), Some(t)) => Route::Path(node(f, &at("from"))?, node(t, &at("to"))?),
             _ => {
-                return Err(invalid(at("chain"), "give either `chain: [node names in order]` or both `from` and `to`".into()));
+                return Err(invalid(
+                    at("chain"),
+                    "give either `chain: [node names in order]` or both `from` and `to`".into(),
+                ));
             }
         };
         let radius = match radius {
@@ -131,7 +134,16 @@ pub fn compile(
             None => Expr::Number(0.0),
         };
         let penalty = penalty.as_ref().map(|v| value(v, at("penalty"))).transpose()?;
-        out.push(ContactDef { name: name.clone(), label, pole, route, chain: Vec::new(), segments: Vec::new(), radius, penalty });
+        out.push(ContactDef {
+            name: name.clone(),
+            label,
+            pole,
+            route,
+            chain: Vec::new(),
+            segments: Vec::new(),
+            radius,
+            penalty,
+        });
     }
     Ok(out)
 }
@@ -301,7 +313,12 @@ pub fn contact_point(model: &Model, c: &PoleContact, u: &[f64]) -> ContactPoint 
 pub fn reports(model: &Model, solution: &Solution) -> Result<Vec<ContactReport>, ModelError> {
     let contacts = build_all(model, &solution.instance)?;
     let u = &solution.solution.displacements;
-    Ok(model.contacts().iter().zip(&contacts).map(|(d, c)| ContactReport::new(&d.name, contact_point(model, c, u))).collect())
+    Ok(model
+        .contacts()
+        .iter()
+        .zip(&contacts)
+        .map(|(d, c)| ContactReport::new(&d.name, contact_point(model, c, u)))
+        .collect())
 }
 
 /// Adds the contacts to `solve`'s outputs: the `contacts` key of the JSON report, a summary
@@ -334,8 +351,18 @@ pub fn add_to_outputs(
     if !states.is_empty() {
         let contacts = build_all(model, &solution.instance)?;
         let header = [
-            "step", "path (-)", "contact", "segment", "xi (-)", "s (m)", "x (m)", "y (m)", "gap (m)", "Fx (N)",
-            "Fy (N)", "in_contact",
+            "step",
+            "path (-)",
+            "contact",
+            "segment",
+            "xi (-)",
+            "s (m)",
+            "x (m)",
+            "y (m)",
+            "gap (m)",
+            "Fx (N)",
+            "Fy (N)",
+            "in_contact",
         ];
         let rows = states.iter().enumerate().flat_map(|(i, (step, u))| {
             contacts.iter().enumerate().map(move |(k, c)| {

@@ -35,6 +35,7 @@ pub struct DynamicMatrices {
 
 /// Builds the instance at `values` and assembles K, M and C.
 pub fn matrices(model: &Model, values: &[f64]) -> Result<(Instance, DynamicData, DynamicMatrices), ModelError> {
+    model.refuse_contacts("a modal or transient analysis")?;
     let instance = model.instance(values)?;
     let data = model.dynamic_data(values)?;
     let asm = model.assembler();

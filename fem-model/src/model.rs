@@ -976,7 +976,6 @@ impl Model {
 
     /// A solver for this model with constraints imposed by `method`.
     pub fn solver(&self, method: BcMethod) -> Result<ModelSolver<'_>, ModelError> {
-        self.refuse_contacts("a linear static solve")?;
         Ok(ModelSolver {
             model: self,
             method,
@@ -1191,6 +1190,7 @@ impl ModelSolver<'_> {
     /// thread allocates nothing per point.
     pub fn solve_into(&mut self, values: &[f64], out: &mut Solution) -> Result<(), ModelError> {
         let model = self.model;
+        model.refuse_contacts("a linear static solve")?;
         match &mut self.sweep {
             None => {
                 model.instance_into(values, &mut out.instance)?;

@@ -7,7 +7,9 @@
 //!   7E, 7F, 8A);
 //! - [`FigureSpec::ShapeMap`]: the (x, y) grid marked by shape (Fig 6C), each axis log or linear
 //!   as its values are spaced, lengths in mm or µm;
-//! - [`FigureSpec::Response`]: r and the relative change of a spring force on two y-axes (Fig 8B).
+//! - [`FigureSpec::Response`]: r and the relative change of a spring force on two y-axes (Fig 8B);
+//! - [`FigureSpec::PushResponse`]: r against an object's push with the linear prediction
+//!   ([`crate::push_figure`]).
 
 use std::path::Path;
 
@@ -71,6 +73,7 @@ pub fn validate(study: &Study, ext: &FollicleStudy, fig: &FigureSpec) -> Result<
             var(x)?;
             var(y)
         }
+        FigureSpec::PushResponse { .. } => crate::push_figure::validate(study, ext, fig),
         FigureSpec::Response { x, r, force, .. } => {
             var(x)?;
             if ext.r_output(r).is_none() {
@@ -90,7 +93,8 @@ pub fn file_stem(fig: &FigureSpec) -> &str {
         FigureSpec::Bands { file, .. }
         | FigureSpec::Profiles { file, .. }
         | FigureSpec::ShapeMap { file, .. }
-        | FigureSpec::Response { file, .. } => file,
+        | FigureSpec::Response { file, .. }
+        | FigureSpec::PushResponse { file, .. } => file,
     }
 }
 
@@ -590,12 +594,16 @@ impl Drawing<'_, '_> {
             FigureSpec::Profiles { .. } => (1100, 680),
             FigureSpec::ShapeMap { .. } => (860, 760),
             FigureSpec::Response { .. } => (1000, 640),
+            FigureSpec::PushResponse { .. } => (1000, 640),
         }
     }
 }
 
 impl Figure for Drawing<'_, '_> {
     fn draw<DB: DrawingBackend>(&self, root: DrawingArea<DB, Shift>) -> DrawResult<DB> {
+        if let FigureSpec::PushResponse { .. } = self.fig {
+            return crate::push_figure::figure(self.results, self.fig).draw(root);
+        }
         root.fill(&WHITE)?;
         let r = self.results;
         let study = r.study;
@@ -915,6 +923,7 @@ impl Figure for Drawing<'_, '_> {
                     ))?;
                 }
             }
+            FigureSpec::PushResponse { .. } => unreachable!("drawn above"),
         }
         root.present()?;
         Ok(())

@@ -35,6 +35,7 @@ pub mod paper;
 pub mod plugin;
 pub mod probe;
 pub mod profile;
+pub mod push_figure;
 pub mod receptors;
 pub mod relaxed;
 pub mod reproduce;

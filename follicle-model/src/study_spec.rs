@@ -174,8 +174,25 @@ pub enum FigureSpec {
         /// A `SpringForce` output name (right axis, % of the first point).
         force: String,
     },
+    /// r at a depth (µm) against the push of an object (mm), one curve per value of `group`,
+    /// each with the linear prediction (the tangent at zero push) beside it
+    /// ([`crate::push_figure`]).
+    PushResponse {
+        /// File stem.
+        file: String,
+        /// The push: an output or grid variable, in m (e.g. a `Parameter` output of the pole's
+        /// displacement).
+        push: String,
+        /// One curve per value of this grid variable.
+        group: String,
+        /// An `R` output name.
+        r: String,
+        /// Title (after the study description).
+        #[serde(default)]
+        title: String,
+    },
 }
 
 fem_model::derived_variants!(OutputSpec, ["R", "Shape", "Profiles", "Entrance"]);
 fem_model::derived_variants!(RuleSpec, ["MaxAbsR", "OneSign"]);
-fem_model::derived_variants!(FigureSpec, ["Bands", "Profiles", "ShapeMap", "Response"]);
+fem_model::derived_variants!(FigureSpec, ["Bands", "Profiles", "ShapeMap", "Response", "PushResponse"]);

@@ -115,7 +115,9 @@ pub fn run<P: Plugin>(args: &SolveArgs) -> Result<(), ModelError> {
             let shape = crate::diagrams::frame_deflected_shape(&model, &solution);
             shape.write(&dir.join("deflected_shape"), shape.size())?;
         }
-        if let Some(fig) = path.as_ref().and_then(|(_, states)| crate::contacts::steps_figure(&model, &solution, states)) {
+        if let Some(fig) =
+            path.as_ref().and_then(|(_, states)| crate::contacts::steps_figure(&model, &solution, states))
+        {
             fig.write(&dir.join("contact_steps"), fig.size())?;
         }
         if let Some(d) = crate::diagrams::internal_force_diagrams(&model, &solution) {

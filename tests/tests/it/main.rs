@@ -35,3 +35,4 @@ mod study_shards;
 mod study_streaming;
 mod sweep_solver;
 mod vtk_export;
+mod whisker_pole;
