@@ -431,7 +431,11 @@ pub fn steps_figure(model: &Model, solution: &Solution, states: &crate::nonlinea
         (mm * (p[0] + at(u, n, DofKind::Ux)), mm * (p[1] + at(u, n, DofKind::Uy)))
     };
     let zero = vec![0.0; model.dof_map().len()];
-    let mut picks: Vec<usize> = (1..=MAX_SHAPES).map(|k| (k * states.len()).div_ceil(MAX_SHAPES) - 1).collect();
+    // The steps nearest to evenly spaced path parameters (cut steps crowd where it is hard).
+    let nearest = |t: f64| {
+        (0..states.len()).min_by(|&i, &j| (states[i].0.path - t).abs().total_cmp(&(states[j].0.path - t).abs()))
+    };
+    let mut picks: Vec<usize> = (1..=MAX_SHAPES).filter_map(|k| nearest(k as f64 / MAX_SHAPES as f64)).collect();
     picks.dedup();
     let shapes = std::iter::once((None, &zero)).chain(picks.iter().map(|&i| (Some(states[i].0.path), &states[i].1)));
     let mut lines = Vec::new();
