@@ -30,7 +30,15 @@ fn every_shipped_model_loads_and_solves() {
     assert!(models.len() >= 5, "{models:?}");
     for path in models {
         let model = follicle_model::load(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
-        model.solve(&[], BcMethod::Elimination).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+        if model.contacts().is_empty() {
+            model.solve(&[], BcMethod::Elimination).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+        } else {
+            // Contacts act only in the nonlinear solve (a linear one is refused).
+            let values = model.evaluate(&[]).unwrap();
+            let o = fem_model::nonlinear::NonlinearOverrides::default();
+            fem_model::nonlinear::solve(&model, &values, o, &mut |_, _| ())
+                .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+        }
     }
 }
 
