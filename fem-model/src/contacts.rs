@@ -257,11 +257,24 @@ pub fn build(model: &Model, def: &ContactDef, instance: &Instance) -> Result<Pol
         let p = instance.position(n);
         [p[0], p[1]]
     };
-    let radius = model.eval_field(&def.radius, values, || format!("{} field radius", def.label))?;
+    let at = |field: &str| format!("{} field {field}", def.label);
+    let radius = model.eval_field(&def.radius, values, || at("radius"))?;
+    if radius < 0.0 {
+        return Err(model.invalid(
+            at("radius"),
+            format!("radius = {radius} m is negative; give the pole's radius ≥ 0 m (0 for a point pole)"),
+        ));
+    }
     let penalty = match &def.penalty {
-        Some(p) => model.eval_field(p, values, || format!("{} field penalty", def.label))?,
+        Some(p) => model.eval_field(p, values, || at("penalty"))?,
         None => default_penalty(def, &instance.elements, &position),
     };
+    if penalty <= 0.0 {
+        return Err(model.invalid(
+            at("penalty"),
+            format!("penalty = {penalty} N/m must be > 0; give a stiffness, or leave the field out for the default"),
+        ));
+    }
     let chain: Vec<(NodeId, [f64; 2])> = def.chain.iter().map(|&n| (n, position(n))).collect();
     PoleContact::try_new(def.pole, position(def.pole), radius, &chain, penalty)
         .map_err(|e| model.invalid(def.label.clone(), format!("{e}; change the value or the parameter it refers to")))

@@ -21,6 +21,7 @@ use fem_core::{Dof, Excitation, Integrator, MatrixKind, Modes, TransientSolver, 
 
 use crate::error::ModelError;
 use crate::model::{DynamicData, Instance, Model};
+use crate::nonlinear::NonlinearElement;
 
 /// The assembled matrices of one parameter point, as value arrays on the model's pattern.
 #[derive(Debug, Clone, PartialEq)]
@@ -35,11 +36,27 @@ pub struct DynamicMatrices {
 
 /// Builds the instance at `values` and assembles K, M and C.
 pub fn matrices(model: &Model, values: &[f64]) -> Result<(Instance, DynamicData, DynamicMatrices), ModelError> {
-    model.refuse_contacts("a modal or transient analysis")?;
+    model.refuse_contacts("a modal or linear transient analysis")?;
+    assemble(model, values)
+}
+
+/// [`matrices`] of any model, contacts or not: K of the model's elements (contacts add none;
+/// the reference configuration's for the corotational ones), M and C as the linear analyses
+/// use them (also the nonlinear transient's, [`crate::nonlinear_dynamics`]).
+pub(crate) fn assemble(model: &Model, values: &[f64]) -> Result<(Instance, DynamicData, DynamicMatrices), ModelError> {
     let instance = model.instance(values)?;
     let data = model.dynamic_data(values)?;
     let asm = model.assembler();
-    let assemble = |kind| asm.assemble(&instance.elements, kind).map_err(|e| model.core_error(e));
+    // The model's pattern holds the contacts too: they join as themselves (no mass or damping;
+    // stiffness only where a pole starts penetrating), the elements as they are (linear).
+    let contacts = crate::contacts::build_all(model, &instance)?;
+    let elements: Vec<NonlinearElement> = instance
+        .elements
+        .iter()
+        .map(NonlinearElement::Linear)
+        .chain(contacts.into_iter().map(|c| NonlinearElement::Contact(Box::new(c))))
+        .collect();
+    let assemble = |kind| asm.assemble(&elements, kind).map_err(|e| model.core_error(e));
     let stiffness = assemble(MatrixKind::Stiffness)?;
     let mass = assemble(MatrixKind::Mass(data.lumping))?;
     let mut damping = assemble(MatrixKind::Damping)?;
@@ -52,7 +69,7 @@ pub fn matrices(model: &Model, values: &[f64]) -> Result<(Instance, DynamicData,
     Ok((instance, data, DynamicMatrices { stiffness, mass, damping }))
 }
 
-fn constrained_dofs(model: &Model) -> Vec<Dof> {
+pub(crate) fn constrained_dofs(model: &Model) -> Vec<Dof> {
     model.constraints().iter().map(|c| c.dof).collect()
 }
 
@@ -76,7 +93,7 @@ pub fn modal(model: &Model, values: &[f64], n_modes: usize) -> Result<(Instance,
     Ok((instance, modes))
 }
 
-fn invalid_option(model: &Model, option: &str, message: String) -> ModelError {
+pub(crate) fn invalid_option(model: &Model, option: &str, message: String) -> ModelError {
     ModelError::Invalid { path: model.path().to_string(), location: format!("option {option}"), message }
 }
 

@@ -11,7 +11,8 @@
 //!   parameters ([`Model::sweep_solver`]).
 //! - [`results`]: spring forces (tension positive), reactions, element end forces, DOF values.
 //! - [`dynamics`]: modal and transient drivers; [`nonlinear`]: large-rotation statics
-//!   (corotational Plane beams and bars, Newton–Raphson along a load path).
+//!   (corotational Plane beams and bars, Newton–Raphson along a load path);
+//!   [`nonlinear_dynamics`]: their transient (`transient --nonlinear`), contacts included.
 //! - [`study`]: parameter studies (axes, outputs, rules, figures, shards).
 //! - [`plot`], [`heatmap`], [`output`]: figures (SVG, PNG), atomic files and CSV.
 //! - [`vtk`]: ParaView export (`.vtu` grids, `.pvd` time series).
@@ -44,6 +45,7 @@ pub mod io;
 mod member_loads;
 pub mod model;
 pub mod nonlinear;
+pub mod nonlinear_dynamics;
 pub mod output;
 pub mod params;
 pub mod plot;

@@ -916,8 +916,9 @@ impl Model {
             Some(c) => Err(self.invalid(
                 c.label.clone(),
                 format!(
-                    "{what} cannot take contacts (they act only in a nonlinear solve); use `solve --nonlinear` / \
-                     `analysis: Nonlinear(...)` (fem_model::nonlinear::solve from Rust), or remove the contact"
+                    "{what} cannot take contacts (they act only in a nonlinear analysis); use `--nonlinear` \
+                     (`solve`, `transient`) / `analysis: Nonlinear(...)` (fem_model::nonlinear::solve, \
+                     fem_model::nonlinear_dynamics::transient from Rust), or remove the contact"
                 ),
             )),
         }

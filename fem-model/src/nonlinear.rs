@@ -15,7 +15,7 @@ use serde::{Deserialize, Serialize};
 use crate::error::ModelError;
 use crate::expr::Expr;
 use crate::model::{AnyElement, Instance, Model, Solution};
-use crate::results::EndForces;
+use crate::results::{EndForces, MemberForces};
 use crate::spec::ValueSpec;
 
 /// Which analysis `solve` runs (the model file's `analysis` field).
@@ -237,6 +237,18 @@ pub fn settings(model: &Model, values: &[f64], overrides: NonlinearOverrides) ->
     Ok(s)
 }
 
+/// The elements of a nonlinear analysis of `model` at `instance`: each model element's
+/// [`NonlinearElement::of`], then the contacts in file order.
+pub fn elements<'a>(model: &Model, instance: &'a Instance) -> Result<Vec<NonlinearElement<'a>>, ModelError> {
+    let contacts = crate::contacts::build_all(model, instance)?;
+    Ok(instance
+        .elements
+        .iter()
+        .map(|e| NonlinearElement::of(instance, e))
+        .chain(contacts.into_iter().map(|c| NonlinearElement::Contact(Box::new(c))))
+        .collect())
+}
+
 /// Solves `model` at parameter `values` nonlinearly, calling `on_step` with every converged
 /// step and its displacements (equation order, m and rad). The solution's reactions are
 /// f_int − λ f at the constraints.
@@ -248,13 +260,7 @@ pub fn solve(
 ) -> Result<(Solution, NonlinearReport), ModelError> {
     let s = settings(model, values, overrides)?;
     let instance = model.instance(values)?;
-    let contacts = crate::contacts::build_all(model, &instance)?;
-    let elements: Vec<NonlinearElement> = instance
-        .elements
-        .iter()
-        .map(|e| NonlinearElement::of(&instance, e))
-        .chain(contacts.into_iter().map(|c| NonlinearElement::Contact(Box::new(c))))
-        .collect();
+    let elements = elements(model, &instance)?;
     let constrained: Vec<Dof> = model.constraints().iter().map(|c| c.dof).collect();
     let mut solver = NonlinearSolver::try_new(model.dof_map(), model.assembler(), &elements, &constrained, s)
         .map_err(|e| model.core_error(e))?;
@@ -312,6 +318,18 @@ pub fn chord_end_forces(model: &Model, solution: &Solution, e: usize) -> Option<
     Some(EndForces { name, axial, shear, moment, torsion: None, shear_z: None, moment_y: None })
 }
 
+/// Member `m`'s section forces from its chord-frame end forces `f` (no member loads in the
+/// corotational form): N and V constant, M linear from −M_from to M_to, as
+/// [`fem_elements::FrameBeam::section_forces`] turns end forces into section forces.
+fn chord_member_forces(m: &mut MemberForces, f: &EndForces) {
+    for k in 0..m.s.len() {
+        let xi = m.s[k] / m.length;
+        m.axial[k] = f.axial[1];
+        m.shear[k] = -f.shear[0];
+        m.moment[k] = -f.moment[0] * (1.0 - xi) + f.moment[1] * xi;
+    }
+}
+
 /// A nonlinear solve's converged steps and their displacements (equation order, m and rad).
 pub type StepStates = Vec<(NonlinearStep, Vec<f64>)>;
 
@@ -320,7 +338,8 @@ pub type StepStates = Vec<(NonlinearStep, Vec<f64>)>;
 pub const MAX_STEP_VALUES: usize = 10_000_000;
 
 /// Adds a nonlinear solve to `solve`'s outputs: the `nonlinear` key of the JSON report, the
-/// chord-frame end forces of the corotational elements, the constraints reported as
+/// chord-frame end and section forces of the corotational elements (JSON `end_forces`,
+/// `member_forces`, the summary's frame members and `member_forces.csv`), the constraints reported as
 /// eliminated, a summary section and, when the states were kept, `steps.csv` (one row per
 /// converged step: step, path, load factor, iterations, then every DOF in m or rad).
 pub fn add_to_outputs(
@@ -336,6 +355,9 @@ pub fn add_to_outputs(
     report.penalty_beta = None;
     for (e, slot) in report.end_forces.iter_mut().enumerate() {
         if let Some(f) = chord_end_forces(model, solution, e) {
+            if let Some(m) = report.member_forces.iter_mut().find(|m| m.name == f.name) {
+                chord_member_forces(m, &f);
+            }
             *slot = f;
         }
     }

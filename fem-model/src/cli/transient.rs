@@ -1,5 +1,5 @@
 //! `transient MODEL.ron --t-end T --dt DT [--set NAME=VALUE ...] [--hht ALPHA] [--stride N]
-//! [--json] [--out DIR]`
+//! [--nonlinear [--tolerance TOL]] [--json] [--out DIR]`
 
 use std::fmt::Write as _;
 use std::path::PathBuf;
@@ -11,6 +11,8 @@ use super::{OutputArgs, parse_override};
 use crate::dynamics::{Transient, TransientResult, TransientSettings};
 use crate::error::ModelError;
 use crate::model::{BcMethod, Model};
+use crate::nonlinear::NonlinearOverrides;
+use crate::nonlinear_dynamics::{ContactHistory, NonlinearTransientReport};
 use crate::output::{csv_bytes, ensure_dir, write_atomic};
 use crate::plot::{Figure, LineFigure, PALETTE, Series};
 use crate::plugin::Plugin;
@@ -40,6 +42,16 @@ pub struct TransientArgs {
     /// Override a parameter, e.g. `--set tau_tissue=2e-3` (value in the parameter's unit; repeatable).
     #[arg(long = "set", value_name = "NAME=VALUE")]
     pub set: Vec<String>,
+    /// Integrate nonlinearly (large rotations of Plane beams and bars, contacts; Newton
+    /// iterations in every step), starting at rest from the nonlinear static equilibrium at the
+    /// t = 0 values of the histories. A model with `contacts` or `analysis: Nonlinear(...)` is
+    /// integrated so without the flag.
+    #[arg(long)]
+    pub nonlinear: bool,
+    /// Residual and increment tolerance of the Newton iterations (relative; overrides the
+    /// model's `analysis` tolerance; default 1e-8).
+    #[arg(long, value_name = "TOL")]
+    pub tolerance: Option<f64>,
     /// Output options.
     #[command(flatten)]
     pub output: OutputArgs,
@@ -64,18 +76,36 @@ pub fn run<P: Plugin>(args: &TransientArgs) -> Result<(), ModelError> {
     };
     let histories = args.history.iter().map(|h| history_dof(&model, h)).collect::<Result<Vec<_>, _>>()?;
     let settings = TransientSettings { dt: args.dt, t_end: args.t_end, integrator };
+    let nonlinear = args.nonlinear || model.analysis().is_some();
+    if !nonlinear && args.tolerance.is_some() {
+        return Err(model.invalid(
+            "option --tolerance".into(),
+            "it sets up a nonlinear run: add --nonlinear, or declare `analysis: Nonlinear(...)` in the model".into(),
+        ));
+    }
+    let o = NonlinearOverrides { steps: None, tolerance: args.tolerance };
     let started = Instant::now();
-    let result = Transient::try_new(&model, &values, settings)?.run()?;
+    let (result, nl) = if nonlinear {
+        let (r, report) = crate::nonlinear_dynamics::transient(&model, &values, settings, o)?;
+        (r, Some(report))
+    } else {
+        (Transient::try_new(&model, &values, settings)?.run()?, None)
+    };
     let elapsed = started.elapsed().as_secs_f64();
+    let contacts = match nl {
+        Some(_) if !model.contacts().is_empty() => crate::nonlinear_dynamics::contact_histories(&model, &result)?,
+        _ => Vec::new(),
+    };
     let probe = P::probe(&model, &result.instance)?;
     let series: Option<Vec<f64>> = probe.as_ref().map(|p| result.u.iter().map(|u| p.value(u)).collect());
-    let statics = model.solve(&overrides, BcMethod::Elimination)?;
-    let u_static = &statics.solution.displacements;
+    let statics = static_reference(&model, &overrides, &result, nl.is_some(), o)?;
     let u_final = result.u.last().expect("at least the initial state");
-    let scale = u_static.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
-    let settle =
-        u_final.iter().zip(u_static).fold(0.0_f64, |m, (a, b)| m.max((a - b).abs())) / scale.max(f64::MIN_POSITIVE);
-    let static_value = probe.as_ref().map(|p| p.value(u_static));
+    let settle = statics.as_ref().ok().map(|u_static| {
+        let scale = u_static.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
+        u_final.iter().zip(u_static).fold(0.0_f64, |m, (a, b)| m.max((a - b).abs())) / scale.max(f64::MIN_POSITIVE)
+    });
+    let u_static = statics.as_ref().ok();
+    let static_value = probe.as_ref().zip(u_static).map(|(p, u)| p.value(u));
     let report = match (&probe, &series, static_value) {
         (Some(p), Some(r), Some(st)) => Some(p.report(&model, &result, r, st)),
         _ => None,
@@ -99,6 +129,12 @@ pub fn run<P: Plugin>(args: &TransientArgs) -> Result<(), ModelError> {
             }
             None => dof_figure(&model, &result).write(&dir.join("displacement"), (960, 600))?,
         }
+        if !contacts.is_empty() {
+            let csv = crate::nonlinear_dynamics::contacts_csv(&result, &contacts, args.stride);
+            write_atomic(&dir.join("contacts_timeseries.csv"), &csv)?;
+            let fig = crate::nonlinear_dynamics::contact_force_figure(&model, &result, &contacts);
+            fig.write(&dir.join("contact_force_vs_time"), (960, 600))?;
+        }
         for &(i, ref text) in &histories {
             let stem = format!("history_{}", text.replace(':', "_"));
             history_figure(&model, &result, i).write(&dir.join(stem), (960, 600))?;
@@ -115,14 +151,27 @@ pub fn run<P: Plugin>(args: &TransientArgs) -> Result<(), ModelError> {
             "units": {"t": "s", "u": "m or rad", "probe": probe.as_ref().map(|p| p.unit())},
             "t": result.t, "u_final": u_final, "u_static": u_static, "settle_relative_difference": settle,
         });
+        if let Err(note) = &statics {
+            json["settle_note"] = serde_json::json!(note);
+        }
+        if let Some(report) = &nl {
+            json["nonlinear"] = serde_json::json!(report);
+        }
+        if !contacts.is_empty() {
+            json["contacts"] = serde_json::json!(contacts);
+        }
         if let (Some(p), Some(r)) = (&probe, &series) {
             json[p.name()] = serde_json::json!(r);
             json[format!("{}_static", p.name())] = serde_json::json!(static_value);
         }
         super::print(&format!("{json}\n"))
     } else {
-        let extra = report.as_ref().map_or("", |r| r.text.as_str());
-        super::print(&summary(&model, &result, extra, settle, elapsed, args))
+        let mut extra = report.as_ref().map_or(String::new(), |r| r.text.clone());
+        if let Some(report) = &nl {
+            nonlinear_summary(&mut extra, report, &contacts);
+        }
+        let settle = settle.ok_or_else(|| statics.as_ref().err().cloned().unwrap_or_default());
+        super::print(&summary(&model, &result, &extra, settle, elapsed, args, nl.is_some()))
     }
 }
 
@@ -228,13 +277,54 @@ fn history_figure(model: &Model, result: &TransientResult, i: usize) -> LineFigu
     }
 }
 
+/// The static solution the final state is compared with: the linear solve at the held values,
+/// or (nonlinear) the nonlinear equilibrium at the t_end values; Err(note) where the latter
+/// fails (reported instead of the comparison).
+fn static_reference(
+    model: &Model,
+    overrides: &[(usize, f64)],
+    result: &TransientResult,
+    nonlinear: bool,
+    o: NonlinearOverrides,
+) -> Result<Result<Vec<f64>, String>, ModelError> {
+    if !nonlinear {
+        return Ok(Ok(model.solve(overrides, BcMethod::Elimination)?.solution.displacements));
+    }
+    let t_end = *result.t.last().expect("at least the initial state");
+    Ok(crate::nonlinear_dynamics::equilibrium(model, &result.instance, o, t_end)
+        .map_err(|e| format!("no comparison with statics: the nonlinear static solve at the t_end values failed: {e}")))
+}
+
+/// The nonlinear run's lines of the summary: iterations, cuts and each contact's events.
+fn nonlinear_summary(s: &mut String, nl: &NonlinearTransientReport, contacts: &[ContactHistory]) {
+    let _ = writeln!(
+        s,
+        "nonlinear   {} steps ({} nominal steps cut), {} Newton iterations, largest relative residual {:.1e} \
+         (tolerances {:e}, {:e})",
+        nl.steps, nl.cut_steps, nl.iterations, nl.max_residual, nl.tolerances[0], nl.tolerances[1]
+    );
+    for c in contacts {
+        let times = |v: &[f64]| v.iter().map(|t| format!("{:.4}", t * 1e3)).collect::<Vec<_>>().join(", ");
+        let _ = writeln!(
+            s,
+            "contact     \"{}\": made at t = [{}] ms, broken at t = [{}] ms; peak force {} at t = {:.4} ms",
+            c.name,
+            times(&c.made),
+            times(&c.broken),
+            crate::units::format_si(c.peak_force, "N", 4),
+            c.peak_time * 1e3
+        );
+    }
+}
+
 fn summary(
     model: &Model,
     result: &TransientResult,
     extra: &str,
-    settle: f64,
+    settle: Result<f64, String>,
     elapsed: f64,
     args: &TransientArgs,
+    nonlinear: bool,
 ) -> String {
     let mut s = String::new();
     let _ = writeln!(s, "model       {} ({})", model.name, model.path());
@@ -242,7 +332,13 @@ fn summary(
         None => "Newmark average acceleration (β = 1/4, γ = 1/2)".to_string(),
         Some(a) => format!("HHT-α, α = {a}"),
     };
-    let _ = writeln!(s, "integrator  {scheme}; constraints eliminated; start from rest");
+    let start = if nonlinear {
+        "Newton iterations in every step; constraints eliminated; start at rest from the nonlinear static \
+         equilibrium at t = 0"
+    } else {
+        "constraints eliminated; start from rest"
+    };
+    let _ = writeln!(s, "integrator  {scheme}; {start}");
     let _ = writeln!(
         s,
         "time        {} steps of {:.4e} s to {:.4e} s ({:.3} s wall time)",
@@ -252,7 +348,15 @@ fn summary(
         elapsed
     );
     s.push_str(extra);
-    let _ = writeln!(s, "final state vs static solution: max |u(t_end) − u_static| / max |u_static| = {settle:.3e}");
+    let what = if nonlinear { "nonlinear static solution at the t_end values" } else { "static solution" };
+    match settle {
+        Ok(d) => {
+            let _ = writeln!(s, "final state vs {what}: max |u(t_end) − u_static| / max |u_static| = {d:.3e}");
+        }
+        Err(note) => {
+            let _ = writeln!(s, "{note}");
+        }
+    }
     if let Some(dir) = &args.output.out {
         let _ = writeln!(s, "\nwrote {}", dir.display());
         if args.output.vtk {

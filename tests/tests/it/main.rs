@@ -23,6 +23,7 @@ mod generic_study;
 mod hostile_mutations;
 mod luo2021_model;
 mod nonlinear_models;
+mod nonlinear_transient;
 mod pole_contact;
 mod receptors;
 mod reproduce_paper;
