@@ -446,8 +446,9 @@ impl LineFigure {
         Ok(chart)
     }
 
-    fn legend_entries(&self) -> Vec<(&str, RGBColor)> {
-        self.series.iter().filter(|s| !s.label.is_empty()).map(|s| (s.label.as_str(), s.color)).collect()
+    /// Each labelled series' (label, colour, line width in px): a swatch is drawn as its line.
+    fn legend_entries(&self) -> Vec<(&str, RGBColor, u32)> {
+        self.series.iter().filter(|s| !s.label.is_empty()).map(|s| (s.label.as_str(), s.color, s.width)).collect()
     }
 
     /// The legend box's size in pixels, text measured with the embedded font.
@@ -456,7 +457,7 @@ impl LineFigure {
         let entries = self.legend_entries();
         let text = entries
             .iter()
-            .map(|(l, _)| area.estimate_text_size(l, &font).map_or(l.chars().count() as u32 * 9, |s| s.0))
+            .map(|(l, _, _)| area.estimate_text_size(l, &font).map_or(l.chars().count() as u32 * 9, |s| s.0))
             .max()
             .unwrap_or(0);
         (text as i32 + 48, entries.len() as i32 * LEGEND_ROW + 10)
@@ -506,20 +507,20 @@ fn sampled_pixels<DB: DrawingBackend>(chart: &LineChart<'_, DB>, series: &[Serie
 }
 
 /// Draws a legend box of `size` with its top-left at `at` on `area`: a line swatch in each
-/// series' colour and its label.
+/// series' colour and line width, and its label.
 fn draw_line_legend<DB: DrawingBackend>(
     area: &DrawingArea<DB, plotters::coord::Shift>,
     at: (i32, i32),
     size: (i32, i32),
-    entries: &[(&str, RGBColor)],
+    entries: &[(&str, RGBColor, u32)],
 ) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
     let (x, y) = at;
     area.draw(&Rectangle::new([(x, y), (x + size.0, y + size.1)], WHITE.mix(0.85).filled()))?;
     area.draw(&Rectangle::new([(x, y), (x + size.0, y + size.1)], LEGEND_BORDER.stroke_width(1)))?;
-    for (k, (label, color)) in entries.iter().enumerate() {
+    for (k, (label, color, width)) in entries.iter().enumerate() {
         let row = y + 5 + k as i32 * LEGEND_ROW;
         let mid = row + LEGEND_ROW / 2;
-        area.draw(&PathElement::new([(x + 8, mid), (x + 30, mid)], color.stroke_width(3)))?;
+        area.draw(&PathElement::new([(x + 8, mid), (x + 30, mid)], color.stroke_width(*width)))?;
         let style = (FONT, LEGEND_FONT).into_font().color(&BLACK).pos(plotters::style::text_anchor::Pos::new(
             plotters::style::text_anchor::HPos::Left,
             plotters::style::text_anchor::VPos::Center,

@@ -431,7 +431,7 @@ fn draw_legend<DB: DrawingBackend>(
 
 /// The reader's name of an `R` output: `r at the RS` for the depth parameter `x_rs`, otherwise
 /// `r at <depth>`; the internal output name only when nothing better is known.
-fn r_label(study: &Study, name: &str) -> String {
+pub(crate) fn r_label(study: &Study, name: &str) -> String {
     use crate::study::Depth;
     let Some(depth) = study.ext().r_outputs.iter().find(|(_, n, _)| n == name).map(|o| o.2) else {
         return name.to_string();

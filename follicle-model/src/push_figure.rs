@@ -27,6 +27,11 @@ pub fn validate(study: &crate::Study, ext: &crate::study::FollicleStudy, fig: &F
     Ok(())
 }
 
+/// A study name as a reader's words: `pole_push` → `pole push`.
+fn reader(name: &str) -> String {
+    name.replace('_', " ")
+}
+
 /// The figure: r (µm) against the push (mm), nonlinear (thick) and linear (thin) per group.
 pub fn figure(results: &StudyResults<'_>, fig: &FigureSpec) -> LineFigure {
     let FigureSpec::PushResponse { push, group, r, title, .. } = fig else { unreachable!("a PushResponse figure") };
@@ -50,8 +55,11 @@ pub fn figure(results: &StudyResults<'_>, fig: &FigureSpec) -> LineFigure {
     for (k, (value, mut points)) in groups.into_iter().enumerate() {
         points.sort_by(|a, b| a.0.total_cmp(&b.0));
         let color = PALETTE[k % PALETTE.len()];
-        let name =
-            if unit == "m" { format!("{group} = {} mm", value * 1e3) } else { format!("{group} = {value} {unit}") };
+        let name = if unit == "m" {
+            format!("{} = {} mm", reader(group), value * 1e3)
+        } else {
+            format!("{} = {value} {unit}", reader(group))
+        };
         let (x, y): (Vec<f64>, Vec<f64>) = points.iter().map(|&(p, r)| (p * 1e3, r * 1e6)).unzip();
         series.push(Series { label: format!("{name}, nonlinear"), x: x.clone(), y, color, width: 3 });
         if let Some(&(p1, r1)) = points.iter().find(|(p, _)| *p != 0.0) {
@@ -62,8 +70,8 @@ pub fn figure(results: &StudyResults<'_>, fig: &FigureSpec) -> LineFigure {
     let title = if title.is_empty() { study.description.clone() } else { format!("{}: {title}", study.description) };
     LineFigure {
         title,
-        x_label: format!("{push} (mm)"),
-        y_label: format!("{r}: r at the RS (µm)"),
+        x_label: format!("{} (mm)", reader(push)),
+        y_label: format!("{} (µm)", crate::figures::r_label(study, r)),
         series,
         markers: Vec::new(),
         zero_line: true,

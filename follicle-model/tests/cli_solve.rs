@@ -310,3 +310,63 @@ fn nonlinear_solve_keeps_the_json_form_and_adds_its_path() {
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("--nonlinear"));
 }
+
+/// A value printed by `format_si` ("+1.234 mN m", "-5.6 N m"), in SI.
+fn parse_si(text: &str) -> f64 {
+    let mut parts = text.split_whitespace();
+    let number: f64 = parts.next().unwrap().parse().unwrap();
+    let unit = parts.next().unwrap_or("");
+    let factor = match unit.chars().next() {
+        Some('p') => 1e-12,
+        Some('n') => 1e-9,
+        Some('µ') => 1e-6,
+        Some('m') => 1e-3,
+        Some('k') => 1e3,
+        Some('M') => 1e6,
+        _ => 1.0,
+    };
+    number * factor
+}
+
+#[test]
+fn a_nonlinear_summary_shows_the_chord_frame_member_moments() {
+    // cantilever-pole.ron: a 1 m rod in 40 beams, its base turned against a point pole (0.2
+    // rad here: a few seconds in debug; the shipped 1 rad needs ~240 cut steps). The rod beyond the contact point is free (no loads), so its moments vanish; towards the
+    // root they grow with the lever arm of the contact force. The summary's "frame members"
+    // lines must show these (the chord-frame forces, as JSON `end_forces`), not K u of the
+    // large-rotation state.
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../models/examples/cantilever-pole.ron");
+    let path = path.to_str().unwrap();
+    // One run: the summary on stdout, the same report as JSON in solution.json.
+    let dir = scratch("chord-moments");
+    let out = follicle(&["solve", path, "--set", "base_rotation=0.2", "--out", dir.to_str().unwrap()]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let text = String::from_utf8(out.stdout).unwrap();
+    let v: serde_json::Value = serde_json::from_slice(&std::fs::read(dir.join("solution.json")).unwrap()).unwrap();
+    let s_contact = v["contacts"][0]["s"].as_f64().unwrap();
+    let ends = v["end_forces"].as_array().unwrap();
+    let mut moments = Vec::new();
+    for line in text.lines().filter(|l| l.trim_start().starts_with("rod_e")) {
+        let name = line.split_whitespace().next().unwrap();
+        let m = line.split("   M ").nth(1).unwrap().split("   max").next().unwrap();
+        let (from, to) = m.split_once(" / ").unwrap();
+        let (from, to) = (parse_si(from), parse_si(to));
+        let e = ends.iter().find(|e| e["name"] == name).unwrap();
+        let (j0, j1) = (e["moment"][0].as_f64().unwrap(), e["moment"][1].as_f64().unwrap());
+        // The section moment at `from` is minus the end moment there; 4 digits printed.
+        let close = |a: f64, b: f64| (a - b).abs() <= 1e-3 * a.abs().max(b.abs()) + 1e-12;
+        assert!(close(from, -j0) && close(to, j1), "{name}: summary {from} / {to}, JSON {j0} / {j1}");
+        let k: usize = name.trim_start_matches("rod_e").parse().unwrap();
+        moments.push((k, from.abs().max(to.abs())));
+    }
+    assert_eq!(moments.len(), 40, "{text}");
+    let largest = moments.iter().fold(0.0_f64, |m, x| m.max(x.1));
+    for &(k, m) in &moments {
+        // Element k spans s ∈ [(k−1)/40, k/40] m; wholly beyond the contact it is unloaded.
+        if (k - 1) as f64 / 40.0 > s_contact + 1e-9 {
+            assert!(m < 1e-6 * largest, "rod_e{k} beyond the contact at s = {s_contact}: |M| = {m}");
+        }
+    }
+    let near_root = moments.iter().find(|x| x.0 == 1).unwrap().1;
+    assert!(near_root > 0.5 * largest, "the root carries the largest moment: {near_root} of {largest}");
+}

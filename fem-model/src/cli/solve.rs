@@ -124,8 +124,8 @@ pub fn run<P: Plugin>(args: &SolveArgs) -> Result<(), ModelError> {
             d.write(&dir.join("internal_forces"), d.size())?;
         }
         if !report.member_forces.is_empty() {
-            let members = crate::results::all_member_forces(&model, &solution, crate::results::REPORT_STATIONS);
-            write_atomic(&dir.join("member_forces.csv"), &crate::results::member_forces_csv(&members))?;
+            // The report's members: chord-frame forces after a nonlinear solve.
+            write_atomic(&dir.join("member_forces.csv"), &crate::results::member_forces_csv(&report.member_forces))?;
         }
         if args.output.vtk {
             crate::vtk::write_static(dir, &model, &solution.instance, &solution.solution.displacements)?;

@@ -217,5 +217,26 @@ fn the_whisker_pole_study_runs_with_finite_results() {
     let figure = follicle_model::push_figure::figure(&results, &fig);
     assert_eq!(figure.series.len(), 4, "nonlinear and linear for each distance");
     let svg = fem_model::plot::Figure::svg(&figure, (1000, 640)).unwrap();
-    assert!(svg.contains("pole_push (mm)") && svg.contains("linear (tangent at zero push)"));
+    // A reader's labels: no study names (`pole_push`, `pole_distance`, `r_rs`) anywhere.
+    assert!(svg.contains("pole push (mm)") && svg.contains("r at the RS (µm)"), "axis labels");
+    assert!(svg.contains("pole distance = 10 mm, linear (tangent at zero push)"), "legend");
+    for name in ["pole_push", "pole_distance", "r_rs"] {
+        assert!(!svg.contains(name), "internal name {name} in the figure");
+    }
+    // Each legend swatch is drawn as its line: thick (3 px) for the nonlinear curves, thin (1 px)
+    // for the linear ones. The swatches are the last two-point polylines of the SVG (the legend
+    // is drawn last; the curves have three points, the axes' lines come first).
+    let swatch_widths: Vec<&str> = svg
+        .split("<polyline")
+        .skip(1)
+        .map(|p| &p[..p.find("/>").unwrap()])
+        .filter(|p| {
+            p.split("points=\"")
+                .nth(1)
+                .is_some_and(|pts| pts.split('"').next().unwrap().split_whitespace().count() == 2)
+        })
+        .filter_map(|p| p.split("stroke-width=\"").nth(1).and_then(|w| w.split('"').next()))
+        .collect();
+    assert!(swatch_widths.len() >= 4, "{swatch_widths:?}");
+    assert_eq!(swatch_widths[swatch_widths.len() - 4..], ["3", "1", "3", "1"], "{swatch_widths:?}");
 }
