@@ -740,17 +740,22 @@ mod tests {
         fig.series = (0..5).map(|k| series(&format!("level {k}"), vec![0.0, 1.0], vec![k as f64 / 4.0; 2])).collect();
         let svg = fig.svg((600, 400)).unwrap();
         let (x0, ..) = legend_box(&svg);
+        // The curves: the 2 px polylines longer than a legend swatch (22 px, drawn as its line).
         let right = svg
             .split("<polyline")
             .skip(1)
             .filter(|p| p.contains("stroke-width=\"2\""))
-            .flat_map(|p| {
+            .map(|p| {
                 let a = p.find("points=\"").unwrap() + 8;
                 p[a..a + p[a..].find('"').unwrap()]
                     .split_whitespace()
                     .map(|q| q.split_once(',').unwrap().0.parse::<f64>().unwrap())
                     .collect::<Vec<_>>()
             })
+            .filter(|x| {
+                x.iter().fold(0.0, |m: f64, v| m.max(*v)) - x.iter().fold(f64::INFINITY, |m: f64, v| m.min(*v)) > 30.0
+            })
+            .flatten()
             .fold(0.0, f64::max);
         assert!(x0 > right, "legend at x = {x0} beside the curves (up to {right})");
     }

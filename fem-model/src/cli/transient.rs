@@ -76,21 +76,9 @@ pub fn run<P: Plugin>(args: &TransientArgs) -> Result<(), ModelError> {
     };
     let histories = args.history.iter().map(|h| history_dof(&model, h)).collect::<Result<Vec<_>, _>>()?;
     let settings = TransientSettings { dt: args.dt, t_end: args.t_end, integrator };
-    let nonlinear = args.nonlinear || model.analysis().is_some();
-    if !nonlinear && args.tolerance.is_some() {
-        return Err(model.invalid(
-            "option --tolerance".into(),
-            "it sets up a nonlinear run: add --nonlinear, or declare `analysis: Nonlinear(...)` in the model".into(),
-        ));
-    }
     let o = NonlinearOverrides { steps: None, tolerance: args.tolerance };
     let started = Instant::now();
-    let (result, nl) = if nonlinear {
-        let (r, report) = crate::nonlinear_dynamics::transient(&model, &values, settings, o)?;
-        (r, Some(report))
-    } else {
-        (Transient::try_new(&model, &values, settings)?.run()?, None)
-    };
+    let (result, nl) = integrate(&model, &values, settings, args)?;
     let elapsed = started.elapsed().as_secs_f64();
     let contacts = match nl {
         Some(_) if !model.contacts().is_empty() => crate::nonlinear_dynamics::contact_histories(&model, &result)?,
@@ -129,12 +117,7 @@ pub fn run<P: Plugin>(args: &TransientArgs) -> Result<(), ModelError> {
             }
             None => dof_figure(&model, &result).write(&dir.join("displacement"), (960, 600))?,
         }
-        if !contacts.is_empty() {
-            let csv = crate::nonlinear_dynamics::contacts_csv(&result, &contacts, args.stride);
-            write_atomic(&dir.join("contacts_timeseries.csv"), &csv)?;
-            let fig = crate::nonlinear_dynamics::contact_force_figure(&model, &result, &contacts);
-            fig.write(&dir.join("contact_force_vs_time"), (960, 600))?;
-        }
+        write_contacts(dir, &model, &result, &contacts, args.stride)?;
         for &(i, ref text) in &histories {
             let stem = format!("history_{}", text.replace(':', "_"));
             history_figure(&model, &result, i).write(&dir.join(stem), (960, 600))?;
@@ -275,6 +258,45 @@ fn history_figure(model: &Model, result: &TransientResult, i: usize) -> LineFigu
         markers: vec![],
         zero_line: true,
     }
+}
+
+/// Integrates linearly, or nonlinearly with `--nonlinear` or when the model has contacts or
+/// declares `analysis: Nonlinear(...)` (then with the run's report).
+fn integrate(
+    model: &Model,
+    values: &[f64],
+    settings: TransientSettings,
+    args: &TransientArgs,
+) -> Result<(TransientResult, Option<NonlinearTransientReport>), ModelError> {
+    if args.nonlinear || model.analysis().is_some() {
+        let o = NonlinearOverrides { steps: None, tolerance: args.tolerance };
+        let (r, report) = crate::nonlinear_dynamics::transient(model, values, settings, o)?;
+        return Ok((r, Some(report)));
+    }
+    if args.tolerance.is_some() {
+        return Err(model.invalid(
+            "option --tolerance".into(),
+            "it sets up a nonlinear run: add --nonlinear, or declare `analysis: Nonlinear(...)` in the model".into(),
+        ));
+    }
+    Ok((Transient::try_new(model, values, settings)?.run()?, None))
+}
+
+/// `contacts_timeseries.csv` and `contact_force_vs_time` in `dir` (nothing without contacts).
+fn write_contacts(
+    dir: &std::path::Path,
+    model: &Model,
+    result: &TransientResult,
+    contacts: &[ContactHistory],
+    stride: usize,
+) -> Result<(), ModelError> {
+    if contacts.is_empty() {
+        return Ok(());
+    }
+    let csv = crate::nonlinear_dynamics::contacts_csv(result, contacts, stride);
+    write_atomic(&dir.join("contacts_timeseries.csv"), &csv)?;
+    let fig = crate::nonlinear_dynamics::contact_force_figure(model, result, contacts);
+    fig.write(&dir.join("contact_force_vs_time"), (960, 600))
 }
 
 /// The static solution the final state is compared with: the linear solve at the held values,
