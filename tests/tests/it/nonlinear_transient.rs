@@ -27,8 +27,8 @@ fn values(model: &Model, set: &[(&str, f64)]) -> Vec<f64> {
 }
 
 /// The whisk started at θ = 0 (phase 0: θ = 0.4 sin(2π·8 t), the base turning at 20 rad/s)
-/// with the pole 0.03 rad ahead: contact is made after ~1.5 ms, so a 6 ms run touches without
-/// the full 125 ms cycle. (A pole between the start angle −0.4 rad and 0 would not do: the
+/// with the pole 0.03 rad ahead: contact is made at about 4.6 ms (the whisker, at rest at the
+/// start, lags the base), so a 5 or 6 ms run touches without the full 125 ms cycle. (A pole between the start angle −0.4 rad and 0 would not do: the
 /// static path to the initial state sweeps the whisker through it.)
 const NEAR_POLE: [(&str, f64); 2] = [("phase", 0.0), ("pole_angle", 0.03)];
 
