@@ -227,6 +227,46 @@ pub struct Solution {
     pub instance: Instance,
     /// Displacements (m, rad) and reactions (N, N·m).
     pub solution: StaticSolution,
+    /// Which sweep solver's instance `instance` is, lent to it rather than copied (see
+    /// [`ModelSolver::solve_into`]).
+    lent: Lent,
+}
+
+impl Solution {
+    /// A solution of `instance`.
+    pub fn new(instance: Instance, solution: StaticSolution) -> Self {
+        Self { instance, solution, lent: Lent::default() }
+    }
+}
+
+/// A sweep solver's loan of its instance to a [`Solution`]: an id unique in the process, new
+/// at every call, held by both. Not part of the solution's value (equal for any two), and not
+/// carried by a clone of either (a clone owns its copy).
+#[derive(Debug, Default)]
+struct Lent(Option<u64>);
+
+impl Lent {
+    fn new() -> Self {
+        static NEXT: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(1);
+        Lent(Some(NEXT.fetch_add(1, std::sync::atomic::Ordering::Relaxed)))
+    }
+
+    /// Whether `self` and `other` are the same loan.
+    fn matches(&self, other: &Lent) -> bool {
+        self.0.is_some() && self.0 == other.0
+    }
+}
+
+impl Clone for Lent {
+    fn clone(&self) -> Self {
+        Lent(None)
+    }
+}
+
+impl PartialEq for Lent {
+    fn eq(&self, _: &Self) -> bool {
+        true
+    }
 }
 
 fn ron_options() -> ron::Options {
@@ -1003,6 +1043,7 @@ impl Model {
             instance: Instance::default(),
             valid: false,
             k_static: self.assembler.zero_values(),
+            lent: Lent::default(),
         });
         Ok(solver)
     }
@@ -1176,6 +1217,8 @@ struct SweepCache {
     valid: bool,
     /// Stiffness values of the elements that do not vary.
     k_static: Vec<f64>,
+    /// The loan of `instance` to the solution holding it since the last call, if any.
+    lent: Lent,
 }
 
 impl ModelSolver<'_> {
@@ -1187,7 +1230,10 @@ impl ModelSolver<'_> {
     }
 
     /// As [`ModelSolver::solve`], refilling `out` in place: a sweep that reuses one `out` per
-    /// thread allocates nothing per point.
+    /// thread allocates nothing per point. A sweep solver ([`Model::sweep_solver`]) moves its
+    /// instance into `out` instead of copying it and takes it back from the same `out` at the
+    /// next call: do not modify `out.instance` in between (a clone of `out` is yours to
+    /// change; an `out` the solver did not fill is simply refilled).
     pub fn solve_into(&mut self, values: &[f64], out: &mut Solution) -> Result<(), ModelError> {
         let model = self.model;
         model.refuse_contacts("a linear static solve")?;
@@ -1200,6 +1246,14 @@ impl ModelSolver<'_> {
                     .map_err(|e| model.core_error(e))?;
             }
             Some(c) => {
+                // The instance lent to `out` at the last call comes back; any other `out`'s
+                // (an older loan, a clone, a fresh one) is not ours, and it is built again.
+                if c.lent.matches(&out.lent) {
+                    std::mem::swap(&mut c.instance, &mut out.instance);
+                } else {
+                    c.valid = false;
+                }
+                (c.lent, out.lent) = (Lent(None), Lent(None));
                 let reusable = c.valid
                     && c.instance.parameters.len() == values.len()
                     && c.instance.parameters.iter().zip(values).zip(&c.marked).all(|((a, b), &m)| m || a == b);
@@ -1226,7 +1280,9 @@ impl ModelSolver<'_> {
                         .map_err(|e| model.core_error(e))?;
                 }
                 c.valid = true;
-                out.instance.clone_from(&c.instance);
+                std::mem::swap(&mut c.instance, &mut out.instance);
+                c.lent = Lent::new();
+                out.lent = Lent(c.lent.0);
             }
         }
         let instance = &out.instance;

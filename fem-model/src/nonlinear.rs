@@ -282,7 +282,7 @@ pub fn solve(
         elements: elements.len() - model.contacts().len(),
     };
     let solution = fem_core::StaticSolution { displacements: sol.displacements, reactions: sol.reactions };
-    Ok((Solution { instance, solution }, report))
+    Ok((Solution::new(instance, solution), report))
 }
 
 /// End forces of the corotational elements in their current chord frame (the nodes' forces on

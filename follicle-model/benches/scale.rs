@@ -24,6 +24,27 @@ use follicle_model::{BcMethod, Solution, Study};
 const BIN: &str = env!("CARGO_BIN_EXE_follicle");
 const ROOT: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/..");
 
+/// The length of two files after checking that they hold the same bytes, read in pieces: a
+/// child's peak memory starts from this process's resident set when it is spawned (Linux keeps
+/// the larger across fork and exec), so the bench never holds a results file whole.
+fn same_bytes(a: &Path, b: &Path) -> u64 {
+    use std::io::Read;
+    let open = |p: &Path| std::io::BufReader::with_capacity(1 << 20, std::fs::File::open(p).expect("results.csv"));
+    let (mut fa, mut fb) = (open(a), open(b));
+    let (mut ba, mut bb) = (vec![0u8; 1 << 16], vec![0u8; 1 << 16]);
+    let mut total = 0u64;
+    loop {
+        let n = fa.read(&mut ba).expect("read");
+        if n == 0 {
+            assert_eq!(fb.read(&mut bb).expect("read"), 0, "results.csv differs between 1 and 2 threads");
+            return total;
+        }
+        fb.read_exact(&mut bb[..n]).expect("results.csv differs between 1 and 2 threads");
+        assert!(ba[..n] == bb[..n], "results.csv differs between 1 and 2 threads");
+        total += n as u64;
+    }
+}
+
 /// Wall time (s) and peak resident memory (bytes) of one child run.
 // The child is reaped by wait4 (which also reports its peak memory), not by `Child::wait`.
 #[allow(clippy::zombie_processes)]
@@ -92,16 +113,16 @@ fn main() {
     let mut rows = Vec::new();
 
     // 1. The fine Fig 6, 1e6 points; the same bytes on 1 and 2 threads.
-    let mut csv = Vec::new();
     for threads in [1usize, 2] {
         let dir = out(&format!("fine{threads}"));
         let (seconds, peak) = best_of(repeat, &["study", &fine, "--out", &dir, "--threads", &threads.to_string()]);
-        csv.push(std::fs::read(Path::new(&dir).join("results.csv")).expect("results.csv"));
         rows.push(Row { case: "fig6-fine".into(), points: 1_000_000, threads, seconds, peak });
     }
-    assert!(csv[0] == csv[1], "results.csv differs between 1 and 2 threads");
-    let fine_bytes = csv[0].len();
-    drop(csv);
+    let results = |threads: usize| Path::new(&out(&format!("fine{threads}"))).join("results.csv");
+    let fine_bytes = same_bytes(&results(1), &results(2));
+    for threads in [1usize, 2] {
+        let _ = std::fs::remove_dir_all(out(&format!("fine{threads}")));
+    }
     // 2. A shard costs its slice.
     let (seconds, peak) =
         best_of(repeat, &["study", &fine, "--shard", "1/10", "--out", &out("shard"), "--threads", "2"]);

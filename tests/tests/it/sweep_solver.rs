@@ -65,6 +65,44 @@ fn the_sweep_solver_matches_the_general_solver() {
     }
 }
 
+/// The sweep solver lends its instance to the `out` it fills and takes it back at the next call
+/// (no per-point copy): handing it other `out`s (fresh, alternating, a clone of a filled one)
+/// and cloning the solver itself must not change any result or instance.
+#[test]
+fn the_sweep_solver_lends_its_instance_safely() {
+    let model = luo();
+    let p = |n: &str| model.parameters().index(n).unwrap();
+    let (k2, k3, k_ext) = (p("k2"), p("k3"), p("k_ext"));
+    let mut general = model.solver(BcMethod::Penalty).unwrap();
+    let mut sweep = model.sweep_solver(BcMethod::Penalty, &[k2, k3]).unwrap();
+    let mut outs = vec![Solution::default(), Solution::default()];
+    let mut expected = Solution::default();
+    for i in 0..60 {
+        let mut overrides = vec![(k2, spring(2 * i)), (k3, spring(2 * i + 1))];
+        if i % 7 == 6 {
+            overrides.push((k_ext, spring(i + 3))); // a static part changes: full rebuild
+        }
+        let values = model.evaluate(&overrides).unwrap();
+        general.solve_into(&values, &mut expected).unwrap();
+        let out = match i % 5 {
+            0 | 1 => 0,     // the same out twice: the instance comes back
+            2 => 1,         // another one, then back to the first
+            3 => {
+                outs[0] = outs[1].clone(); // a clone carries no loan
+                0
+            }
+            _ => {
+                sweep = sweep.clone(); // a cloned solver lends nothing yet
+                1
+            }
+        };
+        sweep.solve_into(&values, &mut outs[out]).unwrap();
+        let got = &outs[out];
+        assert!(max_rel(&expected.solution.displacements, &got.solution.displacements) < AGREE, "point {i}");
+        assert_eq!(expected.instance, got.instance, "point {i}: the instance of this point");
+    }
+}
+
 #[test]
 fn the_sweep_solver_reports_what_the_general_solver_reports() {
     // k5 = k6 = 0 with every whisker–wall spring at zero leaves the wall floating.
