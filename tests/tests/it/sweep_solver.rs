@@ -85,8 +85,8 @@ fn the_sweep_solver_lends_its_instance_safely() {
         let values = model.evaluate(&overrides).unwrap();
         general.solve_into(&values, &mut expected).unwrap();
         let out = match i % 5 {
-            0 | 1 => 0,     // the same out twice: the instance comes back
-            2 => 1,         // another one, then back to the first
+            0 | 1 => 0, // the same out twice: the instance comes back
+            2 => 1,     // another one, then back to the first
             3 => {
                 outs[0] = outs[1].clone(); // a clone carries no loan
                 0
