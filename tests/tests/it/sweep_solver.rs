@@ -75,7 +75,7 @@ fn the_sweep_solver_lends_its_instance_safely() {
     let (k2, k3, k_ext) = (p("k2"), p("k3"), p("k_ext"));
     let mut general = model.solver(BcMethod::Penalty).unwrap();
     let mut sweep = model.sweep_solver(BcMethod::Penalty, &[k2, k3]).unwrap();
-    let mut outs = vec![Solution::default(), Solution::default()];
+    let mut outs = [Solution::default(), Solution::default()];
     let mut expected = Solution::default();
     for i in 0..60 {
         let mut overrides = vec![(k2, spring(2 * i)), (k3, spring(2 * i + 1))];
