@@ -27,13 +27,11 @@ impl Failed<'_> {
     /// ([`CoreError::IllConditioned`]), then a mechanism ([`CoreError::SingularSystem`]) or a
     /// factorization too inaccurate to tell ([`CoreError::InaccurateFactorization`]).
     pub(crate) fn error(&self, failure: FactorError) -> CoreError {
+        if let Some(e) = self.non_finite() {
+            return e;
+        }
         let (pattern, a) = self.system;
         let dof = |row: usize| self.dofs[self.system_rows[row]];
-        if let Some(row) = (0..pattern.n()).find(|&j| pattern.column(j).any(|(_, p)| !a[p].is_finite())) {
-            return CoreError::NonFinite {
-                what: format!("the factored matrix (stiffness with the constraints imposed) at {}", dof(row)),
-            };
-        }
         let mut rows = if pattern.n() <= DENSE_DIAGNOSIS_LIMIT { mechanism_rows(pattern, a) } else { Vec::new() };
         if rows.is_empty() {
             rows.extend(failure.row());
@@ -45,7 +43,32 @@ impl Failed<'_> {
             let dofs = flagged.into_iter().map(|r| self.dofs[r]).collect();
             return CoreError::IllConditioned { stiffness_ratio: ratio, dofs };
         }
-        let dofs = rows.into_iter().map(dof).collect();
+        Self::by_kind(failure, rows.into_iter().map(dof).collect())
+    }
+
+    /// The error for `failure` without the analysis of [`Failed::error`]: a non-finite entry, or
+    /// the failure's kind at the row where the factorization stopped. For callers that retry
+    /// on failure (a nonlinear solver cutting its step), where the dense eigen-analysis of
+    /// every failed attempt would dominate the run.
+    pub(crate) fn quick_error(&self, failure: FactorError) -> CoreError {
+        if let Some(e) = self.non_finite() {
+            return e;
+        }
+        Self::by_kind(failure, failure.row().into_iter().map(|r| self.dofs[self.system_rows[r]]).collect())
+    }
+
+    /// A non-finite entry of the factored matrix (an overflow, e.g. of k + β), by DOF.
+    fn non_finite(&self) -> Option<CoreError> {
+        let (pattern, a) = self.system;
+        let row = (0..pattern.n()).find(|&j| pattern.column(j).any(|(_, p)| !a[p].is_finite()))?;
+        let what = format!(
+            "the factored matrix (stiffness with the constraints imposed) at {}",
+            self.dofs[self.system_rows[row]]
+        );
+        Some(CoreError::NonFinite { what })
+    }
+
+    fn by_kind(failure: FactorError, dofs: Vec<Dof>) -> CoreError {
         match failure {
             FactorError::NotPositiveDefinite { .. } => CoreError::SingularSystem { dofs },
             FactorError::Inaccurate { condition, .. } => {

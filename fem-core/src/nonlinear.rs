@@ -279,7 +279,11 @@ impl NonlinearSolver {
             }
             held.push(d);
         }
-        let solver = StaticSolver::try_new(map, assembler.pattern().clone(), &held, ConstraintMethod::Elimination)?;
+        let mut solver = StaticSolver::try_new(map, assembler.pattern().clone(), &held, ConstraintMethod::Elimination)?;
+        // A failed attempt is retried with a shorter step: its full diagnosis (a dense
+        // eigen-analysis) was most of the time of a run that cuts steps, and is wanted for the
+        // last attempt only (see `solve`).
+        solver.set_diagnosis(false);
         let (element_rows, offsets) = element_rows(map, elements)?;
         Ok(Self { settings, constrained: constrained_rows, free, element_rows, offsets, solver })
     }
@@ -340,6 +344,13 @@ impl NonlinearSolver {
                 }
                 Err(reason) => {
                     if dt <= min_step * (1.0 + 1e-9) {
+                        // The same attempt again, with the solver's diagnosis for the message
+                        // (deterministic: it fails the same way).
+                        self.solver.set_diagnosis(true);
+                        let again =
+                            self.increment(assembler, elements, loads, prescribed, (&u, lambda), t_new, &mut eval);
+                        self.solver.set_diagnosis(false);
+                        let reason = again.err().unwrap_or(reason);
                         return Err(CoreError::NoConvergence {
                             load_factor: lambda,
                             path: t,
@@ -493,6 +504,28 @@ mod tests {
         let sol = s.solve(&asm, &e, &[1.0], &[], &mut |_, _| ()).unwrap();
         assert!((sol.load_factor - 33.0).abs() < 1e-10, "{sol:?}");
         assert!((sol.steps[0].load_factor - 3.0).abs() < 1e-10, "u = 1 needs 3 N");
+    }
+
+    #[test]
+    fn the_last_failed_attempt_is_diagnosed_in_full() {
+        // Two springs of force u³ have a zero tangent at u = 0: the first factorization fails at
+        // its first pivot, every cut step fails the same way. The attempts run undiagnosed (the
+        // pivot's DOF alone); the error must still carry the full diagnosis of the last one,
+        // which names both DOFs of the two-dimensional mechanism.
+        let dofs = [Dof::new(NodeId(0), DofKind::Ux), Dof::new(NodeId(1), DofKind::Ux)];
+        let e = dofs.map(|d| Cubic { dofs: [d], k: 0.0, c: 1.0 });
+        let map = DofMap::from_elements(&e);
+        let asm = Assembler::try_new(&map, &e).unwrap();
+        let settings = NonlinearSettings { max_cuts: 3, ..Default::default() };
+        let mut s = NonlinearSolver::try_new(&map, &asm, &e, &[], settings).unwrap();
+        match s.solve(&asm, &e, &[1.0, 1.0], &[], &mut |_, _| ()) {
+            Err(CoreError::NoConvergence { reason, .. }) => {
+                for d in dofs {
+                    assert!(reason.contains(&d.to_string()), "{d} not named in: {reason}");
+                }
+            }
+            other => panic!("{other:?}"),
+        }
     }
 
     #[test]

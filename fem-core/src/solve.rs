@@ -46,6 +46,8 @@ pub struct StaticSolver {
     condensation: Option<Condensation>,
     /// The condensed path's solution buffer (swapped with `b`).
     x_condensed: Vec<f64>,
+    /// Whether a failed factorization is diagnosed in full ([`StaticSolver::set_diagnosis`]).
+    diagnose: bool,
 }
 
 impl StaticSolver {
@@ -75,7 +77,17 @@ impl StaticSolver {
             full_nnz,
             condensation: None,
             x_condensed: Vec::new(),
+            diagnose: true,
         })
+    }
+
+    /// Whether a failed solve names the DOFs of the mechanism (a dense eigen-analysis of the
+    /// system, up to [`crate::DENSE_DIAGNOSIS_LIMIT`] rows) and extreme stiffness
+    /// ratios; on by default. Off, the error names the kind of failure and the row where the
+    /// factorization stopped only: for callers that retry on failure and want the full
+    /// diagnosis of the last attempt alone.
+    pub fn set_diagnosis(&mut self, on: bool) {
+        self.diagnose = on;
     }
 
     /// Declares the DOFs (equation indices) whose matrix rows change between solves, e.g. those
@@ -257,7 +269,7 @@ impl StaticSolver {
             system_rows: self.strategy.system_dofs(),
             dofs: &self.dofs,
         };
-        failed.error(failure)
+        if self.diagnose { failed.error(failure) } else { failed.quick_error(failure) }
     }
 }
 

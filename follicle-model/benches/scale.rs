@@ -9,7 +9,8 @@
 //! ```
 //!
 //! Cases: the 1e6-point `models/studies/fig6-fine.ron` (r at the RS, shape class, both rules)
-//! on 1 and 2 threads; its shard 1/10; a `--big`-point study of the same outputs (k2 × k3 on a
+//! on 1 and 2 threads, and two one-thread runs of it at once (the peer for the two-thread
+//! speed-up: what the machine's second core gives independent work); its shard 1/10; a `--big`-point study of the same outputs (k2 × k3 on a
 //! √N × √N log grid; default 1e8, about 7 GB of CSV in a temporary folder, deleted after each
 //! run); and, in-process on one thread, the solve alone versus the whole point (solve and
 //! post-processing and formatting), to split the cost per point. Peak memory is each child's
@@ -61,6 +62,22 @@ fn run(args: &[&str]) -> (f64, u64) {
     let seconds = start.elapsed().as_secs_f64();
     assert!(pid > 0 && libc::WIFEXITED(status) && libc::WEXITSTATUS(status) == 0, "follicle {args:?} failed");
     (seconds, usage.ru_maxrss as u64 * 1024)
+}
+
+/// Wall time (s) of two child runs started together: what the machine's two cores give two
+/// independent one-thread jobs, the bound on what two threads of one job can give. (On a shared
+/// VM the second core can be far from a whole core; this measures it in the same run.)
+#[allow(clippy::zombie_processes)]
+fn run_pair(a: &[&str], b: &[&str]) -> f64 {
+    let start = Instant::now();
+    let spawn = |args: &[&str]| {
+        Command::new(BIN).args(args).stdout(std::process::Stdio::null()).spawn().expect("follicle runs")
+    };
+    let mut children = [spawn(a), spawn(b)];
+    for child in &mut children {
+        assert!(child.wait().expect("follicle runs").success(), "follicle {a:?} / {b:?} failed");
+    }
+    start.elapsed().as_secs_f64()
 }
 
 fn best_of(repeat: usize, args: &[&str]) -> (f64, u64) {
@@ -118,6 +135,13 @@ fn main() {
         let (seconds, peak) = best_of(repeat, &["study", &fine, "--out", &dir, "--threads", &threads.to_string()]);
         rows.push(Row { case: "fig6-fine".into(), points: 1_000_000, threads, seconds, peak });
     }
+    // The machine's own two-core scaling: two independent one-thread runs at once.
+    let one = |dir: &str| ["study".to_string(), fine.clone(), "--out".into(), out(dir), "--threads".into(), "1".into()];
+    let (a, b) = (one("pair-a"), one("pair-b"));
+    let (a, b): (Vec<&str>, Vec<&str>) =
+        (a.iter().map(String::as_str).collect(), b.iter().map(String::as_str).collect());
+    let pair = (0..repeat).map(|_| run_pair(&a, &b)).fold(f64::INFINITY, f64::min);
+    let _ = (std::fs::remove_dir_all(out("pair-a")), std::fs::remove_dir_all(out("pair-b")));
     let results = |threads: usize| Path::new(&out(&format!("fine{threads}"))).join("results.csv");
     let fine_bytes = same_bytes(&results(1), &results(2));
     for threads in [1usize, 2] {
@@ -165,6 +189,12 @@ fn main() {
         let t: Vec<f64> = rows.iter().filter(|r| r.case == case).map(|r| r.seconds).collect();
         (t.len() == 2).then(|| t[0] / t[1])
     };
+    let alone = rows.iter().find(|r| r.case == "fig6-fine" && r.threads == 1).expect("measured").seconds;
+    println!(
+        "the machine: two one-thread fig6-fine runs at once take {pair:.3} s, {:.2}x the throughput of one alone \
+         (the most two threads can give on it now)",
+        2.0 * alone / pair
+    );
     for case in rows.iter().map(|r| r.case.clone()).collect::<std::collections::BTreeSet<_>>() {
         if let Some(s) = speedup(&case) {
             println!("{case}: 2 threads {s:.2}x one");

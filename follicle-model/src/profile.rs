@@ -434,9 +434,21 @@ impl Transverse {
 enum Along {
     /// Line and Plane models: the y displacement Uy and its slope Rz.
     Y,
-    /// Space: the unit vector (0, cos ψ, sin ψ), ψ in rad. Its deflection is Uy cos ψ + Uz sin ψ
-    /// and its slope Rz cos ψ − Ry sin ψ (a rotation Ry tilts the axis toward −z).
-    Angle(f64),
+    /// Space: the unit vector (0, cos ψ, sin ψ), ψ in rad, as (sin ψ, cos ψ). Its deflection is
+    /// Uy cos ψ + Uz sin ψ and its slope Rz cos ψ − Ry sin ψ (a rotation Ry tilts the axis toward
+    /// −z).
+    Angle(f64, f64),
+}
+
+impl Along {
+    /// The direction at angle ψ (rad). Sine and cosine are taken here, once, and only for a
+    /// Space model: with ψ inside the enum, the compiler hoisted `sin_cos` out of the node loop
+    /// and ran it on the unset payload of `Y` too (a slow huge-argument reduction, 3.5 % of a
+    /// Plane study's time).
+    fn angle(psi: f64) -> Self {
+        let (s, c) = psi.sin_cos();
+        Along::Angle(s, c)
+    }
 }
 
 fn chain_into(
@@ -469,8 +481,7 @@ fn chain_into(
                 out.u.push(value(n, DofKind::Uy)?);
                 out.theta.push(value(n, DofKind::Rz)?);
             }
-            Along::Angle(psi) => {
-                let (s, c) = psi.sin_cos();
+            Along::Angle(s, c) => {
                 out.u.push(value(n, DofKind::Uy)? * c + value(n, DofKind::Uz)? * s);
                 out.theta.push(value(n, DofKind::Rz)? * c - value(n, DofKind::Ry)? * s);
             }
@@ -504,7 +515,7 @@ pub fn follicle_chains_into(
     wall: &mut Chain,
 ) -> Result<(), ModelError> {
     let psi = follicle_direction(model, index, &solution.instance.parameters);
-    chains_along(model, solution, index, psi.map_or(Along::Y, Along::Angle), whisker, wall)
+    chains_along(model, solution, index, psi.map_or(Along::Y, Along::angle), whisker, wall)
 }
 
 /// In a Space model, refills `whisker` and `wall` with the components of follicle `index`
@@ -520,7 +531,7 @@ pub fn follicle_cross_chains_into(
     let Some(psi) = follicle_direction(model, index, &solution.instance.parameters) else {
         return Ok(false);
     };
-    chains_along(model, solution, index, Along::Angle(psi + std::f64::consts::FRAC_PI_2), whisker, wall)?;
+    chains_along(model, solution, index, Along::angle(psi + std::f64::consts::FRAC_PI_2), whisker, wall)?;
     Ok(true)
 }
 
