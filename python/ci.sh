@@ -12,22 +12,16 @@ target="$(realpath -m "${CARGO_TARGET_DIR:-target}")"
 export CARGO_TARGET_DIR="$target"
 venv="$target/py-venv"
 profile="${FEM_CHECK_PROFILE:-release}"
-case "$profile" in
-    release) out_dir=release ;;
-    dev) out_dir=debug; export MATURIN_PEP517_ARGS="--profile dev" ;;
-    *) echo "python/ci.sh: ERROR: FEM_CHECK_PROFILE=$profile; use release or dev" >&2; exit 1 ;;
-esac
+if [ "$profile" = dev ]; then
+    export MATURIN_PEP517_ARGS="--profile dev"
+fi
 python3 -m venv --clear "$venv"
 py="$venv/bin/python"
 "$py" -m pip install --quiet --disable-pip-version-check ./python
 "$py" -m pip install --quiet --disable-pip-version-check pytest pandas pyarrow matplotlib "dask[distributed]"
 # The CLI the tests compare with (already built by bench/ci_check.sh in .ci/run).
-if [ "$profile" = dev ]; then
-    cargo test --workspace --no-run # as in bench/ci_check.sh: the tests' build, so no recompilation
-else
-    cargo build --release -p follicle-model
-fi
-export FOLLICLE_BIN="$target/$out_dir/follicle" MPLBACKEND=Agg
+FOLLICLE_BIN="$(bash bench/cli_binary.sh)"
+export FOLLICLE_BIN MPLBACKEND=Agg
 # Run from the tests' folder so that `import follicle_fem` finds the installed package, not the
 # source folder python/follicle_fem (which has no native module).
 (cd python/tests && "$py" -m pytest -q -p no:cacheprovider .)
