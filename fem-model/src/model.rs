@@ -745,11 +745,26 @@ impl Model {
 
     /// As [`Model::evaluate`], refilling `values` in place.
     pub fn evaluate_into(&self, overrides: &[(usize, f64)], values: &mut Vec<f64>) -> Result<(), ModelError> {
-        self.params.evaluate_into(overrides, values).map_err(|e| ModelError::Invalid {
+        self.params.evaluate_into(overrides, values).map_err(|e| self.parameter_error(e))
+    }
+
+    /// As [`Model::evaluate_into`] from point to point of a sweep
+    /// ([`crate::params::Parameters::evaluate_incremental`]).
+    pub fn evaluate_incremental(
+        &self,
+        overrides: &[(usize, f64)],
+        state: &mut crate::params::Incremental,
+        values: &mut Vec<f64>,
+    ) -> Result<(), ModelError> {
+        self.params.evaluate_incremental(overrides, state, values).map_err(|e| self.parameter_error(e))
+    }
+
+    fn parameter_error(&self, e: crate::params::ParameterError) -> ModelError {
+        ModelError::Invalid {
             path: self.path.clone(),
             location: format!("parameter \"{}\"", e.name),
             message: e.message,
-        })
+        }
     }
 
     /// A validation error of this model at `location`.

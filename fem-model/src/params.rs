@@ -157,6 +157,50 @@ impl Parameters {
     pub fn evaluate_into(&self, overrides: &[(usize, f64)], values: &mut Vec<f64>) -> Result<(), ParameterError> {
         values.clear();
         values.resize(self.list.len(), f64::NAN);
+        self.set_overrides(overrides, values)?;
+        for &i in &self.order {
+            // Overrides are a handful: a scan beats a lookup table.
+            if !overrides.iter().any(|&(j, _)| j == i) {
+                values[i] = self.value_of(i, values)?;
+            }
+        }
+        Ok(())
+    }
+
+    /// As [`Parameters::evaluate_into`] from point to point of a sweep: while the overrides
+    /// name the same parameters as at the last call with `state`, only those that depend on
+    /// them are evaluated again (the others keep their values in `values`); the same values
+    /// and errors as a full evaluation.
+    pub fn evaluate_incremental(
+        &self,
+        overrides: &[(usize, f64)],
+        state: &mut Incremental,
+        values: &mut Vec<f64>,
+    ) -> Result<(), ParameterError> {
+        let same = state.valid
+            && values.len() == self.list.len()
+            && state.indices.len() == overrides.len()
+            && state.indices.iter().zip(overrides).all(|(&a, &(b, _))| a == b);
+        // Valid again only once this call succeeds.
+        state.valid = false;
+        if !same {
+            self.evaluate_into(overrides, values)?;
+            state.indices.clear();
+            state.indices.extend(overrides.iter().map(|&(i, _)| i));
+            let marked = self.dependents(&state.indices);
+            state.changing.clear();
+            state.changing.extend(self.order.iter().copied().filter(|&i| marked[i] && !state.indices.contains(&i)));
+        } else {
+            self.set_overrides(overrides, values)?;
+            for &i in &state.changing {
+                values[i] = self.value_of(i, values)?;
+            }
+        }
+        state.valid = true;
+        Ok(())
+    }
+
+    fn set_overrides(&self, overrides: &[(usize, f64)], values: &mut [f64]) -> Result<(), ParameterError> {
         for &(i, v) in overrides {
             if !v.is_finite() {
                 return Err(ParameterError {
@@ -166,26 +210,33 @@ impl Parameters {
             }
             values[i] = v;
         }
-        for &i in &self.order {
-            // Overrides are a handful: a scan beats a lookup table.
-            if overrides.iter().any(|&(j, _)| j == i) {
-                continue;
-            }
-            let v = self.list[i].expr.eval(values);
-            if !v.is_finite() {
-                return Err(ParameterError {
-                    name: self.list[i].name.clone(),
-                    message: format!(
-                        "`{}` evaluates to {v} (a division by zero or an invalid function argument?); change it or \
-                         the parameters it uses",
-                        self.list[i].text
-                    ),
-                });
-            }
-            values[i] = v;
-        }
         Ok(())
     }
+
+    /// Parameter `i` from the `values` of the ones it uses; an error unless finite.
+    fn value_of(&self, i: usize, values: &[f64]) -> Result<f64, ParameterError> {
+        let v = self.list[i].expr.eval(values);
+        if v.is_finite() {
+            return Ok(v);
+        }
+        Err(ParameterError {
+            name: self.list[i].name.clone(),
+            message: format!(
+                "`{}` evaluates to {v} (a division by zero or an invalid function argument?); change it or the \
+                 parameters it uses",
+                self.list[i].text
+            ),
+        })
+    }
+}
+
+/// What [`Parameters::evaluate_incremental`] keeps between calls: the overridden parameters
+/// and, in evaluation order, the others that depend on them.
+#[derive(Debug, Clone, Default)]
+pub struct Incremental {
+    indices: Vec<usize>,
+    changing: Vec<usize>,
+    valid: bool,
 }
 
 fn is_identifier(s: &str) -> bool {

@@ -206,9 +206,10 @@ fn cubic_range(d: &[f64; 4]) -> (f64, f64) {
 }
 
 impl Relative<'_> {
-    /// The pieces of [a, b] between breakpoints of either chain, each as (start, end,
-    /// r in power form on s ∈ [0, 1]), for a ≤ b inside both chains.
-    fn pieces(&self, a: f64, b: f64, mut visit: impl FnMut(f64, f64, [f64; 4])) {
+    /// The pieces of [a, b] between breakpoints of either chain, each as (start, end, the
+    /// segments (whisker, wall) holding it, r in power form on s ∈ [0, 1]), for a ≤ b inside
+    /// both chains.
+    fn pieces(&self, a: f64, b: f64, mut visit: impl FnMut(f64, f64, (usize, usize), [f64; 4])) {
         let (w, f) = (self.whisker, self.wall);
         let (mut i, mut j) = (0, 0);
         // The segments holding a: the last whose left end is at most a (clamped to the chain).
@@ -221,11 +222,7 @@ impl Relative<'_> {
         let mut p = a;
         loop {
             let q = b.min(w.x[i + 1]).min(f.x[j + 1]).max(p);
-            let (xu, inv_u, cu) = w.segment(i);
-            let (xf, inv_f, cf) = f.segment(j);
-            let du = shifted(&cu, (p - xu) * inv_u, (q - p) * inv_u);
-            let df = shifted(&cf, (p - xf) * inv_f, (q - p) * inv_f);
-            visit(p, q, [du[0] - df[0], du[1] - df[1], du[2] - df[2], du[3] - df[3]]);
+            visit(p, q, (i, j), self.piece(i, j, p, q));
             if q >= b {
                 break;
             }
@@ -239,10 +236,38 @@ impl Relative<'_> {
         }
     }
 
+    /// r on [p, q] in power form on s ∈ [0, 1], from whisker segment i and wall segment j.
+    fn piece(&self, i: usize, j: usize, p: f64, q: f64) -> [f64; 4] {
+        let (xu, inv_u, cu) = self.whisker.segment(i);
+        let (xf, inv_f, cf) = self.wall.segment(j);
+        let du = shifted(&cu, (p - xu) * inv_u, (q - p) * inv_u);
+        let df = shifted(&cf, (p - xf) * inv_f, (q - p) * inv_f);
+        [du[0] - df[0], du[1] - df[1], du[2] - df[2], du[3] - df[3]]
+    }
+
+    /// Refills `out` with the pieces of r over the whole whisker chain and their ranges: the
+    /// scale ([`Relative::scale`]) and the shape scan ([`Relative::sign_changes_in`]) then read
+    /// each piece once instead of forming it again.
+    pub fn pieces_into(&self, out: &mut Pieces) {
+        let x = &self.whisker.x;
+        out.list.clear();
+        self.pieces(x[0], x[x.len() - 1], |p, q, segments, d| {
+            let (lo, hi) = cubic_range(&d);
+            out.list.push(Piece { p, q, segments, d, lo, hi });
+        });
+    }
+
+    /// [`r_scale`] from the pieces of [`Relative::pieces_into`].
+    pub fn scale(&self, pieces: &Pieces) -> f64 {
+        let (lo, hi) =
+            pieces.list.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), p| (l.min(p.lo), h.max(p.hi)));
+        self.whisker.u.iter().chain(&self.wall.u).fold(lo.abs().max(hi.abs()), |m, v| m.max(v.abs()))
+    }
+
     /// Smallest and largest r (m) on [a, b] (a ≤ b, inside both chains).
     pub fn range(&self, a: f64, b: f64) -> (f64, f64) {
         let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
-        self.pieces(a, b, |_, _, d| {
+        self.pieces(a, b, |_, _, _, d| {
             let (l, h) = cubic_range(&d);
             lo = lo.min(l);
             hi = hi.max(h);
@@ -256,26 +281,71 @@ impl Relative<'_> {
     /// sign (the rounding of their range is far below `tol`); the others are split in four down
     /// to a few samples, which are then evaluated one by one.
     pub fn sign_changes(&self, xs: &[f64], window_end: f64, tol: f64) -> usize {
-        let mut scan = SignScan {
+        let mut scan = self.count_scan(xs, window_end, tol);
+        let (x0, x1) = (xs[0], xs[xs.len() - 1]);
+        self.pieces(x0, window_end.min(x1), |p, q, _, d| scan.piece(p, q, &d, cubic_range(&d)));
+        scan.changes()
+    }
+
+    /// As [`Relative::sign_changes`], from the pieces of [`Relative::pieces_into`] (the same
+    /// count: the pieces before the window's end are the same, the last one is cut there). The
+    /// samples must start where the whisker chain does, as [`profile_depths_into`]'s do.
+    pub fn sign_changes_in(&self, pieces: &Pieces, xs: &[f64], window_end: f64, tol: f64) -> usize {
+        let b = window_end.min(xs[xs.len() - 1]);
+        if pieces.list.first().is_none_or(|p| p.p != xs[0]) {
+            return self.sign_changes(xs, window_end, tol);
+        }
+        let mut scan = self.count_scan(xs, window_end, tol);
+        for piece in &pieces.list {
+            if piece.q >= b {
+                let q = b.min(piece.q).max(piece.p);
+                let d = self.piece(piece.segments.0, piece.segments.1, piece.p, q);
+                scan.piece(piece.p, q, &d, cubic_range(&d));
+                break;
+            }
+            scan.piece(piece.p, piece.q, &piece.d, (piece.lo, piece.hi));
+        }
+        scan.changes()
+    }
+
+    /// A scan of the samples `xs` from the first, for `goal`, up to the last (callers narrow it).
+    fn scan<'s>(&'s self, xs: &'s [f64], goal: Goal) -> SignScan<'s> {
+        SignScan {
             relative: *self,
             xs,
             k: 0,
-            k_window: xs.partition_point(|&x| x < window_end),
-            tol,
-            last: 0.0,
-            changes: 0,
+            k_window: xs.len(),
+            inv_dx: match xs {
+                [first, .., last] if last > first => (xs.len() - 1) as f64 / (last - first),
+                _ => 0.0,
+            },
+            goal,
             cursors: (Cursor::new(self.whisker), Cursor::new(self.wall)),
-        };
-        let (x0, x1) = (xs[0], xs[xs.len() - 1]);
-        self.pieces(x0, window_end.min(x1), |p, q, d| scan.piece(p, q, &d));
-        scan.changes
+        }
+    }
+
+    /// A shape scan of the samples `xs` below `window_end`, ignoring |r| ≤ `tol`.
+    fn count_scan<'s>(&'s self, xs: &'s [f64], window_end: f64, tol: f64) -> SignScan<'s> {
+        let mut scan = self.scan(xs, Goal::Count { tol, last: 0.0, changes: 0 });
+        scan.k_window = xs.partition_point(|&x| x < window_end);
+        scan
     }
 
     /// Whether every profile sample of `xs` in [a, b] (and r at a and b) satisfies `r > 0`
     /// (`positive`) or `r < 0`; samples are evaluated only when the range of r on [a, b] does
     /// not decide it. `scale` (m) bounds the rounding of r: |u| and |f| are at most about it.
+    /// `xs` are increasing.
     pub fn one_sign(&self, a: f64, b: f64, xs: &[f64], positive: bool, scale: f64) -> bool {
-        let (lo, hi) = self.range(a, b);
+        self.one_sign_given(self.range(a, b), a, b, xs, positive, scale)
+    }
+
+    /// As [`Relative::one_sign`], with the range of r on [a, b] from the pieces of
+    /// [`Relative::pieces_into`] ([`Relative::range_in`]).
+    pub fn one_sign_in(&self, pieces: &Pieces, a: f64, b: f64, xs: &[f64], positive: bool, scale: f64) -> bool {
+        self.one_sign_given(self.range_in(pieces, a, b), a, b, xs, positive, scale)
+    }
+
+    fn one_sign_given(&self, (lo, hi): (f64, f64), a: f64, b: f64, xs: &[f64], positive: bool, scale: f64) -> bool {
         let (lo, hi) = if positive { (lo, hi) } else { (-hi, -lo) };
         let margin = 1e-12 * scale;
         if lo > margin {
@@ -290,23 +360,86 @@ impl Relative<'_> {
         if !(ok(r_at(a)) && ok(r_at(b))) {
             return false;
         }
-        let (mut cu, mut cf) = (Cursor::new(self.whisker), Cursor::new(self.wall));
-        xs.iter().filter(|x| (a..=b).contains(*x)).all(|&x| ok(cu.at(self.whisker, x) - cf.at(self.wall, x)))
+        // The samples are increasing: those in [a, b] are one run of them, scanned piece by
+        // piece as the shape is (ranges first, samples only where r comes near zero).
+        let mut scan = self.scan(xs, Goal::OneSign { positive, margin, holds: true });
+        (scan.k, scan.k_window) = (xs.partition_point(|&x| x < a), xs.partition_point(|&x| x <= b));
+        scan.k_window = scan.k_window.max(scan.k);
+        self.pieces(a, b, |p, q, _, d| scan.piece(p, q, &d, cubic_range(&d)));
+        matches!(scan.goal, Goal::OneSign { holds: true, .. })
+    }
+
+    /// As [`Relative::range`], from the pieces of [`Relative::pieces_into`]: the pieces inside
+    /// [a, b] are read, the two it cuts formed again (the same values: the same pieces).
+    pub fn range_in(&self, pieces: &Pieces, a: f64, b: f64) -> (f64, f64) {
+        let list = &pieces.list;
+        if list.is_empty() || a < list[0].p || b > list[list.len() - 1].q || a > b {
+            return self.range(a, b);
+        }
+        let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+        // The piece holding a, as `pieces` finds it: the first that ends after a (or the last).
+        let first = list.partition_point(|piece| piece.q <= a).min(list.len() - 1);
+        for (k, piece) in list[first..].iter().enumerate() {
+            let p = if k == 0 { a } else { piece.p };
+            let q = b.min(piece.q).max(p);
+            let (l, h) = if (p, q) == (piece.p, piece.q) {
+                (piece.lo, piece.hi)
+            } else {
+                cubic_range(&self.piece(piece.segments.0, piece.segments.1, p, q))
+            };
+            lo = lo.min(l);
+            hi = hi.max(h);
+            if q >= b {
+                break;
+            }
+        }
+        (lo, hi)
     }
 }
 
-/// The state of [`Relative::sign_changes`]: the next sample, the last significant value seen.
+/// The cubic pieces of r over a whisker chain, with their ranges ([`Relative::pieces_into`]);
+/// a buffer a study reuses from point to point.
+#[derive(Debug, Clone, Default)]
+pub struct Pieces {
+    list: Vec<Piece>,
+}
+
+/// One piece: r on [p, q] (m) in power form `d` on s ∈ [0, 1], from the whisker and wall
+/// segments `segments`, with its smallest and largest value (m).
+#[derive(Debug, Clone, Copy)]
+struct Piece {
+    p: f64,
+    q: f64,
+    segments: (usize, usize),
+    d: [f64; 4],
+    lo: f64,
+    hi: f64,
+}
+
+/// What a [`SignScan`] establishes about the samples.
+#[derive(Debug, Clone, Copy)]
+enum Goal {
+    /// Their sign changes ([`Relative::sign_changes`]), ignoring |r| ≤ tol: the last
+    /// significant value seen and the count so far.
+    Count { tol: f64, last: f64, changes: usize },
+    /// Whether all are of one sign, r > 0 (`positive`) or r < 0 ([`Relative::one_sign`]);
+    /// ranges beyond ±margin settle a piece.
+    OneSign { positive: bool, margin: f64, holds: bool },
+}
+
+/// A scan of profile samples piece by piece: a piece whose range settles the goal counts as one
+/// sample; the others are split in four down to a few samples, which are then evaluated.
 struct SignScan<'c> {
     relative: Relative<'c>,
     /// The sample depths.
     xs: &'c [f64],
     /// Next sample index.
     k: usize,
-    /// First sample index at or past the window's end.
+    /// First sample index past the scanned ones.
     k_window: usize,
-    tol: f64,
-    last: f64,
-    changes: usize,
+    /// 1 / the sample spacing (1/m; 0 for fewer than two samples).
+    inv_dx: f64,
+    goal: Goal,
     cursors: (Cursor, Cursor),
 }
 
@@ -317,10 +450,13 @@ const SPLIT_ABOVE: usize = 8;
 impl SignScan<'_> {
     /// The first sample index from `self.k` with x > q, at most the window's end.
     fn first_sample_after(&self, q: f64) -> usize {
-        let mut k = self.k;
-        // Pieces hold a few to a hundred samples: jump by 16, then step.
-        while k + 16 <= self.k_window && self.xs[k + 15] <= q {
-            k += 16;
+        // Profile samples are evenly spaced: start at the estimate and correct it by a step or
+        // two (any increasing samples give the right index, only more slowly).
+        // (`as` truncates: the floor of a positive estimate.)
+        let estimate = (q - self.xs[0]) * self.inv_dx;
+        let mut k = if estimate > 0.0 { (estimate as usize).clamp(self.k, self.k_window) } else { self.k };
+        while k > self.k && self.xs[k - 1] > q {
+            k -= 1;
         }
         while k < self.k_window && self.xs[k] <= q {
             k += 1;
@@ -328,29 +464,57 @@ impl SignScan<'_> {
         k
     }
 
-    fn push(&mut self, v: f64) {
-        if self.last != 0.0 && (v > 0.0) != (self.last > 0.0) {
-            self.changes += 1;
-        }
-        self.last = v;
+    /// The sign changes counted (0 for a one-sign scan).
+    fn changes(&self) -> usize {
+        if let Goal::Count { changes, .. } = self.goal { changes } else { 0 }
     }
 
-    /// The piece (p, q] with r in power form `d` on it.
-    fn piece(&mut self, p: f64, q: f64, d: &[f64; 4]) {
+    /// Whether r within (lo, hi) on a piece settles it: beyond ±2 tol (a count), or beyond
+    /// ±margin (one sign).
+    fn settles(&self, lo: f64, hi: f64) -> bool {
+        match self.goal {
+            Goal::Count { tol, .. } => lo > 2.0 * tol || hi < -2.0 * tol,
+            Goal::OneSign { margin, .. } => lo > margin || hi < -margin,
+        }
+    }
+
+    /// Takes one value of r: a sample, or a settled piece's bound.
+    fn take(&mut self, r: f64) {
+        match &mut self.goal {
+            Goal::Count { tol, last, changes } => {
+                if r.abs() > *tol {
+                    if *last != 0.0 && (r > 0.0) != (*last > 0.0) {
+                        *changes += 1;
+                    }
+                    *last = r;
+                }
+            }
+            Goal::OneSign { positive, holds, .. } => *holds &= if *positive { r > 0.0 } else { r < 0.0 },
+        }
+    }
+
+    /// The piece (p, q] with r in power form `d` on it and bounds (lo, hi) of r there.
+    fn piece(&mut self, p: f64, q: f64, d: &[f64; 4], (lo, hi): (f64, f64)) {
+        if matches!(self.goal, Goal::OneSign { holds: false, .. }) {
+            return; // already decided
+        }
         let end = self.first_sample_after(q);
         if end <= self.k {
             return; // no sample on it
         }
-        let (lo, hi) = cubic_range(d);
-        if lo > 2.0 * self.tol {
-            self.push(1.0);
-        } else if hi < -2.0 * self.tol {
-            self.push(-1.0);
+        if self.settles(lo, hi) {
+            // Settled beyond the tolerance: its bound counts as a sample of its sign.
+            self.take(if lo > 0.0 { lo } else { hi });
         } else if end - self.k > SPLIT_ABOVE {
             for m in 0..4 {
                 let pm = p + (q - p) * m as f64 / 4.0;
                 let qm = if m == 3 { q } else { p + (q - p) * (m + 1) as f64 / 4.0 };
-                self.piece(pm, qm, &shifted(d, m as f64 / 4.0, 0.25));
+                let dm = shifted(d, m as f64 / 4.0, 0.25);
+                // A quarter is mostly settled by the cheap bound; its range is formed only
+                // when that bound does not settle it.
+                let (l, h) = loose_range(&dm);
+                let range = if self.settles(l, h) { (l, h) } else { cubic_range(&dm) };
+                self.piece(pm, qm, &dm, range);
             }
             return;
         } else {
@@ -358,13 +522,18 @@ impl SignScan<'_> {
             for k in self.k..end {
                 let x = self.xs[k];
                 let r = self.cursors.0.at(whisker, x) - self.cursors.1.at(wall, x);
-                if r.abs() > self.tol {
-                    self.push(r);
-                }
+                self.take(r);
             }
         }
         self.k = end;
     }
+}
+
+/// Bounds of the cubic d on s ∈ [0, 1], wider than [`cubic_range`]'s but without its square root
+/// and divisions: |d1 s + d2 s² + d3 s³| ≤ |d1| + |d2| + |d3|.
+fn loose_range(d: &[f64; 4]) -> (f64, f64) {
+    let v = d[1].abs() + d[2].abs() + d[3].abs();
+    (d[0] - v, d[0] + v)
 }
 
 /// Sampled profiles over the follicle, SI units.
@@ -444,7 +613,8 @@ impl Along {
     /// The direction at angle ψ (rad). Sine and cosine are taken here, once, and only for a
     /// Space model: with ψ inside the enum, the compiler hoisted `sin_cos` out of the node loop
     /// and ran it on the unset payload of `Y` too (a slow huge-argument reduction, 3.5 % of a
-    /// Plane study's time).
+    /// Plane study's time). Not inlined: `sin_cos` may be executed speculatively, a call may not.
+    #[inline(never)]
     fn angle(psi: f64) -> Self {
         let (s, c) = psi.sin_cos();
         Along::Angle(s, c)
@@ -567,18 +737,28 @@ fn chains_along(
 /// Rounding noise of r = u − f is relative to u and f, not to r: a whisker that only follows its
 /// wall (a neighbour in a row) has r at noise level and no shape.
 pub fn r_scale(whisker: &Chain, wall: &Chain) -> f64 {
-    let (x0, x1) = (whisker.x[0], whisker.x[whisker.x.len() - 1]);
-    let (lo, hi) = Relative { whisker, wall }.range(x0, x1);
-    whisker.u.iter().chain(&wall.u).fold(lo.abs().max(hi.abs()), |m, v| m.max(v.abs()))
+    let relative = Relative { whisker, wall };
+    let mut pieces = Pieces::default();
+    relative.pieces_into(&mut pieces);
+    relative.scale(&pieces)
 }
 
 /// Sign changes of r at the profile samples on [0, [`SHAPE_WINDOW`] L) of the whisker chain,
 /// ignoring magnitudes below 1e-9 of [`r_scale`] (rounding noise of a zero, not a side).
 /// `xs` are the profile sample depths ([`profile_depths_into`]); `scale` is [`r_scale`].
 pub fn shape_sign_changes(whisker: &Chain, wall: &Chain, xs: &[f64], scale: f64) -> usize {
-    let (x0, x1) = (whisker.x[0], whisker.x[whisker.x.len() - 1]);
+    let relative = Relative { whisker, wall };
+    let mut pieces = Pieces::default();
+    relative.pieces_into(&mut pieces);
+    shape_sign_changes_in(&relative, &pieces, xs, scale)
+}
+
+/// As [`shape_sign_changes`], from the pieces of [`Relative::pieces_into`].
+pub fn shape_sign_changes_in(relative: &Relative<'_>, pieces: &Pieces, xs: &[f64], scale: f64) -> usize {
+    let x = &relative.whisker.x;
+    let (x0, x1) = (x[0], x[x.len() - 1]);
     let window_end = x0 + SHAPE_WINDOW * (x1 - x0);
-    Relative { whisker, wall }.sign_changes(xs, window_end, 1e-9 * scale)
+    relative.sign_changes_in(pieces, xs, window_end, 1e-9 * scale)
 }
 
 impl FollicleResult {
@@ -751,9 +931,14 @@ mod tests {
             let (x, r) = sampled(&w, &f);
             let (x0, x1) = (x[0], x[x.len() - 1]);
             let window_end = x0 + SHAPE_WINDOW * (x1 - x0);
+            let relative = Relative { whisker: &w, wall: &f };
+            let mut pieces = Pieces::default();
+            relative.pieces_into(&mut pieces);
             for tol in [0.0, 1e-9 * r_scale(&w, &f), 1e-2 * r_scale(&w, &f)] {
                 let brute = sign_changes(x.iter().zip(&r).filter(|(x, _)| **x < window_end).map(|(_, r)| *r), tol);
-                prop_assert_eq!(Relative { whisker: &w, wall: &f }.sign_changes(&x, window_end, tol), brute);
+                prop_assert_eq!(relative.sign_changes(&x, window_end, tol), brute);
+                // From pieces formed once: the same count.
+                prop_assert_eq!(relative.sign_changes_in(&pieces, &x, window_end, tol), brute);
             }
         }
 
@@ -766,7 +951,12 @@ mod tests {
         ) {
             let (w, f) = chains(&v, 0.0);
             let (a, b) = (ends.0.min(ends.1) * 1e-3, ends.0.max(ends.1) * 1e-3);
-            let (lo, hi) = Relative { whisker: &w, wall: &f }.range(a, b);
+            let relative = Relative { whisker: &w, wall: &f };
+            let (lo, hi) = relative.range(a, b);
+            // From pieces formed once: the same pieces, so the same numbers, bit for bit.
+            let mut pieces = Pieces::default();
+            relative.pieces_into(&mut pieces);
+            prop_assert_eq!(relative.range_in(&pieces, a, b), (lo, hi));
             let dense: Vec<f64> = (0..=20_000)
                 .map(|k| a + (b - a) * k as f64 / 20_000.0)
                 .map(|x| w.deflection(x).unwrap() - f.deflection(x).unwrap())
@@ -789,8 +979,12 @@ mod tests {
             let ok = |r: f64| if positive { r > 0.0 } else { r < 0.0 };
             let r_at = |x: f64| w.deflection(x).unwrap() - f.deflection(x).unwrap();
             let brute = ok(r_at(a)) && ok(r_at(b)) && x.iter().zip(&r).filter(|(x, _)| (a..=b).contains(*x)).all(|(_, r)| ok(*r));
-            let fast = Relative { whisker: &w, wall: &f }.one_sign(a, b, &x, positive, r_scale(&w, &f));
+            let relative = Relative { whisker: &w, wall: &f };
+            let fast = relative.one_sign(a, b, &x, positive, r_scale(&w, &f));
             prop_assert_eq!(fast, brute);
+            let mut pieces = Pieces::default();
+            relative.pieces_into(&mut pieces);
+            prop_assert_eq!(relative.one_sign_in(&pieces, a, b, &x, positive, r_scale(&w, &f)), brute);
         }
     }
 

@@ -9,7 +9,7 @@ use fem_model::{ModelError, Solution};
 
 use crate::Follicle;
 use crate::profile::{
-    Chain, PROFILE_POINTS, Relative, Shape, follicle_chains_into, profile_depths_into, r_scale, shape_sign_changes,
+    Chain, PROFILE_POINTS, Pieces, Relative, Shape, follicle_chains_into, profile_depths_into, shape_sign_changes_in,
 };
 use crate::sections::{follicle, follicle_depths};
 use crate::study_spec::{DepthSpec, EntranceComponent, FigureSpec, OutputSpec, RComponent, RuleSpec, SideSpec};
@@ -95,6 +95,8 @@ pub struct FollicleWorker {
     across: (Chain, Chain),
     /// Profile sample depths, recomputed only when the chain's ends move.
     xs: Vec<f64>,
+    /// The pieces of r, formed once per point for the scale and the shape scan.
+    pieces: Pieces,
 }
 
 /// The follicle results of a study (its points' [`FolliclePoint`]s with the generic ones).
@@ -290,17 +292,28 @@ impl StudyExtension<Follicle> for FollicleStudy {
         }
         let (whisker, wall, xs) = (&w.whisker, &w.wall, &w.xs);
         let relative = Relative { whisker, wall };
-        // `what` names the item in the error only: no string is built at a point that succeeds.
+        let outside = |depth: f64, what: &dyn Fn() -> String| ModelError::Invalid {
+            path: study.path.clone(),
+            location: what(),
+            message: format!(
+                "depth {depth} m lies outside the whisker chain [{x0} m, {x1} m]; give a depth inside the follicle"
+            ),
+        };
+        // r at the RS, the r outputs and the |r| rules are mostly asked at one depth: the last
+        // one is remembered. `what` names the item in the error only: no string is built at a
+        // point that succeeds.
+        let last = std::cell::Cell::new((f64::NAN, f64::NAN));
         let r_at = |depth: f64, what: &dyn Fn() -> String| -> Result<f64, ModelError> {
+            let (at, r) = last.get();
+            if at.to_bits() == depth.to_bits() {
+                return Ok(r);
+            }
             match (whisker.deflection(depth), wall.deflection(depth)) {
-                (Some(u), Some(f)) => Ok(u - f),
-                _ => Err(ModelError::Invalid {
-                    path: study.path.clone(),
-                    location: what(),
-                    message: format!(
-                        "depth {depth} m lies outside the whisker chain [{x0} m, {x1} m]; give a depth inside the follicle"
-                    ),
-                }),
+                (Some(u), Some(f)) => {
+                    last.set((depth, u - f));
+                    Ok(u - f)
+                }
+                _ => Err(outside(depth, what)),
             }
         };
         let x_rs = follicle(model).expect("active").rs.eval(values);
@@ -309,7 +322,8 @@ impl StudyExtension<Follicle> for FollicleStudy {
         if wants_across {
             crate::profile::follicle_cross_chains_into(model, solution, 0, &mut w.across.0, &mut w.across.1)?;
         }
-        let psi = crate::profile::follicle_direction(model, 0, values).unwrap_or(0.0);
+        // Only across components need ψ (Space models).
+        let psi = if wants_across { crate::profile::follicle_direction(model, 0, values).unwrap_or(0.0) } else { 0.0 };
         for ((index, name, at), component) in self.r_outputs.iter().zip(&self.r_components) {
             let depth = depth_at(*at, values, x0, x1);
             let along = r_at(depth, &|| format!("output {name}"))?;
@@ -347,8 +361,13 @@ impl StudyExtension<Follicle> for FollicleStudy {
         // profiles and figures; the scale of r for them and for `OneSign` rules.
         let wants_shape = self.record_shape || self.keeps_profiles() || !self.figures.is_empty();
         let wants_scale = wants_shape || self.rules.iter().any(|r| matches!(r, Rule::OneSign { .. }));
-        let scale = if wants_scale { r_scale(whisker, wall) } else { 0.0 };
-        let n_changes = if wants_shape { shape_sign_changes(whisker, wall, xs, scale) } else { 0 };
+        if wants_scale {
+            relative.pieces_into(&mut w.pieces);
+        }
+        let scale = if wants_scale { relative.scale(&w.pieces) } else { 0.0 };
+        let n_changes = if wants_shape { shape_sign_changes_in(&relative, &w.pieces, xs, scale) } else { 0 };
+        // Both chains hold [x0, x1] (the wall spans the whisker): a depth there has an r.
+        let inside = |depth: f64| !(depth < x0 || depth > x1) && whisker.x.len() >= 2;
         let mut feasible = true;
         let mut rules_held = 0u64;
         for (k, rule) in self.rules.iter().enumerate() {
@@ -359,9 +378,12 @@ impl StudyExtension<Follicle> for FollicleStudy {
                 Rule::OneSign { from, to, side } => {
                     let (a, b) = (depth_at(from, values, x0, x1), depth_at(to, values, x0, x1));
                     let (a, b) = (a.min(b), a.max(b));
-                    r_at(a, &|| "feasible".to_string())?;
-                    r_at(b, &|| "feasible".to_string())?;
-                    relative.one_sign(a, b, xs, matches!(side, SideSpec::OppositeToDeflection), scale)
+                    if let Some(d) = [a, b].into_iter().find(|&d| !inside(d)) {
+                        return Err(outside(d, &|| "feasible".to_string()));
+                    }
+                    // (`wants_scale` holds: the pieces are formed.)
+                    let positive = matches!(side, SideSpec::OppositeToDeflection);
+                    relative.one_sign_in(&w.pieces, a, b, xs, positive, scale)
                 }
             };
             feasible &= holds;

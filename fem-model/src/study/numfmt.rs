@@ -107,6 +107,36 @@ pub fn push_usize(out: &mut Vec<u8>, mut n: usize) {
     out.extend_from_slice(&buf[k..]);
 }
 
+/// The last value formatted in each column, with its bytes: the slow axes of a grid repeat one
+/// value over many rows (the outer axis of a 1000 × 1000 grid over 1000), which then costs a
+/// copy instead of a formatting.
+#[derive(Debug, Clone, Default)]
+pub struct LastValues {
+    /// Per column: the value's bits, its byte count (0: none kept) and its bytes.
+    slots: Vec<(u64, usize, [u8; 32])>,
+}
+
+impl LastValues {
+    /// Appends `v` as [`push_f64`] does, for column `column`.
+    pub fn push_f64(&mut self, column: usize, out: &mut Vec<u8>, v: f64) {
+        if column >= self.slots.len() {
+            self.slots.resize(column + 1, (0, 0, [0; 32]));
+        }
+        let (bits, len, bytes) = &mut self.slots[column];
+        if *len > 0 && *bits == v.to_bits() {
+            out.extend_from_slice(&bytes[..*len]);
+            return;
+        }
+        let start = out.len();
+        push_f64(out, v);
+        let text = &out[start..];
+        // `{:e}` of an f64 takes at most 24 bytes ("-1.2345678901234567e-308").
+        *len = if text.len() <= bytes.len() { text.len() } else { 0 };
+        bytes[..*len].copy_from_slice(&text[..*len]);
+        *bits = v.to_bits();
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -115,6 +145,19 @@ mod tests {
         let mut out = Vec::new();
         push_f64(&mut out, v);
         String::from_utf8(out).unwrap()
+    }
+
+    #[test]
+    fn a_repeated_value_gives_the_bytes_of_a_fresh_one() {
+        let mut last = LastValues::default();
+        let values = [1.5e3, 1.5e3, -0.0, 0.0, f64::NAN, 2.0f64.powi(-1074), 2.0f64.powi(-1074), 1e300];
+        for column in [0, 3] {
+            for &v in &values {
+                let mut out = b"x".to_vec();
+                last.push_f64(column, &mut out, v);
+                assert_eq!(String::from_utf8(out).unwrap(), format!("x{v:e}"), "{v:e}");
+            }
+        }
     }
 
     #[test]

@@ -48,6 +48,8 @@ pub struct StudyResults<'s, P: Plugin> {
 pub(crate) struct Worker<'m, W> {
     solver: crate::model::ModelSolver<'m>,
     values: Vec<f64>,
+    /// Which parameters change from point to point (evaluated again at each).
+    incremental: crate::params::Incremental,
     solution: Solution,
     ext: W,
     /// The point being solved.
@@ -56,6 +58,8 @@ pub(crate) struct Worker<'m, W> {
     pub(crate) outputs: Vec<f64>,
     /// Its values of [`Study::varied_params`].
     pub(crate) params: Vec<f64>,
+    /// The last input values written to `results.csv`, formatted.
+    pub(crate) last: numfmt::LastValues,
 }
 
 /// A worker of study `P`.
@@ -75,11 +79,13 @@ impl<P: Plugin> Study<P> {
         Ok(Worker {
             solver: self.model.sweep_solver(BcMethod::Penalty, &self.varied_params)?,
             values: Vec::new(),
+            incremental: Default::default(),
             solution: Solution::default(),
             ext: self.ext().worker(),
             point: GridPoint { vars: Vec::new(), overrides: Vec::new() },
             outputs: Vec::new(),
             params: Vec::new(),
+            last: numfmt::LastValues::default(),
         })
     }
 
@@ -108,7 +114,7 @@ impl<P: Plugin> Study<P> {
 
     fn solve_current(&self, w: &mut StudyWorker<'_, P>) -> Result<(PluginPoint<P>, bool), ModelError> {
         let model = &self.model;
-        model.evaluate_into(&w.point.overrides, &mut w.values)?;
+        model.evaluate_incremental(&w.point.overrides, &mut w.incremental, &mut w.values)?;
         if self.nonlinear || model.analysis().is_some() {
             let overrides = crate::nonlinear::NonlinearOverrides::default();
             w.solution = crate::nonlinear::solve(model, &w.values, overrides, &mut |_, _| ())?.0;
@@ -278,6 +284,7 @@ impl CsvLayout {
 
     /// Appends the row of point `index`. Numbers, shape names and booleans never need CSV
     /// quoting, so rows are written straight into the buffer, as the csv writer would write them.
+    #[allow(clippy::too_many_arguments)] // a row's parts, its destination and the repeat cache
     pub fn push_row<P: Plugin>(
         &self,
         ext: &P::Study,
@@ -285,10 +292,16 @@ impl CsvLayout {
         (vars, params, outputs): (&[f64], &[f64], &[f64]),
         point: &PluginPoint<P>,
         feasible: bool,
+        last: &mut numfmt::LastValues,
         out: &mut Vec<u8>,
     ) {
         numfmt::push_usize(out, index);
-        for &v in self.numbers(vars, params, outputs) {
+        // Inputs repeat from row to row (a grid's slow axes); outputs seldom do.
+        for (column, &v) in self.inputs(vars, params).enumerate() {
+            out.push(b',');
+            last.push_f64(column, out, v);
+        }
+        for &v in outputs {
             out.push(b',');
             numfmt::push_f64(out, v);
         }
@@ -381,8 +394,10 @@ impl<P: Plugin> StudyResults<'_, P> {
             .map(|(c, chunk)| {
                 let chunk = chunk.iter().enumerate().map(move |(i, p)| (c * 4096 + i, p));
                 let mut out = Vec::with_capacity(chunk.len() * 88);
+                let mut last = numfmt::LastValues::default();
                 for (i, p) in chunk {
-                    layout.push_row::<P>(ext, i, (&p.vars, &p.params, &p.outputs), &p.ext, p.feasible, &mut out);
+                    let row = (&p.vars[..], &p.params[..], &p.outputs[..]);
+                    layout.push_row::<P>(ext, i, row, &p.ext, p.feasible, &mut last, &mut out);
                 }
                 out
             })
