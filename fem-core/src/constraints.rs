@@ -174,6 +174,13 @@ impl Fixes {
     /// constraint index (the encoding of [`Elimination`]'s table).
     #[inline]
     pub(crate) fn slot(&self, i: usize) -> u32 {
+        // Most DOFs lie below or above every fixed one (as for a ground numbered last): one
+        // comparison each, not a search. Every element visit of a single solve asks this.
+        match (self.sorted.first(), self.sorted.last()) {
+            (Some(&(first, _)), _) if i < first as usize => return i as u32,
+            (_, Some(&(last, _))) if i > last as usize => return (i - self.sorted.len()) as u32,
+            _ => {}
+        }
         match self.sorted.binary_search_by_key(&(i as u32), |&(d, _)| d) {
             Ok(k) => (self.n_free + self.sorted[k].1 as usize) as u32,
             Err(k) => (i - k) as u32,

@@ -21,27 +21,29 @@ pub struct DofMap {
 
 const NONE: u32 = u32::MAX;
 
-/// Marks every DOF the elements use in a node × kind table, in one pass over the elements (the
-/// table grows to the largest node seen), and counts the marks.
-fn used_table<E: Element>(elements: impl IntoIterator<Item = E>) -> (Vec<[bool; DofKind::COUNT]>, usize) {
-    let mut used: Vec<[bool; DofKind::COUNT]> = Vec::new();
+/// The mark of a used DOF in the table of [`used_table`], before it is numbered (any value but
+/// `NONE`).
+const USED: u32 = 0;
+
+/// Marks every DOF the elements use in a node × kind table (`USED`, else `NONE`), in one pass
+/// over the elements, and counts the marks. The table grows to the largest node seen and
+/// becomes the map's own index table when the marks are numbered: no second table is built.
+fn used_table<E: Element>(elements: impl IntoIterator<Item = E>) -> (Vec<[u32; DofKind::COUNT]>, usize) {
+    let mut table: Vec<[u32; DofKind::COUNT]> = Vec::new();
     let mut count = 0;
     for e in elements {
         for d in e.dofs() {
-            if d.node.0 >= used.len() {
-                // Doubling keeps the growth amortised for nodes met in ascending order.
-                let len = (d.node.0 + 1).max(2 * used.len());
-                used.resize(len, [false; DofKind::COUNT]);
+            if d.node.0 >= table.len() {
+                // `resize` grows the capacity amortised (doubling) and writes only up to the new
+                // length: capacity beyond the largest node never becomes resident.
+                table.resize(d.node.0 + 1, [NONE; DofKind::COUNT]);
             }
-            let mark = &mut used[d.node.0][d.kind.slot()];
-            count += usize::from(!*mark);
-            *mark = true;
+            let mark = &mut table[d.node.0][d.kind.slot()];
+            count += usize::from(*mark == NONE);
+            *mark = USED;
         }
     }
-    // Trim to the largest node used, as the two-pass table had it.
-    let nodes = used.iter().rposition(|k| k.iter().any(|&u| u)).map_or(0, |i| i + 1);
-    used.truncate(nodes);
-    (used, count)
+    (table, count)
 }
 
 impl DofMap {
@@ -57,17 +59,20 @@ impl DofMap {
         Self::numbering(used_table((0..count).map(element)))
     }
 
-    /// Numbers the DOFs marked in `used` (with their `count`) node by node, kind by kind.
-    fn numbering((used, count): (Vec<[bool; DofKind::COUNT]>, usize)) -> Self {
-        let mut dofs = Vec::with_capacity(count);
-        for (node, kinds) in used.iter().enumerate() {
-            for kind in DofKind::ALL {
-                if kinds[kind.slot()] {
-                    dofs.push(Dof::new(NodeId(node), kind));
-                }
-            }
+    /// Numbers the DOFs marked in `table` (`count` of them) node by node, kind by kind, in place.
+    fn numbering((mut table, count): (Vec<[u32; DofKind::COUNT]>, usize)) -> Self {
+        assert!(count < NONE as usize, "more than 2^32 - 1 DOFs");
+        // A node's slots are in `DofKind::ALL` order: this numbers node by node, kind by kind.
+        for (next, index) in table.iter_mut().flatten().filter(|i| **i != NONE).enumerate() {
+            *index = next as u32;
         }
-        Self::from_vec(dofs, used.len())
+        let mut used = table.iter().enumerate().flat_map(|(node, kinds)| {
+            DofKind::ALL.into_iter().filter(|k| kinds[k.slot()] != NONE).map(move |k| Dof::new(NodeId(node), k))
+        });
+        // Collected through a `0..count` range, whose exact length lets `Arc<[Dof]>` be written
+        // in place; a `Vec` converted into one is a copy, as large as the list itself.
+        let dofs: Arc<[Dof]> = (0..count).map(|_| used.next().expect("one DOF per mark")).collect();
+        Self { dofs, table }
     }
 
     /// Numbers the DOFs in exactly the given order (e.g. the paper's Eq. 1).
@@ -75,7 +80,7 @@ impl DofMap {
     /// The order must list every DOF the elements use, each once, and nothing else.
     pub fn try_with_order<E: Element>(order: &[Dof], elements: &[E]) -> Result<Self, CoreError> {
         let (used, _) = used_table(elements);
-        let is_used = |d: Dof| used.get(d.node.0).is_some_and(|k| k[d.kind.slot()]);
+        let is_used = |d: Dof| used.get(d.node.0).is_some_and(|k| k[d.kind.slot()] != NONE);
         let mut seen = vec![[false; DofKind::COUNT]; used.len()];
         for &dof in order {
             if !is_used(dof) {
@@ -87,21 +92,18 @@ impl DofMap {
         }
         for (node, kinds) in used.iter().enumerate() {
             for kind in DofKind::ALL {
-                if kinds[kind.slot()] && !seen[node][kind.slot()] {
+                if kinds[kind.slot()] != NONE && !seen[node][kind.slot()] {
                     return Err(CoreError::MissingDof { dof: Dof::new(NodeId(node), kind) });
                 }
             }
         }
-        Ok(Self::from_vec(order.to_vec(), used.len()))
-    }
-
-    fn from_vec(dofs: Vec<Dof>, nodes: usize) -> Self {
-        assert!(dofs.len() < NONE as usize, "more than 2^32 - 1 DOFs");
-        let mut table = vec![[NONE; DofKind::COUNT]; nodes];
-        for (i, d) in dofs.iter().enumerate() {
+        assert!(order.len() < NONE as usize, "more than 2^32 - 1 DOFs");
+        // Every mark is in the order (checked above), so numbering in place leaves none behind.
+        let mut table = used;
+        for (i, d) in order.iter().enumerate() {
             table[d.node.0][d.kind.slot()] = i as u32;
         }
-        Self { dofs: dofs.into(), table }
+        Ok(Self { dofs: order.into(), table })
     }
 
     /// Number of equations.

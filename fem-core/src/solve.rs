@@ -11,7 +11,7 @@ use crate::dof::Dof;
 use crate::element::{Element, MatrixKind};
 use crate::error::CoreError;
 use crate::linalg::mechanism::{accept_threshold_for, start_direction};
-use crate::linalg::skyline::{factor_profile, substitute_pair};
+use crate::linalg::skyline::{back_substitute_pair, factor_profile, forward_step};
 use crate::linalg::{CholeskySolver, FactorError};
 use crate::numbering::DofMap;
 use crate::precision::{DoubleDouble, Precision};
@@ -348,12 +348,29 @@ fn solve_direct<E: Element>(
     }
     let DirectSystem { start, mut u, b: mut x, longest } =
         DirectSystem::try_new(map, &fixes, count, element, values, f)?;
-    // The check's start vector z = D^½ w, as `CholeskySolver` forms it, before the factor
-    // overwrites the diagonal.
-    let mut y: Vec<f64> =
-        start[1..].iter().enumerate().map(|(j, &end)| start_direction(j) * u[end as usize - 1].sqrt()).collect();
-    factor_profile(&start, &mut u, |_, _| {}).ok()?;
-    substitute_pair(&start, &u, &mut y, &mut x);
+    // The check's probe y starts as z = D^½ w (as `CholeskySolver` forms it, from the assembled
+    // diagonal) and goes with the solution x through the forward substitution one column at a
+    // time as the factor finishes it: the same operations as `substitute_pair`'s forward pass,
+    // without reading the whole factor once more.
+    let mut y = Vec::with_capacity(n);
+    let mut finite = true;
+    factor_profile(
+        &start,
+        &mut u,
+        // The assembled sums are checked here, where each column is in cache anyway (a sum that
+        // is not finite once stays so: inf and NaN propagate through later additions).
+        |_, column| finite &= column.iter().fold(true, |all, v| all & v.is_finite()),
+        |j, column, a_jj| {
+            y.push(start_direction(j) * a_jj.sqrt());
+            forward_step(j, column, &mut y);
+            forward_step(j, column, &mut x);
+        },
+    )
+    .ok()?;
+    if !finite {
+        return None;
+    }
+    back_substitute_pair(&start, &u, &mut y, &mut x);
     drop((start, u));
     let norm = y.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
     if !(norm.is_finite() && norm > 0.0) {

@@ -7,10 +7,19 @@
 //! By default the single-solve path ([`StaticSolver::solve_once`]) with elements produced on
 //! demand; `--general` holds the elements and takes the general path (assembler, full
 //! stiffness, elimination, `StaticSolver`), as every solve did before.
+//!
+//! The default path also measures a memory-traffic peer in the same run, after the solve: a
+//! fresh `Vec<f64>` as long as the profile factor of the reduced system, written once and
+//! read once. That is the least a solve can do with its factor (assembly writes it, and it
+//! must be read back), so `solve_once / peer` is a figure that does not depend on the
+//! machine's load or memory speed the way seconds do. Timings on a shared machine are noisy:
+//! take the minimum of several runs.
 
 use std::time::Instant;
 
-use fem_core::{Assembler, Constraint, ConstraintMethod, Dof, DofKind, DofMap, MatrixKind, NodeId, StaticSolver};
+use fem_core::{
+    Assembler, Constraint, ConstraintMethod, Dof, DofKind, DofMap, Element, MatrixKind, NodeId, StaticSolver,
+};
 use fem_elements::{EulerBernoulliBeam, Spring};
 
 #[derive(Debug, Clone)]
@@ -44,6 +53,10 @@ fn peak_rss_mib() -> f64 {
 }
 
 /// Element `i` of the model of `n` beam elements: the beams first, then the foundation springs.
+/// Inlined into each pass that makes the elements (four at N = 1e6, 2e6 elements each): as a
+/// call it returned the ~100-byte enum through memory and the caller's wider reads of it
+/// stalled on store forwarding (the numbering took 49 ms instead of 32).
+#[inline]
 fn element(i: usize, n: usize) -> E {
     let h = 1.0 / n as f64;
     if i < n {
@@ -54,6 +67,43 @@ fn element(i: usize, n: usize) -> E {
     // the foundation vanish below rounding of the beam stiffness).
     let k_spring = 1e-6 * 12.0 / (h * h * h);
     E::S(Spring::try_new(Dof::new(NodeId(i - n), DofKind::Uy), Dof::new(NodeId(n + 1), DofKind::Uy), k_spring).unwrap())
+}
+
+/// Entries of the profile (skyline) of the reduced system with the DOF `fixed` eliminated:
+/// Σ (j − first_j + 1) over the free DOFs j, first_j the lowest free DOF an element couples to
+/// j. The length of the factor [`StaticSolver::solve_once`] builds, for the peer.
+fn profile_len(map: &DofMap, count: usize, element: impl Fn(usize) -> E, fixed: usize) -> usize {
+    let reduced = |i: usize| {
+        if i < fixed {
+            Some(i)
+        } else if i > fixed {
+            Some(i - 1)
+        } else {
+            None
+        }
+    };
+    let mut first: Vec<usize> = (0..map.len() - 1).collect();
+    for e in 0..count {
+        let free: Vec<usize> = element(e).dofs().iter().filter_map(|&d| reduced(map.index(d).unwrap())).collect();
+        let low = free.iter().copied().min().unwrap_or(0);
+        free.iter().for_each(|&j| first[j] = first[j].min(low));
+    }
+    first.iter().enumerate().map(|(j, &f)| j - f + 1).sum()
+}
+
+/// The memory-traffic peer: seconds to write a fresh `Vec<f64>` of `len` entries and read it
+/// back (summed in eight independent lanes, so that the reads, not the additions, set the
+/// pace), and the sum (printed, so that neither pass can be optimised away).
+fn memory_peer(len: usize) -> (f64, f64) {
+    let t = Instant::now();
+    let v: Vec<f64> = (0..len).map(|i| i as f64).collect();
+    let lanes = std::hint::black_box(&v).chunks_exact(8).fold([0.0; 8], |mut acc, c| {
+        acc.iter_mut().zip(c).for_each(|(a, &x)| *a += x);
+        acc
+    });
+    let sum = lanes.iter().sum::<f64>() + v.chunks_exact(8).remainder().iter().sum::<f64>();
+    drop(v);
+    (t.elapsed().as_secs_f64(), sum)
 }
 
 fn main() {
@@ -73,16 +123,23 @@ fn main() {
     let ground = Constraint { dof: Dof::new(NodeId(n + 1), DofKind::Uy), value: 0.0 };
     let (sol, path) = StaticSolver::solve_once(&map, count, |i| element(i, n), &[ground], &f).unwrap();
     let t_solve = t0.elapsed();
+    let m_solve = peak_rss_mib();
+    let len = profile_len(&map, count, |i| element(i, n), map.index(ground.dof).unwrap());
+    let (t_peer, peer_sum) = memory_peer(len);
+    let solve = (t_solve - t_number).as_secs_f64();
     println!(
-        "N = {n}, DOFs = {}: numbering {:.3}s, solve_once ({path:?}) {:.3}s, total {:.3}s, peak RSS {:.0} MiB, \
-         u_mid = {:.6e}, ground reaction = {:.6e} N\n  peak RSS after each phase (MiB): numbering {m_number:.0}",
+        "N = {n}, DOFs = {}: numbering {:.3}s, solve_once ({path:?}) {solve:.3}s, total {:.3}s, peak RSS {m_solve:.0} MiB, \
+         u_mid = {:.6e}, ground reaction = {:.6e} N\n  peak RSS after each phase (MiB): numbering {m_number:.0}\n  \
+         memory peer (write + read {len} f64, {:.0} MB, sum {peer_sum:.3e}): {t_peer:.3}s; solve_once / peer {:.1}, \
+         total / peer {:.1}",
         map.len(),
         t_number.as_secs_f64(),
-        (t_solve - t_number).as_secs_f64(),
         t_solve.as_secs_f64(),
-        peak_rss_mib(),
         sol.displacements[mid],
         sol.reactions[0],
+        len as f64 * 8e-6,
+        solve / t_peer,
+        t_solve.as_secs_f64() / t_peer,
     );
 }
 

@@ -155,8 +155,11 @@ fn sub_dot(acc: f64, x: &[f64], y: &[f64]) -> f64 {
 
 /// Active-column LDLᵀ (Bathe's COLSOL) of the profile `u` with column starts `start` (column j
 /// holds rows `j + 1 − height..=j`, diagonal last), in place, each diagonal slot becoming 1/d_j.
-/// `load(j, column)` fills column j first (a no-op when `u` already holds the matrix). On a pivot
-/// that is not positive returns `Err(j)`, in the factor's order.
+/// `load(j, column)` fills column j first (a no-op when `u` already holds the matrix);
+/// `factored(j, off, a_jj)` is called with column j of U above the diagonal once it is final,
+/// and the matrix's diagonal entry (a no-op, or a step of the forward substitution, done while
+/// the column is in cache). On a pivot that is not positive returns `Err(j)`, in the factor's
+/// order.
 ///
 /// Column j: g_ij = A_ij − Σₖ U_ki g_kj for its rows i (k ∈ max(first_i, first_j)..i), then
 /// U_ij = g_ij / d_i and d_j = A_jj − Σᵢ U_ij g_ij. For a narrow band the time is the chain from
@@ -167,6 +170,7 @@ pub(crate) fn factor_profile(
     start: &[u32],
     u: &mut [f64],
     mut load: impl FnMut(usize, &mut [f64]),
+    mut factored: impl FnMut(usize, &[f64], f64),
 ) -> Result<(), usize> {
     for (j, range) in start.windows(2).enumerate() {
         let (done, rest) = u.split_at_mut(range[0] as usize);
@@ -186,7 +190,8 @@ pub(crate) fn factor_profile(
                 sub_dot(rest[0], &ci[fj - fi..], above)
             };
         }
-        let mut d = *diag;
+        let a_jj = *diag;
+        let mut d = a_jj;
         for (g, &end) in off.iter_mut().zip(&start[fj + 1..]) {
             let uij = *g * done[end as usize - 1];
             d -= uij * *g;
@@ -196,8 +201,17 @@ pub(crate) fn factor_profile(
             return Err(j);
         }
         *diag = 1.0 / d;
+        factored(j, off, a_jj);
     }
     Ok(())
+}
+
+/// Row j of the forward substitution with the unit Uᵀ: x_j −= Σₖ U_kj x_k over the rows k of
+/// `column` (column j of U above its diagonal), the operations of [`substitute`] in its order.
+#[inline(always)]
+pub(crate) fn forward_step(j: usize, column: &[f64], x: &mut [f64]) {
+    let (done, rest) = x.split_at_mut(j);
+    rest[0] = sub_dot(rest[0], column, &done[j - column.len()..]);
 }
 
 impl Skyline {
@@ -245,14 +259,19 @@ impl Skyline {
                 for (u, &s) in u.iter_mut().zip(source.iter()) {
                     *u = if s == u32::MAX { 0.0 } else { a[s as usize] };
                 }
-                factor_profile(start, u, |_, _| {})
+                factor_profile(start, u, |_, _| {}, |_, _, _| {})
             }
             // Copied column by column rather than in a pass of its own: the column is needed
             // right now.
-            Source::Columns(positions) => factor_profile(start, u, |j, column| {
-                let p = positions[j] as usize;
-                column.copy_from_slice(&a[p..p + column.len()]);
-            }),
+            Source::Columns(positions) => factor_profile(
+                start,
+                u,
+                |j, column| {
+                    let p = positions[j] as usize;
+                    column.copy_from_slice(&a[p..p + column.len()]);
+                },
+                |_, _, _| {},
+            ),
         };
         result.map_err(|j| order.as_ref().map_or(j, |o| o[j]))
     }
@@ -425,6 +444,14 @@ pub(crate) fn substitute_pair(start: &[u32], u: &[f64], x1: &mut [f64], x2: &mut
         }
         (rest1[0], rest2[0]) = (s1, s2);
     }
+    back_substitute_pair(start, u, x1, x2);
+}
+
+/// The second half of [`substitute_pair`]: the scaling by D⁻¹ and the back substitution with
+/// the unit U, for right-hand sides already through the forward substitution.
+pub(crate) fn back_substitute_pair(start: &[u32], u: &[f64], x1: &mut [f64], x2: &mut [f64]) {
+    let n = x1.len();
+    assert!(n + 1 == start.len() && x2.len() == n, "right-hand sides of the wrong length");
     let mut scaled = n;
     for (j, range) in start.windows(2).enumerate().rev() {
         let col = &u[range[0] as usize..range[1] as usize - 1];
