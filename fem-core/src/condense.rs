@@ -16,7 +16,10 @@
 //!
 //! The mechanism check is the fast path of [`crate::CholeskySolver`]'s, on the whole system: one
 //! step of inverse iteration, y = A⁻¹ [0; z_V] = [−B S⁻¹ z_V; S⁻¹ z_V], then the Rayleigh
-//! quotient with the true A against the same threshold. Whenever the condensed path fails (a
+//! quotient with the true A against the same threshold. Most solves of a sweep skip that probe:
+//! a [`Certificate`], formed once per condensation, bounds the smallest eigenvalue of the
+//! scaled system from below by the blocks (see there); only when the bound does not clear the
+//! threshold is the probe run. Whenever the condensed path fails (a
 //! pivot, the check, an A_SS that is singular or only passes the slow path) the caller solves
 //! the point by the general path, which then refines or gives the diagnosis.
 
@@ -27,6 +30,10 @@ use crate::linalg::mechanism::{scaled_rayleigh_quotient, start_direction};
 
 /// The largest varying set that is condensed: S is dense, and factored at every solve.
 pub const MAX_CONDENSED_DOFS: usize = 48;
+
+/// The largest static block for which a [`Certificate`] is formed (its inverse is formed, one
+/// solve per row); larger ones are checked by the probe at every solve.
+const MAX_CERTIFIED_STATIC: usize = 64;
 
 /// Cached condensation of a system onto its varying rows.
 #[derive(Debug, Clone)]
@@ -49,6 +56,7 @@ pub(crate) struct Condensation {
     /// A_SS on its own pattern: value positions in the system, values, factorization.
     ss_gather: Vec<u32>,
     ss_values: Vec<f64>,
+    ss_pattern: SparsePattern,
     ss: CholeskySolver,
     /// B = A_SS⁻¹ A_SV (n_S × n_V, column-major) and C = A_VS B (n_V × n_V, column-major).
     b: Vec<f64>,
@@ -58,6 +66,11 @@ pub(crate) struct Condensation {
     y_s: Vec<f64>,
     d: Vec<f64>,
     rhs_valid: bool,
+    /// The bound that lets a solve skip the probe, once formed (at the second solve of a
+    /// condensation: a sweep whose static part changes at every point would pay for it each
+    /// time), and whether it is still to be formed.
+    certificate: Option<Certificate>,
+    certificate_due: bool,
     /// Scratch: the dense Schur complement and its factor (column-major), V-vectors, a full probe.
     schur: Vec<f64>,
     start: Vec<f64>,
@@ -140,6 +153,7 @@ impl Condensation {
             vs,
             ss_values: vec![0.0; ss_gather.len()],
             ss_gather,
+            ss_pattern,
             ss,
             b: vec![0.0; ns * nv],
             c: vec![0.0; nv * nv],
@@ -147,6 +161,8 @@ impl Condensation {
             y_s: vec![0.0; ns],
             d: vec![0.0; nv],
             rhs_valid: false,
+            certificate: None,
+            certificate_due: false,
             schur: vec![0.0; nv * nv],
             start,
             probe_v: vec![0.0; nv],
@@ -162,11 +178,19 @@ impl Condensation {
         self.v.len()
     }
 
+    /// The entries of A_SS as last condensed: (row in S, column in S, value).
+    fn ss_pattern_entries(&self) -> impl Iterator<Item = (usize, usize, f64)> + '_ {
+        (0..self.ss_pattern.n())
+            .flat_map(move |j| self.ss_pattern.column(j).map(move |(i, p)| (i, j, self.ss_values[p])))
+    }
+
     /// Factors A_SS and forms B and C for the static entries of `a`.
     fn condense(&mut self, a: &[f64]) -> Result<(), Declined> {
         self.snapshot.copy_from_slice(a);
         self.valid = false;
         self.rhs_valid = false;
+        self.certificate = None;
+        self.certificate_due = false;
         for (value, &p) in self.ss_values.iter_mut().zip(&self.ss_gather) {
             *value = a[p as usize];
         }
@@ -193,6 +217,7 @@ impl Condensation {
             }
         }
         self.valid = true;
+        self.certificate_due = self.s.len() <= MAX_CERTIFIED_STATIC;
         Ok(())
     }
 
@@ -217,6 +242,9 @@ impl Condensation {
             self.condense(a)?;
         } else if self.static_failed {
             return Err(Declined);
+        } else if self.certificate_due {
+            self.certificate_due = false;
+            self.certificate = Certificate::try_new(self, general.diagonal_positions(), a);
         }
         self.update_rhs(a, rhs);
         // S = A_VV − C, factored in place (lower triangle, column-major).
@@ -226,7 +254,12 @@ impl Condensation {
             self.schur[vj as usize * nv + vi as usize] += a[p as usize];
         }
         dense_cholesky(&mut self.schur, nv).map_err(|_| Declined)?;
-        self.check(pattern, general, a)?;
+        let certified = self.certificate.as_ref().is_some_and(|c| {
+            c.lower_bound(self, general.diagonal_positions(), a) >= CERTIFY_MARGIN * general.accept_threshold()
+        });
+        if !certified {
+            self.check(pattern, general, a)?;
+        }
         self.back_substitute(rhs, x);
         Ok(())
     }
@@ -292,6 +325,137 @@ impl Condensation {
     }
 }
 
+/// How far above the probe's threshold the certified bound must lie: the probe's own quotient
+/// carries rounding, and the bound is only as good as its inputs.
+const CERTIFY_MARGIN: f64 = 4.0;
+
+/// A lower bound on the smallest eigenvalue of the scaled system Â = D^-½ A D^-½ (D the
+/// diagonal of A), the quantity the probe's Rayleigh quotient estimates from above. With
+/// B̂ = Â_SS⁻¹ Â_SV and Ŝ = Â_VV − Â_VS B̂, Â = M diag(Â_SS, Ŝ) Mᵀ for M = [I 0; B̂ᵀ I], so
+///
+/// ```text
+/// λ_min(Â) ≥ min(λ_min(Â_SS), λ_min(Ŝ)) / (1 + ‖B̂‖)²      (‖M⁻¹‖ ≤ 1 + ‖B̂‖).
+/// ```
+///
+/// λ_min(Â_SS) ≥ 1/‖Â_SS⁻¹‖_F is formed once; at each solve λ_min(Ŝ) ≥ 1/‖L̂⁻¹‖_F² (L̂ the
+/// scaled factor of the computed S) less a bound on the rounding of the computed S, and ‖B̂‖_F,
+/// take O(n_V²) operations given the static sums kept here. A cancelling S (a mechanism whose
+/// energy is rounding) has λ_min(Ŝ) at rounding level: the bound is then below the threshold,
+/// and the probe decides as before.
+#[derive(Debug, Clone)]
+struct Certificate {
+    /// Half of 1/‖Â_SS⁻¹‖_F (half: for the rounding of the computed inverse).
+    lambda_ss: f64,
+    /// ‖Â_SS‖_F ‖Â_SS⁻¹‖_F, at least the condition number of Â_SS.
+    kappa_ss: f64,
+    /// Per column k of V: Σ_i d_i B_ik², so that ‖B̂‖_F² = Σ_k (this)_k / d_k.
+    b_weight: Vec<f64>,
+    /// Per row k of V: Σ_i A_ki² / d_i, so that ‖Â_VS‖_F² = Σ_k (this)_k / d_k.
+    vs_weight: Vec<f64>,
+    /// (|A_VS| |B|)_kl, column-major n_V × n_V: bounds the rounding of C = A_VS B.
+    c_abs: Vec<f64>,
+}
+
+impl Certificate {
+    /// The static part for the condensation `c` of system values `a` (diagonal positions
+    /// `diagonal`); None when a diagonal entry is not positive or the bound is not finite.
+    fn try_new(c: &Condensation, diagonal: &[usize], a: &[f64]) -> Option<Self> {
+        let (nv, ns) = (c.v.len(), c.s.len());
+        let d_s: Vec<f64> = c.s.iter().map(|&i| a[diagonal[i]]).collect();
+        if d_s.iter().any(|&d| !(d > 0.0 && d.is_finite())) {
+            return None;
+        }
+        // ‖Â_SS⁻¹‖_F² = Σ_ij d_i d_j (A_SS⁻¹)_ij², column by column.
+        let (mut inverse, mut column) = (0.0, vec![0.0; ns]);
+        let mut ss = c.ss.clone();
+        for j in 0..ns {
+            column.fill(0.0);
+            column[j] = 1.0;
+            ss.solve_in_place(&mut column);
+            inverse += d_s[j] * column.iter().zip(&d_s).map(|(x, d)| d * x * x).sum::<f64>();
+        }
+        let forward: f64 = c.ss_pattern_entries().map(|(i, j, v)| v * v / (d_s[i] * d_s[j])).sum();
+        let (inverse, forward) = (inverse.sqrt(), forward.sqrt());
+        let mut b_weight = vec![0.0; nv];
+        for (k, w) in b_weight.iter_mut().enumerate() {
+            *w = c.b[k * ns..(k + 1) * ns].iter().zip(&d_s).map(|(b, d)| d * b * b).sum();
+        }
+        let (mut vs_weight, mut c_abs) = (vec![0.0; nv], vec![0.0; nv * nv]);
+        for &(p, vi, si) in &c.vs {
+            let (vi, si, avs) = (vi as usize, si as usize, a[p as usize]);
+            vs_weight[vi] += avs * avs / d_s[si];
+            for l in 0..nv {
+                c_abs[l * nv + vi] += (avs * c.b[l * ns + si]).abs();
+            }
+        }
+        let lambda_ss = 0.5 / inverse;
+        (lambda_ss.is_finite() && lambda_ss > 0.0).then_some(Self {
+            lambda_ss,
+            kappa_ss: forward * inverse,
+            b_weight,
+            vs_weight,
+            c_abs,
+        })
+    }
+
+    /// The lower bound on λ_min(Â) for system values `a`, with the Schur complement of `c`
+    /// factored (a bound of 0 or NaN certifies nothing).
+    fn lower_bound(&self, c: &Condensation, diagonal: &[usize], a: &[f64]) -> f64 {
+        let (nv, ns) = (c.v.len(), c.s.len());
+        // 1/√d of the V rows (these diagonal entries vary).
+        let mut scale = [0.0; MAX_CONDENSED_DOFS];
+        for (s, &i) in scale.iter_mut().zip(&c.v) {
+            *s = 1.0 / a[diagonal[i]].sqrt();
+        }
+        let scale = &scale[..nv];
+        let b_hat = scale.iter().zip(&self.b_weight).map(|(s, w)| w * s * s).sum::<f64>().sqrt();
+        let vs_hat = scale.iter().zip(&self.vs_weight).map(|(s, w)| w * s * s).sum::<f64>().sqrt();
+        let vv_hat =
+            c.vv.iter().map(|&(p, i, j)| (a[p as usize] * scale[i as usize] * scale[j as usize]).powi(2)).sum::<f64>();
+        let mut c_hat = 0.0;
+        for l in 0..nv {
+            for k in 0..nv {
+                c_hat += (self.c_abs[l * nv + k] * scale[k] * scale[l]).powi(2);
+            }
+        }
+        let (l_hat, l_inv_hat) = scaled_factor_norms(&c.schur, nv, scale);
+        // Rounding of the computed S = A_VV − A_VS B (B solved to κ(Â_SS) ε) and of its factor.
+        let n = (ns + nv + 2) as f64;
+        let rounding = 4.0
+            * f64::EPSILON
+            * (n * (1.0 + self.kappa_ss) * (c_hat.sqrt() + vs_hat * b_hat + vv_hat.sqrt()) + (nv + 1) as f64 * l_hat);
+        let lambda_s = 0.5 / l_inv_hat - rounding;
+        self.lambda_ss.min(lambda_s) / ((1.0 + b_hat) * (1.0 + b_hat))
+    }
+}
+
+/// ‖L̂‖_F² and ‖L̂⁻¹‖_F² for L̂ = diag(scale) L, L the lower factor of [`dense_cholesky`]
+/// (column-major, n × n).
+fn scaled_factor_norms(l: &[f64], n: usize, scale: &[f64]) -> (f64, f64) {
+    let mut forward = 0.0;
+    for j in 0..n {
+        for i in j..n {
+            forward += (l[j * n + i] * scale[i]).powi(2);
+        }
+    }
+    // L⁻¹ column by column (forward substitution of the unit vectors); (L̂⁻¹)_ij = (L⁻¹)_ij / scale_j.
+    let mut inverse = 0.0;
+    let mut x = [0.0; MAX_CONDENSED_DOFS];
+    for j in 0..n {
+        x[..n].fill(0.0);
+        x[j] = 1.0;
+        for r in j..n {
+            let mut sum = x[r];
+            for k in j..r {
+                sum -= l[k * n + r] * x[k];
+            }
+            x[r] = sum / l[r * n + r];
+            inverse += (x[r] / scale[j]).powi(2);
+        }
+    }
+    (forward, inverse)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -324,5 +488,77 @@ mod tests {
             assert_eq!(c.solve(&pattern, &general, &a, &rhs, &mut x), Err(Declined), "trial {trial}");
         }
         assert!(positives > 0, "some pivots come out positive, so the pivot test alone would not do");
+    }
+
+    /// A chain of n springs of stiffness `k[i]` between DOFs i and i + 1 and `ground` from the
+    /// last DOF to ground, its pattern and values.
+    fn grounded_chain(k: &[f64], ground: f64) -> (SparsePattern, Vec<f64>) {
+        let n = k.len() + 1;
+        let pattern = SparsePattern::from_entries(
+            n,
+            (0..n).flat_map(|i| [(i, i), (i, (i + 1).min(n - 1)), ((i + 1).min(n - 1), i)]),
+        );
+        let mut a = vec![0.0; pattern.nnz()];
+        for (i, &ki) in k.iter().enumerate() {
+            for (r, c, v) in [(i, i, ki), (i + 1, i + 1, ki), (i, i + 1, -ki), (i + 1, i, -ki)] {
+                a[pattern.position(r, c).unwrap()] += v;
+            }
+        }
+        a[pattern.position(n - 1, n - 1).unwrap()] += ground;
+        (pattern, a)
+    }
+
+    /// The smallest eigenvalue of D^-½ A D^-½, by faer's dense eigen-decomposition.
+    fn scaled_lambda_min(pattern: &SparsePattern, a: &[f64]) -> f64 {
+        let n = pattern.n();
+        let dense = pattern.to_dense(a);
+        let m = faer::Mat::<f64>::from_fn(n, n, |i, j| dense[i][j] / (dense[i][i] * dense[j][j]).sqrt());
+        let eig = m.self_adjoint_eigen(faer::Side::Lower).unwrap();
+        (0..n).map(|i| eig.S()[i]).fold(f64::INFINITY, f64::min)
+    }
+
+    /// The certificate's bound, after two solves (the first condenses, the second forms it).
+    fn certified_bound(pattern: &SparsePattern, a: &[f64], varying: &[usize]) -> Option<f64> {
+        let mut c = Condensation::try_new(pattern, varying).unwrap();
+        let general = CholeskySolver::try_new(pattern).unwrap();
+        let (rhs, mut x) = (vec![1.0; pattern.n()], vec![0.0; pattern.n()]);
+        c.solve(pattern, &general, a, &rhs, &mut x).ok()?;
+        c.solve(pattern, &general, a, &rhs, &mut x).ok()?;
+        let certificate = c.certificate.clone()?;
+        Some(certificate.lower_bound(&c, general.diagonal_positions(), a))
+    }
+
+    /// The bound is a lower bound: for chains from well grounded to nearly floating (ground
+    /// springs down to 1e-20 of the chain's), with stiffnesses over six decades and any varying
+    /// DOFs, it never exceeds the true smallest scaled eigenvalue; and a well-grounded chain is
+    /// certified (so that the probe is skipped at all).
+    #[test]
+    fn the_certificate_bounds_the_smallest_scaled_eigenvalue() {
+        let mut certified = 0;
+        for trial in 0..300u64 {
+            let mix = |m: u64| {
+                ((trial.wrapping_mul(6364136223846793005).wrapping_add(m.wrapping_mul(1442695040888963407))) >> 33)
+                    as f64
+                    / (1u64 << 31) as f64
+            };
+            let n = 3 + (trial % 9) as usize;
+            let k: Vec<f64> = (0..n - 1).map(|i| 10f64.powf(6.0 * mix(i as u64 + 1))).collect();
+            let ground = 10f64.powf(-20.0 + 21.0 * mix(99)) * k[0];
+            let (pattern, a) = grounded_chain(&k, ground);
+            let varying: Vec<usize> = (0..n).filter(|&i| mix(200 + i as u64) < 0.3).collect();
+            if varying.is_empty() || 2 * varying.len() > n {
+                continue;
+            }
+            let Some(bound) = certified_bound(&pattern, &a, &varying) else { continue };
+            let exact = scaled_lambda_min(&pattern, &a);
+            assert!(bound.is_nan() || bound <= exact, "trial {trial}: bound {bound:e} above λ_min {exact:e}");
+            certified += usize::from(bound >= CERTIFY_MARGIN * 1e-12);
+        }
+        assert!(certified > 20, "only {certified} systems certified");
+        // A floating chain (no ground) is never certified.
+        let (pattern, a) = grounded_chain(&[1e3, 2e3, 5e3, 1e4], 0.0);
+        if let Some(bound) = certified_bound(&pattern, &a, &[4]) {
+            assert!(bound.is_nan() || bound < CERTIFY_MARGIN * 1e-12, "a mechanism certified: {bound:e}");
+        }
     }
 }

@@ -346,6 +346,42 @@ mod tests {
         }
     }
 
+    /// From point to point of a sweep, the incremental evaluation gives the full evaluation's
+    /// values bit for bit and its errors, and a change of the overridden set starts afresh.
+    #[test]
+    fn incremental_evaluation_equals_the_full_one() {
+        let p = Parameters::try_new(&[
+            spec("k5", "k_ext / (1 + ratio)"),
+            spec("k_ext", "1e4"),
+            spec("ratio", "7 / 3"),
+            spec("k6", "k_ext - k5"),
+            spec("inv", "1 / (ratio - 2)"),
+            spec("fixed", "sqrt(2) * 3"),
+        ])
+        .unwrap();
+        let mut state = Incremental::default();
+        let mut values = Vec::new();
+        let points: [&[(usize, f64)]; 6] =
+            [&[(1, 2e4)], &[(1, 3e4)], &[(1, 2e4), (2, 0.5)], &[(1, 1e3), (2, 4.0)], &[(2, 2.0)], &[(2, 3.0)]];
+        for overrides in points {
+            let full = p.evaluate(overrides);
+            let incremental = p.evaluate_incremental(overrides, &mut state, &mut values).map(|()| values.clone());
+            match (full, incremental) {
+                (Ok(a), Ok(b)) => {
+                    assert_eq!(
+                        a.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
+                        b.iter().map(|v| v.to_bits()).collect::<Vec<_>>()
+                    )
+                }
+                (Err(a), Err(b)) => assert_eq!((a.name, a.message), (b.name, b.message)),
+                (a, b) => panic!("{overrides:?}: full {a:?}, incremental {b:?}"),
+            }
+        }
+        // ratio = 2 divides by zero in `inv` (the fifth point): the error, and afterwards the
+        // values of a full evaluation again.
+        assert!(p.evaluate(&[(2, 2.0)]).is_err());
+    }
+
     #[test]
     fn dependent_parameters_follow_overrides() {
         let p = Parameters::try_new(&[spec("k5", "k_ext / (1 + ratio)"), spec("k_ext", "1e4"), spec("ratio", "7 / 3")])

@@ -631,15 +631,18 @@ fn chain_into(
 ) -> Result<(), ModelError> {
     let map = model.dof_map();
     let d = &solution.solution.displacements;
-    let value = |node: NodeId, kind: DofKind| -> Result<f64, ModelError> {
-        map.index(Dof::new(node, kind)).map(|i| d[i]).ok_or_else(|| ModelError::Invalid {
+    // Plain lookups in the loop (this runs at every study point); the error only when one fails.
+    let get = |node: NodeId, kind: DofKind| map.index(Dof::new(node, kind)).map(|i| d[i]);
+    let missing = |node: NodeId, kinds: &[DofKind]| {
+        let kind = kinds.iter().copied().find(|&k| get(node, k).is_none()).unwrap_or(kinds[0]);
+        ModelError::Invalid {
             path: model.path().into(),
             location: format!("follicle field {what}"),
             message: format!(
                 "node \"{}\" has no {kind} DOF (no beam connects it); list only nodes of a beam chain",
                 model.node_names()[node.0]
             ),
-        })
+        }
     };
     out.x.clear();
     out.u.clear();
@@ -648,12 +651,21 @@ fn chain_into(
         out.x.push(solution.instance.node_x[n.0]);
         match along {
             Along::Y => {
-                out.u.push(value(n, DofKind::Uy)?);
-                out.theta.push(value(n, DofKind::Rz)?);
+                let (Some(u), Some(theta)) = (get(n, DofKind::Uy), get(n, DofKind::Rz)) else {
+                    return Err(missing(n, &[DofKind::Uy, DofKind::Rz]));
+                };
+                out.u.push(u);
+                out.theta.push(theta);
             }
             Along::Angle(s, c) => {
-                out.u.push(value(n, DofKind::Uy)? * c + value(n, DofKind::Uz)? * s);
-                out.theta.push(value(n, DofKind::Rz)? * c - value(n, DofKind::Ry)? * s);
+                let kinds = [DofKind::Uy, DofKind::Uz, DofKind::Rz, DofKind::Ry];
+                let (Some(uy), Some(uz), Some(rz), Some(ry)) =
+                    (get(n, kinds[0]), get(n, kinds[1]), get(n, kinds[2]), get(n, kinds[3]))
+                else {
+                    return Err(missing(n, &kinds));
+                };
+                out.u.push(uy * c + uz * s);
+                out.theta.push(rz * c - ry * s);
             }
         }
     }
