@@ -342,7 +342,9 @@ impl Relative<'_> {
     /// As [`Relative::one_sign`], with the range of r on [a, b] from the pieces of
     /// [`Relative::pieces_into`] ([`Relative::range_in`]).
     pub fn one_sign_in(&self, pieces: &Pieces, a: f64, b: f64, xs: &[f64], positive: bool, scale: f64) -> bool {
-        self.one_sign_given(self.range_in(pieces, a, b), a, b, xs, positive, scale)
+        // Bounds, not the range, on the two pieces [a, b] cuts: when they do not settle it, the
+        // scan that follows forms the ranges it needs (the answer is the samples' either way).
+        self.one_sign_given(self.bounds_in(pieces, a, b, loose_range), a, b, xs, positive, scale)
     }
 
     fn one_sign_given(&self, (lo, hi): (f64, f64), a: f64, b: f64, xs: &[f64], positive: bool, scale: f64) -> bool {
@@ -372,6 +374,11 @@ impl Relative<'_> {
     /// As [`Relative::range`], from the pieces of [`Relative::pieces_into`]: the pieces inside
     /// [a, b] are read, the two it cuts formed again (the same values: the same pieces).
     pub fn range_in(&self, pieces: &Pieces, a: f64, b: f64) -> (f64, f64) {
+        self.bounds_in(pieces, a, b, cubic_range)
+    }
+
+    /// Bounds of r on [a, b]: the stored ranges of the pieces inside, `cut` of the two it cuts.
+    fn bounds_in(&self, pieces: &Pieces, a: f64, b: f64, cut: fn(&[f64; 4]) -> (f64, f64)) -> (f64, f64) {
         let list = &pieces.list;
         if list.is_empty() || a < list[0].p || b > list[list.len() - 1].q || a > b {
             return self.range(a, b);
@@ -385,7 +392,7 @@ impl Relative<'_> {
             let (l, h) = if (p, q) == (piece.p, piece.q) {
                 (piece.lo, piece.hi)
             } else {
-                cubic_range(&self.piece(piece.segments.0, piece.segments.1, p, q))
+                cut(&self.piece(piece.segments.0, piece.segments.1, p, q))
             };
             lo = lo.min(l);
             hi = hi.max(h);
