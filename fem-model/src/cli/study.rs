@@ -233,7 +233,7 @@ pub fn write_streamed<T>(
     result
 }
 
-/// What a run is expected to cost, from a probe of its first points.
+/// What a run is expected to cost, from a probe of some of its points.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Estimate {
     /// Wall time, in s.
@@ -244,23 +244,45 @@ pub struct Estimate {
     pub threads: usize,
 }
 
-/// Points the estimate solves (on one thread, into memory): a few milliseconds.
-const PROBE_POINTS: usize = 2048;
+/// Points the estimate solves for the time per point (on one thread, into memory): a few
+/// milliseconds.
+const PROBE_POINTS: usize = 1024;
 
-/// Estimates the run time and output size of `range` by solving its first points.
+/// Blocks of [`PROBE_BLOCK`] points, spread evenly over the range, that the estimate of the
+/// output size reads: a range's first points are not typical of it (their indices are short,
+/// and a grid's slow axes sit on their first, often round, values): the first 2048 points of
+/// fig6-fine give 12.9 % too few bytes, 256 spread blocks of 4 points 0.3 %.
+const PROBE_BLOCKS: usize = 256;
+const PROBE_BLOCK: usize = 4;
+
+/// Estimates the run time of `range` from solving its first points and its output size from
+/// points spread over it (all of a small range).
 pub fn estimate<P: Plugin>(
     study: &Study<P>,
     range: std::ops::Range<usize>,
     threads: Option<usize>,
 ) -> Result<Estimate, ModelError> {
     let threads = threads.unwrap_or_else(rayon::current_num_threads).max(1);
-    let probe = range.start..range.end.min(range.start + PROBE_POINTS);
-    let mut sink = Vec::new();
-    let start = Instant::now();
-    let s = study.run_streaming(probe.clone(), Some(1), false, false, &mut sink, Path::new("(estimate)"))?;
-    let per_point = start.elapsed().as_secs_f64() / probe.len().max(1) as f64;
     let header = study.csv_layout().header_line().len() as u64;
-    let per_row = (s.bytes - header) as f64 / probe.len().max(1) as f64;
+    let label = Path::new("(estimate)");
+    let probe = range.start..range.end.min(range.start + PROBE_POINTS);
+    let start = Instant::now();
+    let s = study.run_streaming(probe.clone(), Some(1), false, false, &mut Vec::new(), label)?;
+    let per_point = start.elapsed().as_secs_f64() / probe.len().max(1) as f64;
+    let (mut rows, mut row_bytes) = (probe.len(), s.bytes - header);
+    if range.len() > PROBE_BLOCKS * PROBE_BLOCK {
+        (rows, row_bytes) = (0, 0);
+        let span = (range.len() - PROBE_BLOCK) as u128;
+        study.in_pool(Some(1), || {
+            for b in 0..PROBE_BLOCKS as u128 {
+                let first = range.start + (b * span / (PROBE_BLOCKS as u128 - 1)) as usize;
+                let s = study.run_streaming(first..first + PROBE_BLOCK, None, false, false, &mut Vec::new(), label)?;
+                (rows, row_bytes) = (rows + PROBE_BLOCK, row_bytes + s.bytes - header);
+            }
+            Ok(())
+        })?;
+    }
+    let per_row = row_bytes as f64 / rows.max(1) as f64;
     Ok(Estimate {
         seconds: per_point * range.len() as f64 / threads as f64,
         bytes: header + (per_row * range.len() as f64).ceil() as u64,

@@ -40,6 +40,12 @@ fn streamed_csv_equals_the_in_memory_table_for_any_threads_and_chunking() {
         assert_eq!((s.points, s.bytes), (study.points.len(), table.len() as u64));
         assert_eq!(s.feasible, table.split(|&b| b == b'\n').filter(|l| l.ends_with(b",true")).count());
     }
+    // The size printed before a run, from a probe of 2048 points spread over the 44100: within
+    // 1 % of the bytes written (the rows differ by a few bytes at most, and the probe sees the
+    // index column's lengths and both axes' values across the range).
+    let estimate = fem_model::cli::study::estimate(&study, 0..study.points.len(), Some(2)).unwrap();
+    let error = estimate.bytes as f64 / table.len() as f64 - 1.0;
+    assert!(error.abs() < 0.01, "estimated {} bytes for {}: {:+.2} %", estimate.bytes, table.len(), error * 100.0);
     // A slice streams exactly its rows, and `keep` returns the in-memory results.
     let range = 30_000..40_000;
     let mut out = Vec::new();
