@@ -1040,6 +1040,17 @@ impl Model {
         })
     }
 
+    /// The penalty stiffness β (N/m, N·m/rad) a penalty solve of `instance` uses: the model's
+    /// `penalty`, or by default [`DEFAULT_PENALTY_FACTOR`] × the largest diagonal entry of its
+    /// assembled stiffness (what [`ModelSolver::solve_into`] takes).
+    pub fn penalty_used(&self, instance: &Instance) -> Result<f64, ModelError> {
+        if let Some(beta) = instance.penalty {
+            return Ok(beta);
+        }
+        let k = self.assembler.assemble(&instance.elements, MatrixKind::Stiffness).map_err(|e| self.core_error(e))?;
+        Ok(default_penalty(&self.assembler.pattern().diagonal_positions(), &k))
+    }
+
     /// A solver for this model with constraints imposed by `method`.
     pub fn solver(&self, method: BcMethod) -> Result<ModelSolver<'_>, ModelError> {
         Ok(ModelSolver {

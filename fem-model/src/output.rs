@@ -117,7 +117,8 @@ impl SolveReport {
             model: model.name.clone(),
             file: model.path().to_string(),
             bc,
-            penalty_beta: if bc == BcMethod::Penalty { solution.instance.penalty } else { None },
+            // The model's `penalty`, or the default β the solve took.
+            penalty_beta: if bc == BcMethod::Penalty { model.penalty_used(&solution.instance).ok() } else { None },
             units: serde_json::json!({
                 "length": "m", "displacement": "m", "rotation": "rad", "force": "N", "moment": "N m",
                 "stiffness": "N/m", "modulus": "Pa"

@@ -83,11 +83,11 @@ impl PySolution {
         }
     }
 
-    /// Penalty stiffness β used, in N/m (N·m/rad for rotations); None with elimination or a
-    /// default penalty.
+    /// Penalty stiffness β used, in N/m (N·m/rad for rotations): the model's `penalty` or the
+    /// default one (1e8 × the largest diagonal entry of K); None with elimination.
     #[getter]
     fn penalty_beta(&self) -> Option<f64> {
-        if self.bc == BcMethod::Penalty { self.solution.instance.penalty } else { None }
+        if self.bc == BcMethod::Penalty { self.model.penalty_used(&self.solution.instance).ok() } else { None }
     }
 
     /// Parameter values of this solve (after all overrides), {name: value in its unit}.

@@ -142,9 +142,17 @@ pub fn run<P: Plugin>(args: &SolveArgs) -> Result<(), ModelError> {
 fn summary(model: &Model, solution: &Solution, report: &SolveReport, extras: &SolveExtras, args: &SolveArgs) -> String {
     let mut s = String::new();
     let _ = writeln!(s, "model      {} ({})", model.name, model.path());
-    let bc = match (args.bc, report.penalty_beta) {
-        (BcMethod::Penalty, Some(beta)) => format!("penalty, β = {beta:.3e} (N/m, N·m/rad)"),
-        _ => "exact elimination".into(),
+    // The report's method: a nonlinear solve eliminates whatever `--bc` says.
+    let bc = match (report.bc, report.penalty_beta) {
+        (BcMethod::Penalty, Some(beta)) if solution.instance.penalty.is_some() => {
+            format!("penalty, β = {beta:.3e} (N/m, N·m/rad)")
+        }
+        (BcMethod::Penalty, Some(beta)) => format!(
+            "penalty, β = {beta:.3e} (N/m, N·m/rad; the model sets no `penalty`: {:e} × the largest diagonal entry of K)",
+            crate::model::DEFAULT_PENALTY_FACTOR
+        ),
+        (BcMethod::Penalty, None) => "penalty".into(),
+        (BcMethod::Elimination, _) => "exact elimination".into(),
     };
     let _ = writeln!(s, "constraints {bc}");
     if let Some(case) = &args.case {
@@ -285,5 +293,38 @@ mod tests {
         let line = text.lines().find(|l| l.trim_start().starts_with("T Uz")).unwrap_or_else(|| panic!("{text}"));
         assert!(line.contains("2.0000") && line.contains("1.2000"), "{line}");
         assert!(!text.contains("θ6") && text.contains("T Rx") && text.contains("frame members"), "{text}");
+    }
+
+    /// A model without `penalty` is solved with the default β, and says so: 1e8 × the largest
+    /// diagonal entry of K, for one clamped beam max(12 EI/L³, 4 EI/L) (not "exact
+    /// elimination", which it printed before).
+    #[test]
+    fn a_default_penalty_is_reported_with_its_value() {
+        let text = r#"Model(schema_version: 1, name: "one-beam",
+            parameters: [Param(name: "E", value: 1e9, unit: "Pa")],
+            nodes: [Node(name: "A", x: "0"), Node(name: "B", x: "2")],
+            elements: [Beam(name: "b", from: "A", to: "B", youngs_modulus: "E", section: Circular(radius: "0.01"))],
+            constraints: [Fix(node: "A", dof: Uy), Fix(node: "A", dof: Rz)])"#;
+        let model = Model::from_ron(text, "one-beam.ron").unwrap();
+        let solution = model.solve(&[], BcMethod::Penalty).unwrap();
+        let report = SolveReport::new(&model, &solution, BcMethod::Penalty);
+        let (ei, l) = (1e9 * std::f64::consts::PI * 0.01f64.powi(4) / 4.0, 2.0f64);
+        let expected = crate::model::DEFAULT_PENALTY_FACTOR * (12.0 * ei / l.powi(3)).max(4.0 * ei / l);
+        let beta = report.penalty_beta.expect("a penalty solve reports β");
+        // Assembly sums in another order than the closed form: rounding only.
+        assert!((beta / expected - 1.0).abs() < 1e-12, "β = {beta:e}, expected {expected:e}");
+        let args = SolveArgs {
+            model: "one-beam.ron".into(),
+            set: Vec::new(),
+            bc: BcMethod::Penalty,
+            case: None,
+            output: super::super::OutputArgs { json: false, out: None, vtk: false },
+            nonlinear: false,
+            steps: None,
+            tolerance: None,
+        };
+        let summary = summary(&model, &solution, &report, &SolveExtras::default(), &args);
+        assert!(summary.contains("penalty, β = ") && summary.contains("sets no `penalty`"), "{summary}");
+        assert!(!summary.contains("exact elimination"), "{summary}");
     }
 }
