@@ -314,11 +314,21 @@ type Quantity = (&'static str, &'static str, fn(&MemberForces) -> &Vec<f64>, RGB
 /// that the largest is a sixth of the model's size; the extreme values are written at their
 /// stations. None for Line and Space models, or a Plane model without frame members.
 pub fn internal_force_diagrams(model: &Model, solution: &Solution) -> Option<FrameFigure> {
+    internal_force_diagrams_of(model, &figure_member_forces(model, solution))
+}
+
+/// The section forces [`internal_force_diagrams`] draws (at its stations), for a caller that
+/// adjusts them first (after a nonlinear solve: [`crate::nonlinear::chord_member_forces_into`]).
+pub fn figure_member_forces(model: &Model, solution: &Solution) -> Vec<MemberForces> {
     if model.dimension() != Dimension::Plane {
-        return None;
+        return Vec::new();
     }
-    let members = all_member_forces(model, solution, FIGURE_STATIONS);
-    if members.is_empty() {
+    all_member_forces(model, solution, FIGURE_STATIONS)
+}
+
+/// [`internal_force_diagrams`] of the section forces `members` (from [`figure_member_forces`]).
+pub fn internal_force_diagrams_of(model: &Model, members: &[MemberForces]) -> Option<FrameFigure> {
+    if model.dimension() != Dimension::Plane || members.is_empty() {
         return None;
     }
     let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
@@ -334,7 +344,7 @@ pub fn internal_force_diagrams(model: &Model, solution: &Solution) -> Option<Fra
         ("shear force V", "N", |m| &m.shear, PALETTE[1]),
         ("bending moment M", "N m", |m| &m.moment, PALETTE[3]),
     ];
-    let panels = quantities.iter().map(|q| diagram_panel(&model.name, &members, *q, size, (lf, &unit))).collect();
+    let panels = quantities.iter().map(|q| diagram_panel(&model.name, members, *q, size, (lf, &unit))).collect();
     Some(FrameFigure { panels })
 }
 

@@ -321,6 +321,19 @@ pub fn chord_end_forces(model: &Model, solution: &Solution, e: usize) -> Option<
 /// Member `m`'s section forces from its chord-frame end forces `f` (no member loads in the
 /// corotational form): N and V constant, M linear from −M_from to M_to, as
 /// [`fem_elements::FrameBeam::section_forces`] turns end forces into section forces.
+/// Replaces the section forces of `members` (of a nonlinear `solution`, at any stations) by
+/// those of their elements' chord frames: what the corotational elements carry in their final
+/// position, not the linear forces of the final displacements.
+pub fn chord_member_forces_into(model: &Model, solution: &Solution, members: &mut [MemberForces]) {
+    for e in 0..model.elements().len() {
+        if let Some(f) = chord_end_forces(model, solution, e)
+            && let Some(m) = members.iter_mut().find(|m| m.name == f.name)
+        {
+            chord_member_forces(m, &f);
+        }
+    }
+}
+
 fn chord_member_forces(m: &mut MemberForces, f: &EndForces) {
     for k in 0..m.s.len() {
         let xi = m.s[k] / m.length;
@@ -355,12 +368,10 @@ pub fn add_to_outputs(
     report.penalty_beta = None;
     for (e, slot) in report.end_forces.iter_mut().enumerate() {
         if let Some(f) = chord_end_forces(model, solution, e) {
-            if let Some(m) = report.member_forces.iter_mut().find(|m| m.name == f.name) {
-                chord_member_forces(m, &f);
-            }
             *slot = f;
         }
     }
+    chord_member_forces_into(model, solution, &mut report.member_forces);
     extras.json.insert("nonlinear".into(), serde_json::to_value(nl).expect("serializable report"));
     let t = &mut extras.text;
     let _ = writeln!(t, "\nnonlinear solve ({} control, constraints eliminated exactly)", nl.control);

@@ -120,7 +120,13 @@ pub fn run<P: Plugin>(args: &SolveArgs) -> Result<(), ModelError> {
         {
             fig.write(&dir.join("contact_steps"), fig.size())?;
         }
-        if let Some(d) = crate::diagrams::internal_force_diagrams(&model, &solution) {
+        // After a nonlinear solve, the forces the elements carry in their final position (as in
+        // member_forces.csv), not the linear forces of the final displacements.
+        let mut members = crate::diagrams::figure_member_forces(&model, &solution);
+        if path.is_some() {
+            crate::nonlinear::chord_member_forces_into(&model, &solution, &mut members);
+        }
+        if let Some(d) = crate::diagrams::internal_force_diagrams_of(&model, &members) {
             d.write(&dir.join("internal_forces"), d.size())?;
         }
         if !report.member_forces.is_empty() {

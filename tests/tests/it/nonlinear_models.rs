@@ -218,3 +218,31 @@ fn the_fig_7f_pushing_study_runs_nonlinearly_and_splits_by_push_direction() {
     // relative (fig7f.ron solves with the paper's penalty; the nonlinear solve eliminates).
     assert!(r[n..].iter().zip(&r_linear).all(|(a, b)| (a + b).abs() < 1e-6 * b.abs()), "{r:?}");
 }
+
+/// The internal-force diagrams after a nonlinear solve draw the forces the elements carry in
+/// their final position. The elastica at α = 10 (tip rotation θ = 1.43 rad under a dead
+/// vertical tip load P): at the clamped root the chord-frame moment is the root reaction
+/// (equilibrium of the converged state), and the last element, turned by about θ, carries an
+/// axial force of P sin θ (the moment vanishes at the free tip, so its chord is turned by θ to
+/// within a fraction of an element's curvature). The linear forces of the final displacements,
+/// which the diagram drew before, read the rigid turn as stretch: many times P.
+#[test]
+fn the_internal_force_diagrams_of_a_nonlinear_solve_carry_the_chord_forces() {
+    let model = load("examples/elastica.ron");
+    let (s, _) = run(&model, &[("alpha", 10.0)]).unwrap();
+    let linear = fem_model::diagrams::figure_member_forces(&model, &s);
+    let mut chord = linear.clone();
+    fem_model::nonlinear::chord_member_forces_into(&model, &s, &mut chord);
+    let root_reaction = s.solution.reactions[2].abs();
+    let m_chord = chord[0].moment[0].abs();
+    // Equilibrium of the converged state: to the Newton tolerance (1e-8 relative, with margin).
+    assert!((m_chord / root_reaction - 1.0).abs() < 1e-6, "chord {m_chord}, reaction {root_reaction}");
+    let p = 10.0 * 200e9 * std::f64::consts::PI * 5e-3f64.powi(4) / 4.0;
+    let theta = value(&model, &s, "tip", DofKind::Rz);
+    let last = chord.len() - 1;
+    let (n_chord, n_linear) = (chord[last].axial[0].abs(), linear[last].axial[0].abs());
+    // The chord's turn differs from θ by about κ h / 2 near the tip (κ → 0 there): 1 % is ample.
+    assert!((n_chord / (p * theta.sin()).abs() - 1.0).abs() < 0.01, "chord N {n_chord}, P sin θ {}", p * theta.sin());
+    assert!(n_linear > 10.0 * p, "linear N {n_linear}, P {p}");
+    assert!(fem_model::diagrams::internal_force_diagrams_of(&model, &chord).is_some());
+}
