@@ -340,7 +340,7 @@ impl Relative<'_> {
     }
 
     /// As [`Relative::one_sign`], with the range of r on [a, b] from the pieces of
-    /// [`Relative::pieces_into`] ([`Relative::range_in`]).
+    /// [`Relative::pieces_into`] (the stored ranges of the pieces inside [a, b]).
     pub fn one_sign_in(&self, pieces: &Pieces, a: f64, b: f64, xs: &[f64], positive: bool, scale: f64) -> bool {
         // Bounds, not the range, on the two pieces [a, b] cuts: when they do not settle it, the
         // scan that follows forms the ranges it needs (the answer is the samples' either way).
@@ -372,8 +372,10 @@ impl Relative<'_> {
     }
 
     /// As [`Relative::range`], from the pieces of [`Relative::pieces_into`]: the pieces inside
-    /// [a, b] are read, the two it cuts formed again (the same values: the same pieces).
-    pub fn range_in(&self, pieces: &Pieces, a: f64, b: f64) -> (f64, f64) {
+    /// [a, b] are read, the two it cuts formed again (the same values: the same pieces). Only
+    /// the tests read it: it checks the piece lookup of [`Relative::one_sign_in`].
+    #[cfg(test)]
+    fn range_in(&self, pieces: &Pieces, a: f64, b: f64) -> (f64, f64) {
         self.bounds_in(pieces, a, b, cubic_range)
     }
 

@@ -248,12 +248,11 @@ pub struct Estimate {
 /// milliseconds.
 const PROBE_POINTS: usize = 1024;
 
-/// Blocks of [`PROBE_BLOCK`] points, spread evenly over the range, that the estimate of the
-/// output size reads: a range's first points are not typical of it (their indices are short,
-/// and a grid's slow axes sit on their first, often round, values): the first 2048 points of
-/// fig6-fine give 12.9 % too few bytes, 256 spread blocks of 4 points 0.3 %.
-const PROBE_BLOCKS: usize = 256;
-const PROBE_BLOCK: usize = 4;
+/// Points spread evenly over the range whose rows the estimate of the output size measures: a
+/// range's first points are not typical of it (their indices are short, and a grid's slow axes
+/// sit on their first, often round, values): the first 2048 points of fig6-fine give 12.9 % too
+/// few bytes, 1024 spread ones 0.1 %.
+const PROBE_SPREAD: usize = 1024;
 
 /// Estimates the run time of `range` from solving its first points and its output size from
 /// points spread over it (all of a small range).
@@ -263,24 +262,24 @@ pub fn estimate<P: Plugin>(
     threads: Option<usize>,
 ) -> Result<Estimate, ModelError> {
     let threads = threads.unwrap_or_else(rayon::current_num_threads).max(1);
-    let header = study.csv_layout().header_line().len() as u64;
-    let label = Path::new("(estimate)");
+    let layout = study.csv_layout();
+    let header = layout.header_line().len() as u64;
     let probe = range.start..range.end.min(range.start + PROBE_POINTS);
     let start = Instant::now();
-    let s = study.run_streaming(probe.clone(), Some(1), false, false, &mut Vec::new(), label)?;
+    let s = study.run_streaming(probe.clone(), Some(1), false, false, &mut Vec::new(), Path::new("(estimate)"))?;
     let per_point = start.elapsed().as_secs_f64() / probe.len().max(1) as f64;
     let (mut rows, mut row_bytes) = (probe.len(), s.bytes - header);
-    if range.len() > PROBE_BLOCKS * PROBE_BLOCK {
-        (rows, row_bytes) = (0, 0);
-        let span = (range.len() - PROBE_BLOCK) as u128;
-        study.in_pool(Some(1), || {
-            for b in 0..PROBE_BLOCKS as u128 {
-                let first = range.start + (b * span / (PROBE_BLOCKS as u128 - 1)) as usize;
-                let s = study.run_streaming(first..first + PROBE_BLOCK, None, false, false, &mut Vec::new(), label)?;
-                (rows, row_bytes) = (rows + PROBE_BLOCK, row_bytes + s.bytes - header);
-            }
-            Ok(())
-        })?;
+    if range.len() > PROBE_SPREAD {
+        // One worker for all of them: its solver is set up once, as in a run.
+        let (mut worker, mut bytes) = (study.worker()?, Vec::new());
+        let span = (range.len() - 1) as u128;
+        for k in 0..PROBE_SPREAD as u128 {
+            let i = range.start + (k * span / (PROBE_SPREAD as u128 - 1)) as usize;
+            let (point, feasible) = study.solve_index(&mut worker, i)?;
+            let row = (&worker.point.vars[..], &worker.params[..], &worker.outputs[..]);
+            layout.push_row::<P>(study.ext(), i, row, &point, feasible, &mut worker.last, &mut bytes);
+        }
+        (rows, row_bytes) = (PROBE_SPREAD, bytes.len() as u64);
     }
     let per_row = row_bytes as f64 / rows.max(1) as f64;
     Ok(Estimate {
