@@ -160,6 +160,10 @@ class Solution:
     @property
     def profile(self) -> Optional[dict[str, npt.NDArray[np.float64]]]:
         """Arrays x (depth), u (whisker), f (wall), r = u − f, all m."""
+    @property
+    def transverse(self) -> Optional[dict[str, Any]]:
+        """Space models: direction (rad), r_rs_across (m), r_rs_magnitude (m), r_rs_angle
+        (rad), r_across (array, m, at profile["x"]); None in Line and Plane models."""
     def to_json(self) -> str:
         """The JSON of `follicle solve --json` for this solve."""
 

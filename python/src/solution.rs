@@ -184,6 +184,23 @@ impl PySolution {
         Ok(Some(d))
     }
 
+    /// In a Space model, r at the RS as the transverse vector it is: `direction` ψ (rad, the
+    /// deflection's direction about x from +y), `r_rs_across` (m, along (0, −sin ψ, cos ψ)),
+    /// `r_rs_magnitude` (m), `r_rs_angle` (rad about x from +y toward +z, in (−π, π]) and
+    /// `r_across` (m, r across ψ at the profile depths `profile["x"]`), as `follicle solve
+    /// --json`'s `transverse`. None in Line and Plane models and without a follicle.
+    #[getter]
+    fn transverse<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyDict>>> {
+        let Some(t) = self.follicle().and_then(|f| f.transverse.as_ref()) else { return Ok(None) };
+        let d = PyDict::new(py);
+        d.set_item("direction", t.direction)?;
+        d.set_item("r_rs_across", t.r_rs_across)?;
+        d.set_item("r_rs_magnitude", t.r_rs_magnitude)?;
+        d.set_item("r_rs_angle", t.r_rs_angle)?;
+        d.set_item("r_across", array(py, &t.r_across))?;
+        Ok(Some(d))
+    }
+
     /// The sampled profile over the follicle as NumPy arrays, all in m: `x` (depth from the
     /// base), `u` (whisker), `f` (follicle wall) and `r` = u − f (None without a follicle).
     #[getter]

@@ -151,3 +151,27 @@ def test_repr_and_names():
     assert "cantilever" in repr(m) and "cantilever" in repr(m.solve())
     assert m.node_names[0] == "N0" and m.element_names[0] == "b1"
     assert "Parameter(name=" in repr(m.parameters[0])
+
+
+def test_transverse_equals_cli_json_and_composes_r():
+    # A Space follicle deflected at phi = 30 deg with a stiffer dorsoventral k3: r leaves the
+    # plane of deflection. The getter is the JSON's `transverse`; the magnitude and angle are
+    # those of the vector (r_along, r_across) turned by psi (closed form, independent of the code
+    # path: along = r_rs, across = r_rs_across).
+    args = {"phi_deg": 30.0, "k3_dv": 1e6}
+    s = ff.load("models/luo2021-3d.ron").solve(**args)
+    report = cli_json("solve", "models/luo2021-3d.ron", "--set", "phi_deg=30", "--set", "k3_dv=1e6")
+    t, ref = s.transverse, report["transverse"]
+    for key in ("direction", "r_rs_across", "r_rs_magnitude", "r_rs_angle"):
+        assert t[key] == ref[key], key
+    np.testing.assert_array_equal(t["r_across"], ref["r_across"])
+    assert len(t["r_across"]) == len(s.profile["x"])
+    psi, along, across = t["direction"], s.r_rs, t["r_rs_across"]
+    assert math.isclose(psi, math.radians(30.0), rel_tol=1e-12)
+    ry = along * math.cos(psi) - across * math.sin(psi)
+    rz = along * math.sin(psi) + across * math.cos(psi)
+    # Rounding of a 2-vector rotation: a few ulps of |r|.
+    assert math.isclose(t["r_rs_magnitude"], math.hypot(along, across), rel_tol=1e-12)
+    assert math.isclose(t["r_rs_angle"], math.atan2(rz, ry), rel_tol=1e-12, abs_tol=1e-15)
+    assert abs(across) > 1e-3 * abs(along), "the stiffer dorsoventral spring turns r out of the plane"
+    assert ff.load("models/luo2021.ron").solve().transverse is None

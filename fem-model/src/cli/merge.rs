@@ -231,10 +231,17 @@ pub fn run(args: &MergeArgs) -> Result<(), ModelError> {
         };
         w.flush().map_err(|source| ModelError::Io { path: path.clone(), source })
     })?;
-    super::print(&format!(
-        "merged     {} shards into {}/{}\n",
-        args.shards.len(),
-        args.out.display(),
-        format.file_name()
-    ))
+    let mut text =
+        format!("merged     {} shards into {}/{}\n", args.shards.len(), args.out.display(), format.file_name());
+    // The region's bins need the whole table's ranges: it is read back, as a single run's
+    // would be ([`crate::study::feasible::write`]; the same bytes).
+    let names = &shard_infos(&args.shards)?[0].0.region_inputs;
+    if !names.is_empty() {
+        let (feasible, all) = match format {
+            Format::Csv => crate::study::feasible::write(&path, names, &args.out)?,
+            Format::Parquet => crate::study::feasible::write_parquet(&path, names, &args.out)?,
+        };
+        text += &format!("           feasible.csv, feasible_marginals.csv ({feasible} of {all} points feasible)\n");
+    }
+    super::print(&text)
 }

@@ -63,6 +63,11 @@ pub struct ShardInfo {
     /// Content hash of the study file and its model file (hex FNV-1a 64), so that shards of
     /// different studies (or of an edited study) are not merged.
     pub hash: String,
+    /// The input columns (after `point`) of the feasible region, for a study with rules: `merge`
+    /// then writes `feasible.csv` and `feasible_marginals.csv` of the merged table, as a single
+    /// run does. Empty (and absent from the file) for a study without rules.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub region_inputs: Vec<String>,
 }
 
 /// Writes a study's tables and figures into `dir`.
@@ -167,6 +172,10 @@ pub fn run<P: Plugin>(args: &StudyArgs) -> Result<(), ModelError> {
             end: range.end,
             total,
             hash: format!("{:016x}", study.source_hash),
+            region_inputs: match summary.region {
+                Some(_) => study.csv_layout().input_names().to_vec(),
+                None => Vec::new(),
+            },
         };
         write_atomic(&dir.join("shard.json"), &serde_json::to_vec_pretty(&info).expect("serializable"))?;
         return super::print(&format!(
@@ -182,7 +191,7 @@ pub fn run<P: Plugin>(args: &StudyArgs) -> Result<(), ModelError> {
     }
     let writing = Instant::now();
     let region = match &summary.region {
-        Some(region) if args.format == Format::Csv => Some(region.write(&dir)?),
+        Some(region) => Some(region.write(&dir)?),
         _ => None,
     };
     let files = match &summary.kept {

@@ -309,6 +309,65 @@ pub fn merge_parquet<W: Write + Send>(
     Ok(rows)
 }
 
+/// Calls `each(inputs, feasible)` for every row of a `results.parquet` in order: the DOUBLE
+/// columns 1..=`n` (the inputs after `point`) and the BOOLEAN `feasible` column (the last).
+/// Reads the columns in lockstep batches of 2¹⁶ rows, so memory does not grow with the file.
+pub fn for_each_row(path: &Path, n: usize, mut each: impl FnMut(&[f64], bool)) -> Result<(), ModelError> {
+    use parquet::column::reader::ColumnReader;
+    use parquet::file::reader::{FileReader, SerializedFileReader};
+    let invalid = |message: String| ModelError::Invalid {
+        path: path.display().to_string(),
+        location: "results.parquet".into(),
+        message: format!("{message}; run the study again"),
+    };
+    let file = std::fs::File::open(path).map_err(|source| ModelError::Io { path: path.to_path_buf(), source })?;
+    let reader = SerializedFileReader::new(file).map_err(|e| invalid(format!("not a complete Parquet file ({e})")))?;
+    let columns = reader.metadata().file_metadata().schema_descr().num_columns();
+    if columns < n + 2 {
+        return Err(invalid(format!("{columns} columns, fewer than `point`, {n} inputs and `feasible`")));
+    }
+    const BATCH: usize = 1 << 16;
+    let (mut inputs, mut feasible) = (vec![Vec::with_capacity(BATCH); n], Vec::with_capacity(BATCH));
+    let mut row = vec![0.0; n];
+    for g in 0..reader.metadata().num_row_groups() {
+        let unreadable = |e: parquet::errors::ParquetError| invalid(format!("row group {g} cannot be read ({e})"));
+        let group = reader.get_row_group(g).map_err(unreadable)?;
+        let mut doubles = Vec::with_capacity(n);
+        for j in 1..=n {
+            match group.get_column_reader(j).map_err(unreadable)? {
+                ColumnReader::DoubleColumnReader(c) => doubles.push(c),
+                _ => return Err(invalid(format!("column {j} is not DOUBLE"))),
+            }
+        }
+        let ColumnReader::BoolColumnReader(mut flags) = group.get_column_reader(columns - 1).map_err(unreadable)?
+        else {
+            return Err(invalid("its last column is not the BOOLEAN `feasible`".into()));
+        };
+        loop {
+            feasible.clear();
+            let (count, _, _) = flags.read_records(BATCH, None, None, &mut feasible).map_err(unreadable)?;
+            if count == 0 {
+                break;
+            }
+            for (c, values) in doubles.iter_mut().zip(&mut inputs) {
+                values.clear();
+                // A read may stop at a page's end: read on until the batch is complete.
+                while values.len() < count {
+                    let (got, _, _) = c.read_records(count - values.len(), None, None, values).map_err(unreadable)?;
+                    if got == 0 {
+                        return Err(invalid(format!("row group {g} has columns of different lengths")));
+                    }
+                }
+            }
+            for (i, &ok) in feasible.iter().enumerate() {
+                row.iter_mut().zip(&inputs).for_each(|(r, values)| *r = values[i]);
+                each(&row, ok);
+            }
+        }
+    }
+    Ok(())
+}
+
 /// Reads a results file's `point` column and checks that it counts up from `start`; returns
 /// the number of rows, or what is wrong.
 fn check_points<R: parquet::file::reader::ChunkReader + 'static>(

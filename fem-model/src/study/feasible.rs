@@ -199,7 +199,7 @@ impl Region {
 }
 
 /// Rows of a results table: (values of the first `n` columns after `point`, feasible).
-fn rows(path: &Path, n: usize, mut each: impl FnMut(&[f64], bool)) -> Result<(), ModelError> {
+fn rows(path: &Path, n: usize, each: &mut dyn FnMut(&[f64], bool)) -> Result<(), ModelError> {
     let io = |source| ModelError::Io { path: path.to_path_buf(), source };
     let mut reader = BufReader::new(std::fs::File::open(path).map_err(io)?);
     let mut line = String::new();
@@ -221,10 +221,25 @@ fn rows(path: &Path, n: usize, mut each: impl FnMut(&[f64], bool)) -> Result<(),
 /// columns after `point` of `results`, with their units' CSV suffixes already in `names`),
 /// reading `results` twice. Returns the number of feasible points and of all points.
 pub fn write(results: &Path, names: &[String], dir: &Path) -> Result<(u64, u64), ModelError> {
+    write_from(names, dir, |each| rows(results, names.len(), each))
+}
+
+/// As [`write`], for a `results.parquet` (the same region: the file holds the same values).
+pub fn write_parquet(results: &Path, names: &[String], dir: &Path) -> Result<(u64, u64), ModelError> {
+    write_from(names, dir, |each| super::columnar::for_each_row(results, names.len(), each))
+}
+
+/// The two passes of [`write`] over the rows `rows` calls its argument with (the inputs, and
+/// whether the row is feasible), each time from the first row.
+fn write_from(
+    names: &[String],
+    dir: &Path,
+    rows: impl Fn(&mut dyn FnMut(&[f64], bool)) -> Result<(), ModelError>,
+) -> Result<(u64, u64), ModelError> {
     let mut region = Region::new(names);
-    rows(results, names.len(), |v, _| region.widen(v.iter().copied()))?;
+    rows(&mut |v, _| region.widen(v.iter().copied()))?;
     region.fix_scales();
-    rows(results, names.len(), |v, ok| region.count(v.iter().copied(), ok))?;
+    rows(&mut |v, ok| region.count(v.iter().copied(), ok))?;
     region.write(dir)
 }
 

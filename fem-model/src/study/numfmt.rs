@@ -107,33 +107,54 @@ pub fn push_usize(out: &mut Vec<u8>, mut n: usize) {
     out.extend_from_slice(&buf[k..]);
 }
 
-/// The last value formatted in each column, with its bytes: the slow axes of a grid repeat one
-/// value over many rows (the outer axis of a 1000 × 1000 grid over 1000), which then costs a
-/// copy instead of a formatting.
+/// Recently formatted values of each column, with their bytes: a grid's axes repeat their
+/// values (the slow axis one value over a whole row of the grid, the fast axis its list once per
+/// row), which then cost a copy instead of a formatting. Per column a direct-mapped table of
+/// [`CACHED_PER_COLUMN`] values keyed by their bits, allocated at the column's first value; a
+/// value that is not there is formatted and replaces the one in its slot.
 #[derive(Debug, Clone, Default)]
-pub struct LastValues {
-    /// Per column: the value's bits, its byte count (0: none kept) and its bytes.
-    slots: Vec<(u64, usize, [u8; 32])>,
+pub struct ValueCache {
+    /// Per column: its table (empty until the column's first value).
+    columns: Vec<Vec<Slot>>,
 }
 
-impl LastValues {
+/// Values kept per column: a grid axis of up to this many values is formatted once per chunk
+/// (a power of two: the slot is the top bits of a multiplicative hash).
+pub const CACHED_PER_COLUMN: usize = 1024;
+
+/// One cached value: its bits, its byte count (0: empty) and its bytes (`{:e}` of an f64 takes
+/// at most 24: "-1.2345678901234567e-308").
+#[derive(Debug, Clone, Copy)]
+struct Slot {
+    bits: u64,
+    len: u8,
+    bytes: [u8; 24],
+}
+
+impl ValueCache {
     /// Appends `v` as [`push_f64`] does, for column `column`.
     pub fn push_f64(&mut self, column: usize, out: &mut Vec<u8>, v: f64) {
-        if column >= self.slots.len() {
-            self.slots.resize(column + 1, (0, 0, [0; 32]));
+        if column >= self.columns.len() {
+            self.columns.resize(column + 1, Vec::new());
         }
-        let (bits, len, bytes) = &mut self.slots[column];
-        if *len > 0 && *bits == v.to_bits() {
-            out.extend_from_slice(&bytes[..*len]);
+        let table = &mut self.columns[column];
+        if table.is_empty() {
+            *table = vec![Slot { bits: 0, len: 0, bytes: [0; 24] }; CACHED_PER_COLUMN];
+        }
+        let bits = v.to_bits();
+        // Fibonacci hashing: consecutive grid values differ in their low mantissa bits.
+        let hash = bits.wrapping_mul(0x9e37_79b9_7f4a_7c15) >> (64 - CACHED_PER_COLUMN.trailing_zeros());
+        let slot = &mut table[hash as usize];
+        if slot.len > 0 && slot.bits == bits {
+            out.extend_from_slice(&slot.bytes[..usize::from(slot.len)]);
             return;
         }
         let start = out.len();
         push_f64(out, v);
         let text = &out[start..];
-        // `{:e}` of an f64 takes at most 24 bytes ("-1.2345678901234567e-308").
-        *len = if text.len() <= bytes.len() { text.len() } else { 0 };
-        bytes[..*len].copy_from_slice(&text[..*len]);
-        *bits = v.to_bits();
+        let len = if text.len() <= slot.bytes.len() { text.len() } else { 0 };
+        slot.bytes[..len].copy_from_slice(&text[..len]);
+        (slot.bits, slot.len) = (bits, len as u8);
     }
 }
 
@@ -149,13 +170,23 @@ mod tests {
 
     #[test]
     fn a_repeated_value_gives_the_bytes_of_a_fresh_one() {
-        let mut last = LastValues::default();
+        let mut last = ValueCache::default();
         let values = [1.5e3, 1.5e3, -0.0, 0.0, f64::NAN, 2.0f64.powi(-1074), 2.0f64.powi(-1074), 1e300];
         for column in [0, 3] {
             for &v in &values {
                 let mut out = b"x".to_vec();
                 last.push_f64(column, &mut out, v);
                 assert_eq!(String::from_utf8(out).unwrap(), format!("x{v:e}"), "{v:e}");
+            }
+        }
+        // More values than slots, cycled as a grid's fast axis is: hits, misses and replaced
+        // slots all give std's bytes.
+        let axis: Vec<f64> = (0..3 * CACHED_PER_COLUMN).map(|i| 1e3 * 1.0023f64.powi(i as i32)).collect();
+        for _ in 0..3 {
+            for &v in &axis {
+                let mut out = Vec::new();
+                last.push_f64(1, &mut out, v);
+                assert_eq!(String::from_utf8(out).unwrap(), format!("{v:e}"));
             }
         }
     }

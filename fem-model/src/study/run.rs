@@ -58,8 +58,8 @@ pub(crate) struct Worker<'m, W> {
     pub(crate) outputs: Vec<f64>,
     /// Its values of [`Study::varied_params`].
     pub(crate) params: Vec<f64>,
-    /// The last input values written to `results.csv`, formatted.
-    pub(crate) last: numfmt::LastValues,
+    /// Input values recently written to `results.csv`, formatted.
+    pub(crate) last: numfmt::ValueCache,
 }
 
 /// A worker of study `P`.
@@ -85,7 +85,7 @@ impl<P: Plugin> Study<P> {
             point: GridPoint { vars: Vec::new(), overrides: Vec::new() },
             outputs: Vec::new(),
             params: Vec::new(),
-            last: numfmt::LastValues::default(),
+            last: numfmt::ValueCache::default(),
         })
     }
 
@@ -292,7 +292,7 @@ impl CsvLayout {
         (vars, params, outputs): (&[f64], &[f64], &[f64]),
         point: &PluginPoint<P>,
         feasible: bool,
-        last: &mut numfmt::LastValues,
+        last: &mut numfmt::ValueCache,
         out: &mut Vec<u8>,
     ) {
         numfmt::push_usize(out, index);
@@ -394,7 +394,7 @@ impl<P: Plugin> StudyResults<'_, P> {
             .map(|(c, chunk)| {
                 let chunk = chunk.iter().enumerate().map(move |(i, p)| (c * 4096 + i, p));
                 let mut out = Vec::with_capacity(chunk.len() * 88);
-                let mut last = numfmt::LastValues::default();
+                let mut last = numfmt::ValueCache::default();
                 for (i, p) in chunk {
                     let row = (&p.vars[..], &p.params[..], &p.outputs[..]);
                     layout.push_row::<P>(ext, i, row, &p.ext, p.feasible, &mut last, &mut out);

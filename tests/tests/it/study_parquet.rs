@@ -152,6 +152,16 @@ fn parquet_shards_merge_into_the_single_run_and_mixed_formats_are_refused() {
     let (names, rows, groups) = parquet_table(&t.0.join("merged/results.parquet"));
     assert_eq!(groups, 3, "one row group per shard, copied");
     assert_same_table(&single, &(names, rows));
+    // The feasible region of the merged Parquet table, read back from its columns, and of a
+    // single Parquet run, accumulated while it streamed, are the single CSV run's, byte for byte
+    // (three routes to the same counts: streamed, CSV text read back, Parquet columns read back).
+    follicle(&["study", study, "--out", &dir("pq"), "--format", "parquet"]).unwrap();
+    for file in ["feasible.csv", "feasible_marginals.csv"] {
+        let reference = std::fs::read(t.0.join("csv").join(file)).unwrap();
+        for folder in ["merged", "pq"] {
+            assert!(std::fs::read(t.0.join(folder).join(file)).unwrap() == reference, "{folder}/{file}");
+        }
+    }
     // A CSV shard among Parquet ones, or a cut file, is refused and leaves nothing behind.
     follicle(&["study", study, "--shard", "2/3", "--out", &dir("c2")]).unwrap();
     let err = follicle(&["merge", &dir("s1"), &dir("c2"), &dir("s3"), "--out", &dir("bad")]).unwrap_err();

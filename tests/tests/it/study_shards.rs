@@ -49,6 +49,13 @@ fn merged_shards_equal_the_single_run_byte_for_byte() {
     let single = std::fs::read(out("full").join("results.csv")).unwrap();
     assert_eq!(std::fs::read(merged.join("results.csv")).unwrap(), single);
     assert_eq!(String::from_utf8(single).unwrap().lines().count(), 1 + 31 * 31);
+    // The merged table's feasible region (read back from it) is the single run's (accumulated
+    // while it streamed); a shard alone writes none (its bins would span only its slice).
+    for file in ["feasible.csv", "feasible_marginals.csv"] {
+        let reference = std::fs::read(out("full").join(file)).unwrap();
+        assert!(std::fs::read(merged.join(file)).unwrap() == reference, "{file}");
+        assert!(!out("s1").join(file).exists(), "{file} in a shard");
+    }
 
     // A missing shard, a shard of another study and a bad --shard are errors.
     let err = follicle(&["merge", &shards[0], &shards[1], "--out", out("bad").to_str().unwrap()]).unwrap_err();
