@@ -439,19 +439,25 @@ fn scaled_factor_norms(l: &[f64], n: usize, scale: &[f64]) -> (f64, f64) {
         }
     }
     // L⁻¹ column by column (forward substitution of the unit vectors); (L̂⁻¹)_ij = (L⁻¹)_ij / scale_j.
+    // With the pivots' reciprocals: n divisions instead of n(n+1)/2 (a bound, not a solution:
+    // its rounding is far inside the margins `lower_bound` adds).
+    let mut pivot_inverse = [0.0; MAX_CONDENSED_DOFS];
+    for (r, p) in pivot_inverse[..n].iter_mut().enumerate() {
+        *p = 1.0 / l[r * n + r];
+    }
     let mut inverse = 0.0;
     let mut x = [0.0; MAX_CONDENSED_DOFS];
-    for j in 0..n {
-        x[..n].fill(0.0);
-        x[j] = 1.0;
+    for (j, &scale_j) in scale.iter().enumerate().take(n) {
+        let mut column = 0.0;
         for r in j..n {
-            let mut sum = x[r];
+            let mut sum = if r == j { 1.0 } else { 0.0 };
             for k in j..r {
                 sum -= l[k * n + r] * x[k];
             }
-            x[r] = sum / l[r * n + r];
-            inverse += (x[r] / scale[j]).powi(2);
+            x[r] = sum * pivot_inverse[r];
+            column += x[r] * x[r];
         }
+        inverse += column / (scale_j * scale_j);
     }
     (forward, inverse)
 }

@@ -429,7 +429,7 @@ pub fn circle(centre: [f64; 3], radius: f64) -> impl Iterator<Item = [f64; 3]> {
 /// Most shapes in [`steps_figure`].
 const MAX_SHAPES: usize = 6;
 
-/// The chains of the contacts and their poles at up to [`MAX_SHAPES`] converged steps evenly
+/// The chains of the contacts and their poles at up to `MAX_SHAPES` converged steps evenly
 /// along the path (true scale, mm), over the undeformed chains: `contact_steps.svg`/`.png` of
 /// `solve --out`. None without contacts or kept steps.
 pub fn steps_figure(model: &Model, solution: &Solution, states: &crate::nonlinear::StepStates) -> Option<FrameFigure> {

@@ -21,7 +21,7 @@ pub struct HeatMap {
     pub x: Vec<f64>,
     /// Cell centres along y (increasing).
     pub y: Vec<f64>,
-    /// Values, `z[i][j]` at (x[i], y[j]).
+    /// Values, `z[i][j]` at (`x[i]`, `y[j]`).
     pub z: Vec<Vec<f64>>,
     /// Feasibility of each cell, `feasible[i][j]`; the feasible region's boundary is drawn as a
     /// thick black line (empty: no outline).

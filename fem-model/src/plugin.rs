@@ -3,7 +3,7 @@
 //! A plugin adds
 //! - **sections** to the model file ([`Sections`]): top-level fields parsed with the file, merged
 //!   under `extends`, dropped from included models, and attached to the validated
-//!   [`Model`](crate::Model) as the plugin's own data ([`Plugin::attach`]);
+//!   [`Model`] as the plugin's own data ([`Plugin::attach`]);
 //! - **study items** ([`Variants`]): outputs, feasibility rules and figures that a study file
 //!   names like the generic ones, evaluated by the plugin's [`StudyExtension`];
 //! - **report lines** of `solve` and the probes of `transient` and `modal`.

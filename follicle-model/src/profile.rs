@@ -462,8 +462,9 @@ impl SignScan<'_> {
         // Profile samples are evenly spaced: start at the estimate and correct it by a step or
         // two (any increasing samples give the right index, only more slowly).
         // (`as` truncates: the floor of a positive estimate.)
+        // The estimate + 1 is mostly the answer: one comparison on each side confirms it.
         let estimate = (q - self.xs[0]) * self.inv_dx;
-        let mut k = if estimate > 0.0 { (estimate as usize).clamp(self.k, self.k_window) } else { self.k };
+        let mut k = if estimate >= 0.0 { (estimate as usize + 1).clamp(self.k, self.k_window) } else { self.k };
         while k > self.k && self.xs[k - 1] > q {
             k -= 1;
         }
@@ -694,7 +695,7 @@ pub fn follicle_direction(model: &Model, index: usize, values: &[f64]) -> Option
     follicles(model).get(index)?.direction.as_ref().map(|e| e.eval(values))
 }
 
-/// Refills `whisker` and `wall` with the chains of follicle `index` of [`Model::follicles`] in
+/// Refills `whisker` and `wall` with the chains of follicle `index` of [`follicles`] in
 /// `solution`, checking that the wall spans the whisker (no allocation once the buffers have
 /// grown: a study calls this at every point). In a Space model the chains are the components
 /// along the follicle's `direction` ψ.
@@ -788,7 +789,7 @@ impl FollicleResult {
         Self::try_new_for(model, solution, 0)
     }
 
-    /// Post-processes follicle `index` of [`Model::follicles`].
+    /// Post-processes follicle `index` of [`follicles`].
     pub fn try_new_for(model: &Model, solution: &Solution, index: usize) -> Result<Self, ModelError> {
         let (mut whisker, mut wall) = (Chain::default(), Chain::default());
         follicle_chains_into(model, solution, index, &mut whisker, &mut wall)?;

@@ -7,7 +7,7 @@
 //!   of the whisker (`R(at, side)`: s = side · r, positive when the whisker moves toward that
 //!   side, i.e. compresses the tissue there), a DOF's value (`Dof`) or a spring's tension
 //!   (`SpringForce`), each optionally as its rate ds/dt (`rate: true`);
-//! - **adapting filter**: y = s − A · LP_τ[s], with LP_τ a first-order low-pass of time constant
+//! - **adapting filter**: y = s − A · LP_τ\[s\], with LP_τ a first-order low-pass of time constant
 //!   τ (s) and A ∈ [0, 1] the adapting fraction: A = 0 does not adapt, A = 1 responds to change
 //!   only (in the hold, y decays to 0 with τ);
 //! - **rectification** of y: `Positive` (compression only, as Merkel cells [the paper, refs

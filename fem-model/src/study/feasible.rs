@@ -4,7 +4,7 @@
 //! variable: the chance a point is feasible given that variable's value).
 //!
 //! Accumulated in two passes over the points (ranges, then histograms of [`FINE_BINS`] bins):
-//! while a study streams ([`Region`]), or read back from a `results.csv` ([`write`]), so that
+//! while a study streams ([`Region`]), or read back from a `results.csv` ([`write()`]), so that
 //! it costs no memory per point and works for any size. Bins and
 //! quantiles are in log10 for a variable whose values are all positive and span more than a
 //! decade, else linear; quantiles are resolved to 1/[`FINE_BINS`] of the range.
@@ -224,7 +224,7 @@ pub fn write(results: &Path, names: &[String], dir: &Path) -> Result<(u64, u64),
     write_from(names, dir, |each| rows(results, names.len(), each))
 }
 
-/// As [`write`], for a `results.parquet` (the same region: the file holds the same values).
+/// As [`write()`], for a `results.parquet` (the same region: the file holds the same values).
 pub fn write_parquet(results: &Path, names: &[String], dir: &Path) -> Result<(u64, u64), ModelError> {
     write_from(names, dir, |each| super::columnar::for_each_row(results, names.len(), each))
 }
