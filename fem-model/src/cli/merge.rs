@@ -41,7 +41,12 @@ fn shard_infos(shards: &[PathBuf]) -> Result<Vec<(ShardInfo, &PathBuf)>, ModelEr
     let (study, count, total) = (first.study.clone(), first.of, first.total);
     // First that they belong together, then that they cover the grid once.
     for (info, dir) in &parts {
-        if info.study != study || info.of != count || info.total != total || info.hash != first.hash {
+        if info.study != study
+            || info.of != count
+            || info.total != total
+            || info.hash != first.hash
+            || info.region_inputs != first.region_inputs
+        {
             return Err(invalid(
                 dir,
                 format!(
@@ -218,9 +223,53 @@ fn merge_parquet<W: Write + Send>(shards: &[PathBuf], out: W, label: &Path) -> R
     crate::study::columnar::merge_parquet(files, &rows, out, label)
 }
 
+/// The column names of a shard's results table (`point` first).
+fn result_columns(dir: &Path, format: Format) -> Result<Vec<String>, ModelError> {
+    let path = dir.join(format.file_name());
+    match format {
+        Format::Csv => {
+            let header = Lines::open(&path)?.next()?.unwrap_or_default();
+            Ok(header.trim_end().split(',').map(str::to_string).collect())
+        }
+        Format::Parquet => {
+            use parquet::file::reader::{FileReader, SerializedFileReader};
+            let file = std::fs::File::open(&path).map_err(|source| ModelError::Io { path: path.clone(), source })?;
+            let reader = SerializedFileReader::new(file).map_err(|e| {
+                invalid(dir, format!("its results.parquet is not a complete Parquet file ({e}); run the shard again"))
+            })?;
+            let schema = reader.metadata().file_metadata().schema_descr_ptr();
+            Ok(schema.columns().iter().map(|c| c.name().to_string()).collect())
+        }
+    }
+}
+
+/// Checks that the region's input columns of `shard.json` are the table's first columns after
+/// `point`, and that its last is `feasible`: the region is read from those.
+fn check_region_columns(dir: &Path, format: Format, names: &[String]) -> Result<(), ModelError> {
+    if names.is_empty() {
+        return Ok(());
+    }
+    let columns = result_columns(dir, format)?;
+    let n = names.len();
+    if columns.len() < n + 2 || columns[1..=n] != *names || columns.last().is_none_or(|c| c != "feasible") {
+        return Err(invalid(
+            dir,
+            format!(
+                "its shard.json names {n} region input column(s) that are not the first columns after `point` of its {} \
+                 (or the table has no `feasible` column last); run the shard again",
+                format.file_name()
+            ),
+        ));
+    }
+    Ok(())
+}
+
 /// Runs `merge`.
 pub fn run(args: &MergeArgs) -> Result<(), ModelError> {
     let format = shards_format(&args.shards)?;
+    let parts = shard_infos(&args.shards)?;
+    let (first, first_dir) = &parts[0];
+    check_region_columns(first_dir, format, &first.region_inputs)?;
     ensure_dir(&args.out)?;
     let path = args.out.join(format.file_name());
     super::study::write_streamed(&path, |file| {
@@ -235,7 +284,7 @@ pub fn run(args: &MergeArgs) -> Result<(), ModelError> {
         format!("merged     {} shards into {}/{}\n", args.shards.len(), args.out.display(), format.file_name());
     // The region's bins need the whole table's ranges: it is read back, as a single run's
     // would be ([`crate::study::feasible::write`]; the same bytes).
-    let names = &shard_infos(&args.shards)?[0].0.region_inputs;
+    let names = &first.region_inputs;
     if !names.is_empty() {
         let (feasible, all) = match format {
             Format::Csv => crate::study::feasible::write(&path, names, &args.out)?,

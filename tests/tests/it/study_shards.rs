@@ -73,8 +73,22 @@ fn merged_shards_equal_the_single_run_byte_for_byte() {
     let err =
         follicle(&["merge", &shards[0], other.to_str().unwrap(), "--out", out("bad").to_str().unwrap()]).unwrap_err();
     assert!(err.contains("does not belong"), "{err}");
+    // A shard.json whose region columns are not the table's (edited by hand) is refused before
+    // anything is written.
+    for i in 1..=4 {
+        let info = out(&format!("s{i}")).join("shard.json");
+        let text = std::fs::read_to_string(&info).unwrap();
+        assert!(text.contains("\"k3_N_per_m\""), "{text}");
+        std::fs::write(&info, text.replace("\"k3_N_per_m\"", "\"k4_N_per_m\"")).unwrap();
+    }
+    let bad = out("bad");
+    let mut args = vec!["merge"];
+    args.extend(shards.iter().map(String::as_str));
+    args.extend(["--out", bad.to_str().unwrap()]);
+    let err = follicle(&args).unwrap_err();
+    assert!(err.contains("region input column"), "{err}");
     let err = follicle(&["study", study, "--shard", "5/4"]).unwrap_err();
     assert!(err.contains("I/N"), "{err}");
-    assert!(!out("bad").join("results.csv").exists());
+    assert!(!out("bad").join("results.csv").exists() && !out("bad").join("feasible.csv").exists());
     let _ = std::fs::remove_dir_all(&dir);
 }
