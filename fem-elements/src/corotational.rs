@@ -18,11 +18,11 @@
 //!
 //! Mass and damping are those of the underlying linear element (the reference configuration).
 
-use fem_core::{Dof, Element, MassLumping};
+use fem_core::{Dof, Element, MassLumping, NodeId};
 use nalgebra::Matrix3;
 
 use crate::error::ElementError;
-use crate::frame::{AxialLink, FrameBeam, FrameDim, LinkKind};
+use crate::frame::{AxialLink, FrameAxes, FrameBeam, FrameDim, FrameSection, LinkKind};
 
 /// The chord of a two-node element at end displacements (Δx, Δy) = u_b − u_a (m): its length
 /// lₙ, the change of length lₙ − L₀ (without cancellation), and cos β, sin β.
@@ -47,6 +47,29 @@ pub struct CorotationalBeam {
 }
 
 impl CorotationalBeam {
+    /// A straight Plane chain of `n` (≥ 1) equal corotational beams of `section` along +x from
+    /// the origin, `length` (m) in all: beam k joins `NodeId(k)` at x = k h to `NodeId(k + 1)`,
+    /// h = length / n. A cantilever, an elastica, a whisker against a pole; the chain a
+    /// [`PoleContact`](crate::PoleContact) takes is `(NodeId(k), [k h, 0])` for k = 0..=n.
+    pub fn straight_chain(n: usize, length: f64, section: &FrameSection) -> Result<Vec<Self>, ElementError> {
+        if n == 0 {
+            return Err(ElementError {
+                element: "corotational chain",
+                field: "number of beams",
+                value: 0.0,
+                requirement: "at least 1",
+            });
+        }
+        let h = length / n as f64;
+        (0..n)
+            .map(|k| {
+                let (pa, pb) = ([k as f64 * h, 0.0, 0.0], [(k + 1) as f64 * h, 0.0, 0.0]);
+                let axes = FrameAxes::try_new(FrameDim::Plane, pa, pb, [0.0; 3])?;
+                Self::try_from_frame(&FrameBeam::try_uniform(FrameDim::Plane, NodeId(k), NodeId(k + 1), axes, section)?)
+            })
+            .collect()
+    }
+
     /// The corotational form of a Plane frame beam (a Space beam is refused).
     pub fn try_from_frame(beam: &FrameBeam) -> Result<Self, ElementError> {
         if beam.dim() != FrameDim::Plane {
@@ -211,12 +234,27 @@ impl Element for CorotationalBar {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::frame::{FrameAxes, FrameSection};
-    use fem_core::NodeId;
 
-    fn beam(pa: [f64; 3], pb: [f64; 3]) -> CorotationalBeam {
-        let axes = FrameAxes::try_new(FrameDim::Plane, pa, pb, [0.0; 3]).unwrap();
-        let s = FrameSection {
+    #[test]
+    fn a_straight_chain_joins_its_nodes_in_order_and_spans_its_length() {
+        let s = section();
+        let chain = CorotationalBeam::straight_chain(5, 2.0, &s).unwrap();
+        for (k, b) in chain.iter().enumerate() {
+            let nodes: Vec<NodeId> = b.dofs().iter().map(|d| d.node).collect();
+            assert_eq!((nodes[0], nodes[nodes.len() - 1]), (NodeId(k), NodeId(k + 1)));
+        }
+        // Its stiffness is that of each beam built by hand (the same positions, k·h).
+        let h = 2.0 / 5.0;
+        let by_hand = beam([2.0 * h, 0.0, 0.0], [3.0 * h, 0.0, 0.0]);
+        let (mut a, mut b) = (vec![0.0; 36], vec![0.0; 36]);
+        chain[2].stiffness_into(&mut a);
+        by_hand.stiffness_into(&mut b);
+        assert_eq!(a, b);
+        assert!(CorotationalBeam::straight_chain(0, 1.0, &s).is_err());
+    }
+
+    fn section() -> FrameSection {
+        FrameSection {
             youngs_modulus: 1e7,
             shear_modulus: 0.0,
             area: 1e-2,
@@ -224,7 +262,12 @@ mod tests {
             iz: 2e-5,
             torsion_constant: 0.0,
             density: 0.0,
-        };
+        }
+    }
+
+    fn beam(pa: [f64; 3], pb: [f64; 3]) -> CorotationalBeam {
+        let axes = FrameAxes::try_new(FrameDim::Plane, pa, pb, [0.0; 3]).unwrap();
+        let s = section();
         CorotationalBeam::try_from_frame(
             &FrameBeam::try_uniform(FrameDim::Plane, NodeId(0), NodeId(1), axes, &s).unwrap(),
         )

@@ -183,6 +183,22 @@ pub struct FrameSection {
     pub density: f64,
 }
 
+impl FrameSection {
+    /// A massless solid circular rod of `radius` (m) and Young's modulus E (Pa) for Plane
+    /// frames: A = π R² (m²) and Iz = π R⁴ / 4 (m⁴); Iy, J and G are 0 (Plane members use none).
+    pub fn plane_circular(youngs_modulus: f64, radius: f64) -> Self {
+        FrameSection {
+            youngs_modulus,
+            shear_modulus: 0.0,
+            area: std::f64::consts::PI * radius * radius,
+            iy: 0.0,
+            iz: crate::circular_second_moment(radius),
+            torsion_constant: 0.0,
+            density: 0.0,
+        }
+    }
+}
+
 /// An Euler–Bernoulli frame member at any orientation: axial stiffness EA/L, bending with the
 /// cubic Hermite matrix (Eq. 2) in one plane (Plane) or two (Space, Iz and Iy), and in space
 /// Saint-Venant torsion GJ/L (Przemieniecki 1968, §5.3; McGuire, Gallagher & Ziemian, *Matrix

@@ -6,9 +6,7 @@ use fem_core::{
     Assembler, ConstraintMethod, Control, CoreError, Dof, DofKind, DofMap, Element, MatrixKind, NodeId,
     NonlinearSettings, NonlinearSolution, NonlinearSolver, StaticSolver,
 };
-use fem_elements::{
-    AxialLink, CorotationalBar, CorotationalBeam, FrameAxes, FrameBeam, FrameDim, FrameSection, LinkKind,
-};
+use fem_elements::{AxialLink, CorotationalBar, CorotationalBeam, FrameDim, FrameSection, LinkKind};
 
 fn dof(n: usize, kind: DofKind) -> Dof {
     Dof::new(NodeId(n), kind)
@@ -17,7 +15,6 @@ fn dof(n: usize, kind: DofKind) -> Dof {
 /// A cantilever of unit length along x, EI = 1 N·m², EA = 1e8 N (axial strain ≤ 1e-7 at
 /// PL²/EI = 10, far below the 1e-4 checked), clamped at node 0, in `n` corotational elements.
 fn cantilever(n: usize) -> Vec<CorotationalBeam> {
-    let h = 1.0 / n as f64;
     let s = FrameSection {
         youngs_modulus: 1e8,
         shear_modulus: 0.0,
@@ -27,14 +24,7 @@ fn cantilever(n: usize) -> Vec<CorotationalBeam> {
         torsion_constant: 0.0,
         density: 0.0,
     };
-    (0..n)
-        .map(|i| {
-            let (pa, pb) = ([i as f64 * h, 0.0, 0.0], [(i + 1) as f64 * h, 0.0, 0.0]);
-            let axes = FrameAxes::try_new(FrameDim::Plane, pa, pb, [0.0; 3]).unwrap();
-            let beam = FrameBeam::try_uniform(FrameDim::Plane, NodeId(i), NodeId(i + 1), axes, &s).unwrap();
-            CorotationalBeam::try_from_frame(&beam).unwrap()
-        })
-        .collect()
+    CorotationalBeam::straight_chain(n, 1.0, &s).unwrap()
 }
 
 const CLAMP: [DofKind; 3] = [DofKind::Ux, DofKind::Uy, DofKind::Rz];

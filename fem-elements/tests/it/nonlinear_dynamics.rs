@@ -7,7 +7,7 @@ use fem_core::{
     Assembler, Dof, DofKind, DofMap, Element, Excitation, Integrator, MassLumping, MatrixKind, NodeId,
     NonlinearTransientSettings, NonlinearTransientSolver, TimeFunction,
 };
-use fem_elements::{CorotationalBeam, FrameAxes, FrameBeam, FrameDim, FrameSection, PoleContact};
+use fem_elements::{CorotationalBeam, FrameSection, PoleContact};
 
 fn dof(n: usize, kind: DofKind) -> Dof {
     Dof::new(NodeId(n), kind)
@@ -16,7 +16,6 @@ fn dof(n: usize, kind: DofKind) -> Dof {
 /// A cantilever of unit length along x in `n` corotational elements: EI = 1 N·m², EA = 1e4 N
 /// (slenderness L/r = 100), ρA = 1 kg/m; first bending frequency 3.516/(2π) = 0.560 Hz.
 fn cantilever(n: usize) -> Vec<CorotationalBeam> {
-    let h = 1.0 / n as f64;
     let s = FrameSection {
         youngs_modulus: 1e8,
         shear_modulus: 0.0,
@@ -26,14 +25,7 @@ fn cantilever(n: usize) -> Vec<CorotationalBeam> {
         torsion_constant: 0.0,
         density: 1e4,
     };
-    (0..n)
-        .map(|i| {
-            let (pa, pb) = ([i as f64 * h, 0.0, 0.0], [(i + 1) as f64 * h, 0.0, 0.0]);
-            let axes = FrameAxes::try_new(FrameDim::Plane, pa, pb, [0.0; 3]).unwrap();
-            let beam = FrameBeam::try_uniform(FrameDim::Plane, NodeId(i), NodeId(i + 1), axes, &s).unwrap();
-            CorotationalBeam::try_from_frame(&beam).unwrap()
-        })
-        .collect()
+    CorotationalBeam::straight_chain(n, 1.0, &s).unwrap()
 }
 
 /// The element's part of a full vector.

@@ -6,9 +6,7 @@
 use fem_core::{
     Assembler, Dof, DofKind, DofMap, Element, NodeId, NonlinearSettings, NonlinearSolution, NonlinearSolver,
 };
-use fem_elements::{
-    ContactPoint, CorotationalBeam, FrameAxes, FrameBeam, FrameDim, FrameSection, PENALTY_FACTOR, PoleContact,
-};
+use fem_elements::{ContactPoint, CorotationalBeam, FrameSection, PENALTY_FACTOR, PoleContact};
 
 fn dof(n: usize, kind: DofKind) -> Dof {
     Dof::new(NodeId(n), kind)
@@ -61,14 +59,8 @@ fn run(case: &Case) -> Outcome {
         torsion_constant: 0.0,
         density: 0.0,
     };
-    let mut elements: Vec<Box<dyn Element>> = (0..case.n)
-        .map(|i| {
-            let (pa, pb) = ([i as f64 * h, 0.0, 0.0], [(i + 1) as f64 * h, 0.0, 0.0]);
-            let axes = FrameAxes::try_new(FrameDim::Plane, pa, pb, [0.0; 3]).unwrap();
-            let beam = FrameBeam::try_uniform(FrameDim::Plane, NodeId(i), NodeId(i + 1), axes, &s).unwrap();
-            Box::new(CorotationalBeam::try_from_frame(&beam).unwrap()) as Box<dyn Element>
-        })
-        .collect();
+    let beams = CorotationalBeam::straight_chain(case.n, 1.0, &s).unwrap();
+    let mut elements: Vec<Box<dyn Element>> = beams.into_iter().map(|b| Box::new(b) as Box<dyn Element>).collect();
     let chain: Vec<(NodeId, [f64; 2])> = (0..=case.n).map(|i| (NodeId(i), [i as f64 * h, 0.0])).collect();
     let penalty = PENALTY_FACTOR * EI / h.powi(3);
     let contact = PoleContact::try_new(NodeId(case.n + 1), case.pole, case.radius, &chain, penalty).unwrap();

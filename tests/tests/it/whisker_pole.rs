@@ -4,7 +4,7 @@
 //! with the contact force as a point load, the statics of the whole, and its study.
 
 use fem_core::{Assembler, Dof, DofKind, DofMap, Element, NodeId, NonlinearSettings, NonlinearSolver};
-use fem_elements::{CorotationalBeam, FrameAxes, FrameBeam, FrameDim, FrameSection, PENALTY_FACTOR, PoleContact};
+use fem_elements::{CorotationalBeam, FrameSection, PENALTY_FACTOR, PoleContact};
 use fem_model::nonlinear::{NonlinearOverrides, solve};
 use fem_model::{BcMethod, Model, Solution};
 use follicle_model::Follicle;
@@ -36,25 +36,10 @@ fn cantilever_pole_model_matches_the_rust_api() {
 
     let (n, length, radius, e) = (40usize, 1.0, 5e-3f64, 200e9);
     let h = length / n as f64;
-    let i = std::f64::consts::PI * radius.powi(4) / 4.0;
-    let area = std::f64::consts::PI * radius * radius;
-    let section = FrameSection {
-        youngs_modulus: e,
-        shear_modulus: 0.0,
-        area,
-        iy: 0.0,
-        iz: i,
-        torsion_constant: 0.0,
-        density: 0.0,
-    };
-    let mut elements: Vec<Box<dyn Element>> = (0..n)
-        .map(|k| {
-            let (pa, pb) = ([k as f64 * h, 0.0, 0.0], [(k + 1) as f64 * h, 0.0, 0.0]);
-            let axes = FrameAxes::try_new(FrameDim::Plane, pa, pb, [0.0; 3]).unwrap();
-            let beam = FrameBeam::try_uniform(FrameDim::Plane, NodeId(k), NodeId(k + 1), axes, &section).unwrap();
-            Box::new(CorotationalBeam::try_from_frame(&beam).unwrap()) as Box<dyn Element>
-        })
-        .collect();
+    let section = FrameSection::plane_circular(e, radius);
+    let i = section.iz;
+    let beams = CorotationalBeam::straight_chain(n, length, &section).unwrap();
+    let mut elements: Vec<Box<dyn Element>> = beams.into_iter().map(|b| Box::new(b) as Box<dyn Element>).collect();
     let chain: Vec<(NodeId, [f64; 2])> = (0..=n).map(|k| (NodeId(k), [k as f64 * h, 0.0])).collect();
     let contact =
         PoleContact::try_new(NodeId(n + 1), [0.6, 0.05], 0.0, &chain, PENALTY_FACTOR * e * i / h.powi(3)).unwrap();
