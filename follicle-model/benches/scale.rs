@@ -129,18 +129,29 @@ fn main() {
     let out = |name: &str| tmp.join(name).display().to_string();
     let mut rows = Vec::new();
 
-    // 1. The fine Fig 6, 1e6 points; the same bytes on 1 and 2 threads.
-    for threads in [1usize, 2] {
-        let dir = out(&format!("fine{threads}"));
-        let (seconds, peak) = best_of(repeat, &["study", &fine, "--out", &dir, "--threads", &threads.to_string()]);
-        rows.push(Row { case: "fig6-fine".into(), points: 1_000_000, threads, seconds, peak });
-    }
-    // The machine's own two-core scaling: two independent one-thread runs at once.
+    // 1. The fine Fig 6, 1e6 points, on 1 and 2 threads (the same bytes), the machine's own
+    // two-core scaling (two independent one-thread runs at once) and the NumPy peer, in rounds:
+    // each round runs each once, and each takes its best round. The host's speed drifts over
+    // minutes (the same run moves by 1.5x); measured side by side, the ratios see the same host.
     let one = |dir: &str| ["study".to_string(), fine.clone(), "--out".into(), out(dir), "--threads".into(), "1".into()];
     let (a, b) = (one("pair-a"), one("pair-b"));
     let (a, b): (Vec<&str>, Vec<&str>) =
         (a.iter().map(String::as_str).collect(), b.iter().map(String::as_str).collect());
-    let pair = (0..repeat).map(|_| run_pair(&a, &b)).fold(f64::INFINITY, f64::min);
+    let mut fine_best = [(f64::INFINITY, 0u64); 2];
+    let (mut pair, mut peer) = (f64::INFINITY, numpy.then_some(f64::INFINITY));
+    for _ in 0..repeat {
+        for (threads, best) in [1usize, 2].into_iter().zip(&mut fine_best) {
+            let dir = out(&format!("fine{threads}"));
+            let (t, m) = run(&["study", &fine, "--out", &dir, "--threads", &threads.to_string()]);
+            *best = (best.0.min(t), best.1.max(m));
+        }
+        pair = pair.min(run_pair(&a, &b));
+        // A failed peer is reported once and left out.
+        peer = peer.and_then(|p| numpy_peer(1000, 1).map(|t| p.min(t)));
+    }
+    for (threads, (seconds, peak)) in [1usize, 2].into_iter().zip(fine_best) {
+        rows.push(Row { case: "fig6-fine".into(), points: 1_000_000, threads, seconds, peak });
+    }
     let _ = (std::fs::remove_dir_all(out("pair-a")), std::fs::remove_dir_all(out("pair-b")));
     let results = |threads: usize| Path::new(&out(&format!("fine{threads}"))).join("results.csv");
     let fine_bytes = same_bytes(&results(1), &results(2));
@@ -163,11 +174,13 @@ fn main() {
             rows.push(Row { case: format!("{side}x{side} grid"), points: side * side, threads, seconds, peak });
         }
     }
-    let peer = if numpy { numpy_peer(1000, repeat) } else { None };
     let split = solve_versus_point(&fine);
     let _ = std::fs::remove_dir_all(&tmp);
 
-    println!("\nstudy throughput, end to end through `follicle study` (best of {repeat}; big case once)");
+    println!(
+        "\nstudy throughput, end to end through `follicle study` (best of {repeat}, the 1e6 cases and NumPy in \
+         interleaved rounds; big case once)"
+    );
     println!(
         "{:<26} {:>11} {:>7} {:>9} {:>16} {:>10}",
         "case", "points", "threads", "wall s", "points/s/core", "peak MB"
