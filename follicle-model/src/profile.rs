@@ -464,7 +464,8 @@ impl SignScan<'_> {
         // (`as` truncates: the floor of a positive estimate.)
         // The estimate + 1 is mostly the answer: one comparison on each side confirms it.
         let estimate = (q - self.xs[0]) * self.inv_dx;
-        let mut k = if estimate >= 0.0 { (estimate as usize + 1).clamp(self.k, self.k_window) } else { self.k };
+        let mut k =
+            if estimate >= 0.0 { (estimate as usize).saturating_add(1).clamp(self.k, self.k_window) } else { self.k };
         while k > self.k && self.xs[k - 1] > q {
             k -= 1;
         }

@@ -80,11 +80,18 @@ fn shard_infos(shards: &[PathBuf]) -> Result<Vec<(ShardInfo, &PathBuf)>, ModelEr
 /// header once, then every shard's rows in grid order). Shards are read line by line, so memory
 /// does not grow with their size. Returns the number of rows.
 pub fn merge<W: Write>(shards: &[PathBuf], out: &mut W, label: &Path) -> Result<usize, ModelError> {
-    let parts = shard_infos(shards)?;
+    merge_csv(&shard_infos(shards)?, out, label)
+}
+
+/// Shards described by their `shard.json`, checked by [`shard_infos`].
+type Parts<'a> = [(ShardInfo, &'a PathBuf)];
+
+/// [`merge`] of checked shards.
+fn merge_csv<W: Write>(parts: &Parts<'_>, out: &mut W, label: &Path) -> Result<usize, ModelError> {
     let write_err = |source| ModelError::Io { path: label.to_path_buf(), source };
     let mut first_header: Option<String> = None;
     let mut rows = 0;
-    for (info, dir) in &parts {
+    for (info, dir) in parts {
         let path = dir.join("results.csv");
         let mut lines = Lines::open(&path)?;
         let header =
@@ -211,10 +218,9 @@ fn shards_format(shards: &[PathBuf]) -> Result<Format, ModelError> {
 }
 
 /// Merges `results.parquet` shards into `out` (see [`crate::study::columnar::merge_parquet`]).
-fn merge_parquet<W: Write + Send>(shards: &[PathBuf], out: W, label: &Path) -> Result<usize, ModelError> {
-    let parts = shard_infos(shards)?;
+fn merge_parquet<W: Write + Send>(parts: &Parts<'_>, out: W, label: &Path) -> Result<usize, ModelError> {
     let mut files = Vec::with_capacity(parts.len());
-    for (info, dir) in &parts {
+    for (info, dir) in parts {
         let path = dir.join("results.parquet");
         let file = std::fs::File::open(&path).map_err(|source| ModelError::Io { path: path.clone(), source })?;
         files.push((file, info.start, dir.as_path()));
@@ -275,8 +281,8 @@ pub fn run(args: &MergeArgs) -> Result<(), ModelError> {
     super::study::write_streamed(&path, |file| {
         let mut w = std::io::BufWriter::new(file);
         match format {
-            Format::Csv => merge(&args.shards, &mut w, &path)?,
-            Format::Parquet => merge_parquet(&args.shards, &mut w, &path)?,
+            Format::Csv => merge_csv(&parts, &mut w, &path)?,
+            Format::Parquet => merge_parquet(&parts, &mut w, &path)?,
         };
         w.flush().map_err(|source| ModelError::Io { path: path.clone(), source })
     })?;

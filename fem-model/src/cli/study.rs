@@ -286,7 +286,7 @@ pub fn estimate<P: Plugin>(
             let i = range.start + (k * span / (PROBE_SPREAD as u128 - 1)) as usize;
             let (point, feasible) = study.solve_index(&mut worker, i)?;
             let row = (&worker.point.vars[..], &worker.params[..], &worker.outputs[..]);
-            layout.push_row::<P>(study.ext(), i, row, &point, feasible, &mut worker.last, &mut bytes);
+            layout.push_row::<P>(study.ext(), i, row, &point, feasible, &mut worker.formatted, &mut bytes);
         }
         (rows, row_bytes) = (PROBE_SPREAD, bytes.len() as u64);
     }

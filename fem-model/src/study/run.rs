@@ -59,7 +59,7 @@ pub(crate) struct Worker<'m, W> {
     /// Its values of [`Study::varied_params`].
     pub(crate) params: Vec<f64>,
     /// Input values recently written to `results.csv`, formatted.
-    pub(crate) last: numfmt::ValueCache,
+    pub(crate) formatted: numfmt::ValueCache,
 }
 
 /// A worker of study `P`.
@@ -85,7 +85,7 @@ impl<P: Plugin> Study<P> {
             point: GridPoint { vars: Vec::new(), overrides: Vec::new() },
             outputs: Vec::new(),
             params: Vec::new(),
-            last: numfmt::ValueCache::default(),
+            formatted: numfmt::ValueCache::default(),
         })
     }
 
@@ -284,7 +284,7 @@ impl CsvLayout {
 
     /// Appends the row of point `index`. Numbers, shape names and booleans never need CSV
     /// quoting, so rows are written straight into the buffer, as the csv writer would write them.
-    #[allow(clippy::too_many_arguments)] // a row's parts, its destination and the repeat cache
+    #[allow(clippy::too_many_arguments)] // a row's parts, its destination and the value cache
     pub fn push_row<P: Plugin>(
         &self,
         ext: &P::Study,
@@ -292,14 +292,14 @@ impl CsvLayout {
         (vars, params, outputs): (&[f64], &[f64], &[f64]),
         point: &PluginPoint<P>,
         feasible: bool,
-        last: &mut numfmt::ValueCache,
+        formatted: &mut numfmt::ValueCache,
         out: &mut Vec<u8>,
     ) {
         numfmt::push_usize(out, index);
         // Inputs repeat from row to row (a grid's slow axes); outputs seldom do.
         for (column, &v) in self.inputs(vars, params).enumerate() {
             out.push(b',');
-            last.push_f64(column, out, v);
+            formatted.push_f64(column, out, v);
         }
         for &v in outputs {
             out.push(b',');
@@ -394,10 +394,10 @@ impl<P: Plugin> StudyResults<'_, P> {
             .map(|(c, chunk)| {
                 let chunk = chunk.iter().enumerate().map(move |(i, p)| (c * 4096 + i, p));
                 let mut out = Vec::with_capacity(chunk.len() * 88);
-                let mut last = numfmt::ValueCache::default();
+                let mut formatted = numfmt::ValueCache::default();
                 for (i, p) in chunk {
                     let row = (&p.vars[..], &p.params[..], &p.outputs[..]);
-                    layout.push_row::<P>(ext, i, row, &p.ext, p.feasible, &mut last, &mut out);
+                    layout.push_row::<P>(ext, i, row, &p.ext, p.feasible, &mut formatted, &mut out);
                 }
                 out
             })

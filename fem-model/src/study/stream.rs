@@ -260,7 +260,9 @@ impl<P: Plugin> Study<P> {
                         region.count(layout.inputs(row.0, row.1).copied(), feasible);
                     }
                     match &mut block.rows {
-                        Rows::Csv(bytes) => layout.push_row::<P>(ext, i, row, &point, feasible, &mut w.last, bytes),
+                        Rows::Csv(bytes) => {
+                            layout.push_row::<P>(ext, i, row, &point, feasible, &mut w.formatted, bytes)
+                        }
                         Rows::Columns(c) => c.push::<P>(layout, ext, i, row, &point, feasible),
                     }
                     block.feasible += usize::from(feasible);
