@@ -24,13 +24,8 @@ fn main() {
     let contact = PoleContact::try_new(NodeId(n + 1), pole, 0.0, &chain, penalty).expect("contact");
     elements.push(Box::new(contact.clone()));
     let dof = |k: usize, kind| Dof::new(NodeId(k), kind);
-    let fixed = [
-        dof(0, DofKind::Ux),
-        dof(0, DofKind::Uy),
-        dof(0, DofKind::Rz),
-        dof(n + 1, DofKind::Ux),
-        dof(n + 1, DofKind::Uy),
-    ];
+    let [pole_x, pole_y] = contact.pole_dofs();
+    let fixed = [dof(0, DofKind::Ux), dof(0, DofKind::Uy), dof(0, DofKind::Rz), pole_x, pole_y];
     let prescribed = [0.0, 0.0, base_rotation, 0.0, 0.0];
     let map = DofMap::from_elements(&elements);
     let asm = Assembler::try_new(&map, &elements).expect("pattern");

@@ -67,13 +67,8 @@ fn main() {
     let m = asm.assemble(&elements, MatrixKind::Mass(MassLumping::Lumped)).expect("mass");
     let c = vec![0.0; m.len()];
     let dof = |k: usize, kind| Dof::new(NodeId(k), kind);
-    let fixed = [
-        dof(0, DofKind::Ux),
-        dof(0, DofKind::Uy),
-        dof(0, DofKind::Rz),
-        dof(n + 1, DofKind::Ux),
-        dof(n + 1, DofKind::Uy),
-    ];
+    let [pole_x, pole_y] = contact.pole_dofs();
+    let fixed = [dof(0, DofKind::Ux), dof(0, DofKind::Uy), dof(0, DofKind::Rz), pole_x, pole_y];
     let mut prescribed = vec![(0.0, TimeFunction::Constant); fixed.len()];
     prescribed[2] = (AMPLITUDE, TimeFunction::Sine { frequency: FREQUENCY, phase: -PI / 2.0 });
     let excitation = Excitation { forces: vec![], prescribed };

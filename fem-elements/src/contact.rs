@@ -128,6 +128,11 @@ impl PoleContact {
         Ok(Self { dofs, reference, radius, penalty, side })
     }
 
+    /// The pole node's DOFs (Ux, Uy, in m): constrain both to hold the pole or move it.
+    pub fn pole_dofs(&self) -> [Dof; 2] {
+        [self.dofs[0], self.dofs[1]]
+    }
+
     /// The penalty stiffness, in N/m.
     pub fn penalty(&self) -> f64 {
         self.penalty

@@ -68,7 +68,7 @@ fn run(case: &Case) -> Outcome {
     let mut prescribed = vec![0.0, 0.0, case.root_rotation];
     if case.with_pole {
         elements.push(Box::new(contact.clone()));
-        fixed.extend([dof(case.n + 1, DofKind::Ux), dof(case.n + 1, DofKind::Uy)]);
+        fixed.extend(contact.pole_dofs());
         prescribed.extend(case.pole_motion);
     }
     let map = DofMap::from_elements(&elements);

@@ -45,13 +45,8 @@ fn cantilever_pole_model_matches_the_rust_api() {
         PoleContact::try_new(NodeId(n + 1), [0.6, 0.05], 0.0, &chain, PENALTY_FACTOR * e * i / h.powi(3)).unwrap();
     elements.push(Box::new(contact.clone()));
     let dof = |k: usize, kind| Dof::new(NodeId(k), kind);
-    let fixed = [
-        dof(0, DofKind::Ux),
-        dof(0, DofKind::Uy),
-        dof(0, DofKind::Rz),
-        dof(n + 1, DofKind::Ux),
-        dof(n + 1, DofKind::Uy),
-    ];
+    let [pole_x, pole_y] = contact.pole_dofs();
+    let fixed = [dof(0, DofKind::Ux), dof(0, DofKind::Uy), dof(0, DofKind::Rz), pole_x, pole_y];
     let map = DofMap::from_elements(&elements);
     let asm = Assembler::try_new(&map, &elements).unwrap();
     let settings = NonlinearSettings { steps: 20, ..Default::default() };
