@@ -19,7 +19,7 @@ fn main() {
     let i = section.iz;
     let beams = CorotationalBeam::straight_chain(n, length, &section).expect("beams");
     let mut elements: Vec<Box<dyn Element>> = beams.into_iter().map(|b| Box::new(b) as Box<dyn Element>).collect();
-    let chain: Vec<(NodeId, [f64; 2])> = (0..=n).map(|k| (NodeId(k), [k as f64 * h, 0.0])).collect();
+    let chain = CorotationalBeam::straight_chain_nodes(n, length);
     let penalty = PENALTY_FACTOR * e * i / h.powi(3);
     let contact = PoleContact::try_new(NodeId(n + 1), pole, 0.0, &chain, penalty).expect("contact");
     elements.push(Box::new(contact.clone()));

@@ -53,7 +53,7 @@ fn main() {
     let n = 30;
     let (pole_distance, pole_angle) = (0.02, 0.1);
     let pole = [pole_distance * f64::cos(pole_angle), pole_distance * f64::sin(pole_angle)];
-    let chain: Vec<(NodeId, [f64; 2])> = (0..=n).map(|k| (NodeId(k), [k as f64 * LENGTH / n as f64, 0.0])).collect();
+    let chain = CorotationalBeam::straight_chain_nodes(n, LENGTH);
     // Penalty 100 times the base's cantilever stiffness at the pole, 3EI₀/a³ (0.55 N/m): the
     // pole penetrates about 1 % of the deflection there, and the contact oscillation
     // √(k/m_node) ≈ 2e4 rad/s is resolved by Δt = 10 µs.

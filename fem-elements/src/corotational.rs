@@ -50,7 +50,7 @@ impl CorotationalBeam {
     /// A straight Plane chain of `n` (≥ 1) equal corotational beams of `section` along +x from
     /// the origin, `length` (m) in all: beam k joins `NodeId(k)` at x = k h to `NodeId(k + 1)`,
     /// h = length / n. A cantilever, an elastica, a whisker against a pole; the chain a
-    /// [`PoleContact`](crate::PoleContact) takes is `(NodeId(k), [k h, 0])` for k = 0..=n.
+    /// [`PoleContact`](crate::PoleContact) takes is [`CorotationalBeam::straight_chain_nodes`].
     pub fn straight_chain(n: usize, length: f64, section: &FrameSection) -> Result<Vec<Self>, ElementError> {
         if n == 0 {
             return Err(ElementError {
@@ -68,6 +68,18 @@ impl CorotationalBeam {
                 Self::try_from_frame(&FrameBeam::try_uniform(FrameDim::Plane, NodeId(k), NodeId(k + 1), axes, section)?)
             })
             .collect()
+    }
+
+    /// The nodes of [`CorotationalBeam::straight_chain`]`(n, length, _)` with their positions
+    /// (m): `(NodeId(k), [k h, 0])` for k = 0..=n, h = length / n, the chain a
+    /// [`PoleContact`](crate::PoleContact) takes (the same positions as the beams' ends). Empty
+    /// for n = 0, as there is no such chain.
+    pub fn straight_chain_nodes(n: usize, length: f64) -> Vec<(NodeId, [f64; 2])> {
+        if n == 0 {
+            return Vec::new();
+        }
+        let h = length / n as f64;
+        (0..=n).map(|k| (NodeId(k), [k as f64 * h, 0.0])).collect()
     }
 
     /// The corotational form of a Plane frame beam (a Space beam is refused).
@@ -251,6 +263,15 @@ mod tests {
         by_hand.stiffness_into(&mut b);
         assert_eq!(a, b);
         assert!(CorotationalBeam::straight_chain(0, 1.0, &s).is_err());
+        // Its node list: beam k's ends are nodes k and k + 1 at the list's positions (the same
+        // products k·h, so equal bit for bit), from 0 to the length (5 · 0.4 rounds to 2).
+        let nodes = CorotationalBeam::straight_chain_nodes(5, 2.0);
+        assert_eq!(nodes.len(), chain.len() + 1);
+        for (k, &(id, [x, y])) in nodes.iter().enumerate() {
+            assert_eq!((id, x, y), (NodeId(k), k as f64 * h, 0.0));
+        }
+        assert_eq!((nodes[0].1[0], nodes[5].1[0]), (0.0, 2.0));
+        assert!(CorotationalBeam::straight_chain_nodes(0, 1.0).is_empty());
     }
 
     fn section() -> FrameSection {

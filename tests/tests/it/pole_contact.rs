@@ -61,7 +61,7 @@ fn run(case: &Case) -> Outcome {
     };
     let beams = CorotationalBeam::straight_chain(case.n, 1.0, &s).unwrap();
     let mut elements: Vec<Box<dyn Element>> = beams.into_iter().map(|b| Box::new(b) as Box<dyn Element>).collect();
-    let chain: Vec<(NodeId, [f64; 2])> = (0..=case.n).map(|i| (NodeId(i), [i as f64 * h, 0.0])).collect();
+    let chain = CorotationalBeam::straight_chain_nodes(case.n, 1.0);
     let penalty = PENALTY_FACTOR * EI / h.powi(3);
     let contact = PoleContact::try_new(NodeId(case.n + 1), case.pole, case.radius, &chain, penalty).unwrap();
     let mut fixed = vec![dof(0, DofKind::Ux), dof(0, DofKind::Uy), dof(0, DofKind::Rz)];

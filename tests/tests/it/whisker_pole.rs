@@ -40,7 +40,7 @@ fn cantilever_pole_model_matches_the_rust_api() {
     let i = section.iz;
     let beams = CorotationalBeam::straight_chain(n, length, &section).unwrap();
     let mut elements: Vec<Box<dyn Element>> = beams.into_iter().map(|b| Box::new(b) as Box<dyn Element>).collect();
-    let chain: Vec<(NodeId, [f64; 2])> = (0..=n).map(|k| (NodeId(k), [k as f64 * h, 0.0])).collect();
+    let chain = CorotationalBeam::straight_chain_nodes(n, length);
     let contact =
         PoleContact::try_new(NodeId(n + 1), [0.6, 0.05], 0.0, &chain, PENALTY_FACTOR * e * i / h.powi(3)).unwrap();
     elements.push(Box::new(contact.clone()));
