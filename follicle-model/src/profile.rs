@@ -278,8 +278,8 @@ impl Relative<'_> {
     /// Sign changes of r over the profile samples `xs` (from [`profile_depths_into`]) below
     /// `window_end`, ignoring samples with |r| ≤ `tol`: the count of [`sign_changes`] over
     /// the sampled profile. Pieces on which r stays beyond ±2 `tol` count as one sample of their
-    /// sign (the rounding of their range is far below `tol`); the others are split in four down
-    /// to a few samples, which are then evaluated one by one.
+    /// sign (the rounding of their range is far below `tol`); the others are split (around
+    /// their crossing, or in four) down to a few samples, which are then evaluated one by one.
     pub fn sign_changes(&self, xs: &[f64], window_end: f64, tol: f64) -> usize {
         let mut scan = self.count_scan(xs, window_end, tol);
         let (x0, x1) = (xs[0], xs[xs.len() - 1]);
@@ -437,7 +437,8 @@ enum Goal {
 }
 
 /// A scan of profile samples piece by piece: a piece whose range settles the goal counts as one
-/// sample; the others are split in four down to a few samples, which are then evaluated.
+/// sample; the others are split (around their crossing, or in four) down to a few samples,
+/// which are then evaluated.
 struct SignScan<'c> {
     relative: Relative<'c>,
     /// The sample depths.
@@ -517,12 +518,19 @@ impl SignScan<'_> {
             // Settled beyond the tolerance: its bound counts as a sample of its sign.
             self.take(if lo > 0.0 { lo } else { hi });
         } else if end - self.k > SPLIT_ABOVE {
-            for m in 0..4 {
-                let pm = p + (q - p) * m as f64 / 4.0;
-                let qm = if m == 3 { q } else { p + (q - p) * (m + 1) as f64 / 4.0 };
-                let dm = shifted(d, m as f64 / 4.0, 0.25);
-                // A quarter is mostly settled by the cheap bound; its range is formed only
-                // when that bound does not settle it.
+            // Any split gives the same answer (each part is scanned exactly); this one is the
+            // fastest found: around the crossing, else in quarters.
+            let around = self.around_crossing(p, q, d, end - self.k);
+            let cuts: &[f64] = match &around {
+                Some(cuts) => cuts,
+                None => &[0.0, 0.25, 0.5, 0.75, 1.0],
+            };
+            for (m, w) in cuts.windows(2).enumerate() {
+                let pm = p + (q - p) * w[0];
+                let qm = if m + 2 == cuts.len() { q } else { p + (q - p) * w[1] };
+                let dm = shifted(d, w[0], w[1] - w[0]);
+                // A part is mostly settled by the cheap bound; its range is formed only when
+                // that bound does not settle it.
                 let (l, h) = loose_range(&dm);
                 let range = if self.settles(l, h) { (l, h) } else { cubic_range(&dm) };
                 self.piece(pm, qm, &dm, range);
@@ -537,6 +545,38 @@ impl SignScan<'_> {
             }
         }
         self.k = end;
+    }
+}
+
+impl SignScan<'_> {
+    /// Cuts (fractions of the piece (p, q], increasing from 0 to 1) that isolate the samples
+    /// next to the one crossing of r on it, for a piece of `samples` samples whose r has
+    /// opposite signs at its ends: the parts on either side are then settled by their ranges,
+    /// where quarters would take a few levels of splits. `None`: no such crossing (or it lies
+    /// next to an end), split in quarters instead.
+    fn around_crossing(&self, p: f64, q: f64, d: &[f64; 4], samples: usize) -> Option<[f64; 4]> {
+        let (v0, v1) = (d[0], d[0] + d[1] + d[2] + d[3]);
+        // (False for NaN too.)
+        let crossing = v0 * v1 < 0.0 && self.inv_dx > 0.0;
+        if samples <= 2 * SPLIT_ABOVE || !crossing {
+            return None;
+        }
+        // The secant's root, refined by three Newton steps where they stay inside: only an
+        // estimate (a poor one costs time, not correctness: the parts are scanned exactly).
+        let mut s = v0 / (v0 - v1);
+        for _ in 0..3 {
+            let value = d[0] + s * (d[1] + s * (d[2] + s * d[3]));
+            let slope = d[1] + s * (2.0 * d[2] + 3.0 * s * d[3]);
+            let next = s - value / slope;
+            if !(next > 0.0 && next < 1.0) {
+                break;
+            }
+            s = next;
+        }
+        // Two and a half sample spacings either side: about five samples evaluated.
+        let half = 2.5 / (self.inv_dx * (q - p));
+        let (a, b) = (s - half, s + half);
+        (a > 0.0 && b < 1.0).then_some([0.0, a, b, 1.0])
     }
 }
 

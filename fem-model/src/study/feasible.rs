@@ -35,9 +35,23 @@ struct Axis {
     hi: f64,
     all: Vec<u64>,
     feasible: Vec<u64>,
+    /// The last value counted (its bits) and its fine bin: a grid's slow axis repeats one value
+    /// over a whole row, and a log axis would take a logarithm for each.
+    last: Option<(u64, usize)>,
 }
 
 impl Axis {
+    /// [`Axis::bin`] in [`FINE_BINS`], remembering the last value.
+    fn fine_bin(&mut self, x: f64) -> usize {
+        match self.last {
+            Some((bits, k)) if bits == x.to_bits() => k,
+            _ => {
+                let k = self.bin(x, FINE_BINS);
+                self.last = Some((x.to_bits(), k));
+                k
+            }
+        }
+    }
     fn scaled(&self, x: f64) -> f64 {
         if self.log { x.log10() } else { x }
     }
@@ -98,6 +112,7 @@ impl Region {
                 hi: 0.0,
                 all: vec![0; FINE_BINS],
                 feasible: vec![0; FINE_BINS],
+                last: None,
             })
             .collect();
         Region { axes, all: 0, feasible: 0 }
@@ -117,6 +132,7 @@ impl Region {
         for a in &mut self.axes {
             a.log = a.min > 0.0 && a.max > 10.0 * a.min;
             (a.lo, a.hi) = (a.scaled(a.min), a.scaled(a.max));
+            a.last = None;
         }
     }
 
@@ -125,7 +141,7 @@ impl Region {
         self.all += 1;
         self.feasible += u64::from(feasible);
         for (a, x) in self.axes.iter_mut().zip(values) {
-            let k = a.bin(x, FINE_BINS);
+            let k = a.fine_bin(x);
             a.all[k] += 1;
             if feasible {
                 a.feasible[k] += 1;

@@ -28,6 +28,13 @@ pub fn push_f64(out: &mut Vec<u8>, v: f64) {
     }
     let mut buf = ryu::Buffer::new();
     let s = buf.format_finite(v).as_bytes();
+    // ryu's scientific form ("-d.ddde-x", used below 1e-5 and from 1e16 on in magnitude, where a
+    // study's r values mostly lie) is already std's `{:e}`: the same digits, no exponent sign
+    // for positive exponents, no padding.
+    if s.contains(&b'e') {
+        out.extend_from_slice(s);
+        return;
+    }
     let (negative, s) = match s.split_first() {
         Some((b'-', rest)) => (true, rest),
         _ => (false, s),
@@ -81,7 +88,8 @@ fn may_tie(v: f64) -> bool {
         return true;
     }
     let m_bits = 64 - m.leading_zeros();
-    f64::from(m_bits - 1) * std::f64::consts::LOG10_2 + f64::from(-e) * 5f64.log10() < 18.5
+    // log10 5 = 1 − log10 2 (a constant: `5f64.log10()` is a libm call at every value).
+    f64::from(m_bits - 1) * std::f64::consts::LOG10_2 + f64::from(-e) * (1.0 - std::f64::consts::LOG10_2) < 18.5
 }
 
 fn parse_exponent(s: &[u8]) -> i32 {

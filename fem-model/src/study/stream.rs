@@ -60,10 +60,28 @@ enum Rows {
     Columns(Columns),
 }
 
+/// CSV row buffers of written blocks, for the next chunk's blocks: a fresh buffer's pages are
+/// faulted in as its rows are pushed (the allocator returns freed ones to the system), a
+/// reused one's are not. It holds at most two chunks' buffers, as the run does anyway.
+#[derive(Default)]
+struct Buffers(Mutex<Vec<Vec<u8>>>);
+
+impl Buffers {
+    fn take(&self, capacity: usize) -> Vec<u8> {
+        let reused = self.0.lock().unwrap_or_else(|e| e.into_inner()).pop();
+        reused.unwrap_or_else(|| Vec::with_capacity(capacity))
+    }
+
+    fn give_back(&self, mut bytes: Vec<u8>) {
+        bytes.clear();
+        self.0.lock().unwrap_or_else(|e| e.into_inner()).push(bytes);
+    }
+}
+
 impl<P: Plugin> Block<P> {
-    fn new(format: Format, layout: &CsvLayout, points: usize, ext: &P::Study) -> Self {
+    fn new(format: Format, layout: &CsvLayout, points: usize, ext: &P::Study, buffers: &Buffers) -> Self {
         let rows = match format {
-            Format::Csv => Rows::Csv(Vec::with_capacity(points * 96)),
+            Format::Csv => Rows::Csv(buffers.take(points * 96)),
             Format::Parquet => Rows::Columns(Columns::new(layout, &ext.column_types())),
         };
         Block { rows, feasible: 0, kept: Vec::new() }
@@ -191,12 +209,16 @@ impl<P: Plugin> Study<P> {
             let workers: Vec<Slot<'_, P>> =
                 (0..rayon::current_num_threads()).map(|_| Mutex::new((template.clone(), ranges.clone()))).collect();
             let mut pending: Option<Vec<Block<P>>> = None;
+            let buffers = Buffers::default();
             let mut write = |blocks: Option<Vec<Block<P>>>, kept: &mut Vec<PointResult<P>>| {
                 let Some(blocks) = blocks else { return Ok(()) };
                 sink.write(&blocks, label)?;
                 for b in blocks {
                     summary.feasible += b.feasible;
                     kept.extend(b.kept);
+                    if let Rows::Csv(bytes) = b.rows {
+                        buffers.give_back(bytes);
+                    }
                 }
                 Ok::<(), ModelError>(())
             };
@@ -208,7 +230,7 @@ impl<P: Plugin> Study<P> {
                 // Writing the last chunk overlaps solving this one.
                 let (written, solved) = rayon::join(
                     || write(previous, &mut kept),
-                    || self.solve_chunk(chunk, (&layout, format), &workers, keep),
+                    || self.solve_chunk(chunk, (&layout, format), (&workers, &buffers), keep),
                 );
                 written?;
                 let solved = solved?;
@@ -240,7 +262,7 @@ impl<P: Plugin> Study<P> {
         &self,
         chunk: Range<usize>,
         (layout, format): (&CsvLayout, Format),
-        workers: &[Slot<'_, P>],
+        (workers, buffers): (&[Slot<'_, P>], &Buffers),
         keep: bool,
     ) -> Result<Vec<Block<P>>, ModelError> {
         let ext = self.ext();
@@ -252,7 +274,7 @@ impl<P: Plugin> Study<P> {
                 let mut guard = workers[slot].lock().unwrap_or_else(|e| e.into_inner());
                 let (w, region) = &mut *guard;
                 let points = chunk.start + b * BLOCK..(chunk.start + (b + 1) * BLOCK).min(chunk.end);
-                let mut block = Block::new(format, layout, points.len(), ext);
+                let mut block = Block::new(format, layout, points.len(), ext, buffers);
                 for i in points {
                     let (point, feasible) = self.solve_index(w, i)?;
                     let row = (&w.point.vars[..], &w.params[..], &w.outputs[..]);
