@@ -106,16 +106,25 @@ impl Chain {
     /// Deflections (m) at increasing positions `xs` (m), all inside the chain: one pass over the
     /// segments instead of a search per point (this is the inner loop of every study point).
     pub fn sample(&self, xs: &[f64]) -> Vec<f64> {
-        let mut cursor = Cursor::new(self);
-        xs.iter().map(|&x| cursor.at(self, x)).collect()
+        let mut cursor = Cursor::new(self, &[]);
+        xs.iter().map(|&x| cursor.at(self, &[], x)).collect()
     }
 
     /// Segment `i`'s Hermite cubic in power form: (x_i, 1/L, c) with
     /// u = c0 + t (c1 + t (c2 + t c3)), t = (x − x_i)/L.
-    fn segment(&self, i: usize) -> (f64, f64, [f64; 4]) {
+    fn segment(&self, i: usize) -> Segment {
         let l = self.x[i + 1] - self.x[i];
         let (u0, u1, s0, s1) = (self.u[i], self.u[i + 1], l * self.theta[i], l * self.theta[i + 1]);
         (self.x[i], 1.0 / l, [u0, s0, 3.0 * (u1 - u0) - 2.0 * s0 - s1, 2.0 * (u0 - u1) + s0 + s1])
+    }
+
+    /// [`Chain::segment`] `i`, read from `cached` (this chain's segments, formed once) when it
+    /// holds them.
+    fn segment_from(&self, cached: &[Segment], i: usize) -> Segment {
+        match cached.get(i) {
+            Some(&segment) => segment,
+            None => self.segment(i),
+        }
     }
 
     /// Deflection at `x` (m) by cubic Hermite interpolation; `None` outside the chain.
@@ -131,6 +140,38 @@ impl Chain {
     }
 }
 
+/// `xs.partition_point(below)` for increasing samples `xs` and a `below` that holds for x less
+/// than (or up to) `at` (m): started at the estimate for samples evenly spaced at 1/`inv_dx`
+/// and corrected by a step or two (any increasing samples give the same index, only more
+/// slowly), where the binary search took a dozen unpredictable steps.
+fn count_below(xs: &[f64], inv_dx: f64, below: impl Fn(f64) -> bool, at: f64) -> usize {
+    let estimate = match xs.first() {
+        Some(&x0) => (at - x0) * inv_dx,
+        None => return 0,
+    };
+    // (`as` saturates and truncates: the floor of a non-negative estimate, at most usize::MAX.)
+    let mut k = if estimate >= 0.0 { (estimate as usize).min(xs.len()) } else { 0 };
+    while k > 0 && !below(xs[k - 1]) {
+        k -= 1;
+    }
+    while k < xs.len() && below(xs[k]) {
+        k += 1;
+    }
+    k
+}
+
+/// A segment's cubic in power form, as [`Chain::segment`] forms it: (x_i in m, 1/L in 1/m, c).
+type Segment = (f64, f64, [f64; 4]);
+
+/// The segments of both chains of a [`Relative`] as formed once per point by
+/// [`Relative::pieces_into`] (bit for bit those [`Chain::segment`] forms), or none (empty
+/// slices): each is then formed where it is needed.
+#[derive(Debug, Clone, Copy, Default)]
+struct Segments<'c> {
+    whisker: &'c [Segment],
+    wall: &'c [Segment],
+}
+
 /// Evaluates a chain at increasing positions, moving segment by segment (one pass for a whole
 /// profile). A position on a node belongs to the segment on its left.
 #[derive(Debug, Clone, Copy)]
@@ -142,19 +183,20 @@ struct Cursor {
 }
 
 impl Cursor {
-    fn new(chain: &Chain) -> Self {
-        let (xi, inv_l, c) = chain.segment(0);
+    /// A cursor at the first segment of `chain` (whose segments `cached` holds, if not empty).
+    fn new(chain: &Chain, cached: &[Segment]) -> Self {
+        let (xi, inv_l, c) = chain.segment_from(cached, 0);
         Self { i: 0, xi, inv_l, c }
     }
 
     /// The deflection at `x` (m), not below the last position asked for.
-    fn at(&mut self, chain: &Chain, x: f64) -> f64 {
+    fn at(&mut self, chain: &Chain, cached: &[Segment], x: f64) -> f64 {
         let n = chain.x.len();
         if self.i + 2 < n && x > chain.x[self.i + 1] {
             while self.i + 2 < n && x > chain.x[self.i + 1] {
                 self.i += 1;
             }
-            (self.xi, self.inv_l, self.c) = chain.segment(self.i);
+            (self.xi, self.inv_l, self.c) = chain.segment_from(cached, self.i);
         }
         let t = (x - self.xi) * self.inv_l;
         let c = &self.c;
@@ -209,7 +251,7 @@ impl Relative<'_> {
     /// The pieces of [a, b] between breakpoints of either chain, each as (start, end, the
     /// segments (whisker, wall) holding it, r in power form on s ∈ [0, 1]), for a ≤ b inside
     /// both chains.
-    fn pieces(&self, a: f64, b: f64, mut visit: impl FnMut(f64, f64, (usize, usize), [f64; 4])) {
+    fn pieces(&self, cached: Segments<'_>, a: f64, b: f64, mut visit: impl FnMut(f64, f64, (usize, usize), [f64; 4])) {
         let (w, f) = (self.whisker, self.wall);
         let (mut i, mut j) = (0, 0);
         // The segments holding a: the last whose left end is at most a (clamped to the chain).
@@ -222,7 +264,7 @@ impl Relative<'_> {
         let mut p = a;
         loop {
             let q = b.min(w.x[i + 1]).min(f.x[j + 1]).max(p);
-            visit(p, q, (i, j), self.piece(i, j, p, q));
+            visit(p, q, (i, j), self.piece(cached, i, j, p, q));
             if q >= b {
                 break;
             }
@@ -237,9 +279,9 @@ impl Relative<'_> {
     }
 
     /// r on [p, q] in power form on s ∈ [0, 1], from whisker segment i and wall segment j.
-    fn piece(&self, i: usize, j: usize, p: f64, q: f64) -> [f64; 4] {
-        let (xu, inv_u, cu) = self.whisker.segment(i);
-        let (xf, inv_f, cf) = self.wall.segment(j);
+    fn piece(&self, cached: Segments<'_>, i: usize, j: usize, p: f64, q: f64) -> [f64; 4] {
+        let (xu, inv_u, cu) = self.whisker.segment_from(cached.whisker, i);
+        let (xf, inv_f, cf) = self.wall.segment_from(cached.wall, j);
         let du = shifted(&cu, (p - xu) * inv_u, (q - p) * inv_u);
         let df = shifted(&cf, (p - xf) * inv_f, (q - p) * inv_f);
         [du[0] - df[0], du[1] - df[1], du[2] - df[2], du[3] - df[3]]
@@ -249,11 +291,17 @@ impl Relative<'_> {
     /// scale ([`Relative::scale`]) and the shape scan ([`Relative::sign_changes_in`]) then read
     /// each piece once instead of forming it again.
     pub fn pieces_into(&self, out: &mut Pieces) {
-        let x = &self.whisker.x;
-        out.list.clear();
-        self.pieces(x[0], x[x.len() - 1], |p, q, segments, d| {
+        let (w, f) = (self.whisker, self.wall);
+        let Pieces { list, whisker, wall } = out;
+        whisker.clear();
+        whisker.extend((0..w.x.len().saturating_sub(1)).map(|i| w.segment(i)));
+        wall.clear();
+        wall.extend((0..f.x.len().saturating_sub(1)).map(|i| f.segment(i)));
+        list.clear();
+        let cached = Segments { whisker, wall };
+        self.pieces(cached, w.x[0], w.x[w.x.len() - 1], |p, q, segments, d| {
             let (lo, hi) = cubic_range(&d);
-            out.list.push(Piece { p, q, segments, d, lo, hi });
+            list.push(Piece { p, q, segments, d, lo, hi });
         });
     }
 
@@ -267,7 +315,7 @@ impl Relative<'_> {
     /// Smallest and largest r (m) on [a, b] (a ≤ b, inside both chains).
     pub fn range(&self, a: f64, b: f64) -> (f64, f64) {
         let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
-        self.pieces(a, b, |_, _, _, d| {
+        self.pieces(Segments::default(), a, b, |_, _, _, d| {
             let (l, h) = cubic_range(&d);
             lo = lo.min(l);
             hi = hi.max(h);
@@ -281,9 +329,9 @@ impl Relative<'_> {
     /// sign (the rounding of their range is far below `tol`); the others are split (around
     /// their crossing, or in four) down to a few samples, which are then evaluated one by one.
     pub fn sign_changes(&self, xs: &[f64], window_end: f64, tol: f64) -> usize {
-        let mut scan = self.count_scan(xs, window_end, tol);
+        let mut scan = self.count_scan(Segments::default(), xs, window_end, tol);
         let (x0, x1) = (xs[0], xs[xs.len() - 1]);
-        self.pieces(x0, window_end.min(x1), |p, q, _, d| scan.piece(p, q, &d, cubic_range(&d)));
+        self.pieces(Segments::default(), x0, window_end.min(x1), |p, q, _, d| scan.piece(p, q, &d, cubic_range(&d)));
         scan.changes()
     }
 
@@ -295,11 +343,12 @@ impl Relative<'_> {
         if pieces.list.first().is_none_or(|p| p.p != xs[0]) {
             return self.sign_changes(xs, window_end, tol);
         }
-        let mut scan = self.count_scan(xs, window_end, tol);
+        let cached = pieces.segments();
+        let mut scan = self.count_scan(cached, xs, window_end, tol);
         for piece in &pieces.list {
             if piece.q >= b {
                 let q = b.min(piece.q).max(piece.p);
-                let d = self.piece(piece.segments.0, piece.segments.1, piece.p, q);
+                let d = self.piece(cached, piece.segments.0, piece.segments.1, piece.p, q);
                 scan.piece(piece.p, q, &d, cubic_range(&d));
                 break;
             }
@@ -308,10 +357,12 @@ impl Relative<'_> {
         scan.changes()
     }
 
-    /// A scan of the samples `xs` from the first, for `goal`, up to the last (callers narrow it).
-    fn scan<'s>(&'s self, xs: &'s [f64], goal: Goal) -> SignScan<'s> {
+    /// A scan of the samples `xs` from the first, for `goal`, up to the last (callers narrow it),
+    /// reading segments from `cached` where it holds them.
+    fn scan<'s>(&'s self, cached: Segments<'s>, xs: &'s [f64], goal: Goal) -> SignScan<'s> {
         SignScan {
             relative: *self,
+            cached,
             xs,
             k: 0,
             k_window: xs.len(),
@@ -320,14 +371,14 @@ impl Relative<'_> {
                 _ => 0.0,
             },
             goal,
-            cursors: (Cursor::new(self.whisker), Cursor::new(self.wall)),
+            cursors: (Cursor::new(self.whisker, cached.whisker), Cursor::new(self.wall, cached.wall)),
         }
     }
 
     /// A shape scan of the samples `xs` below `window_end`, ignoring |r| ≤ `tol`.
-    fn count_scan<'s>(&'s self, xs: &'s [f64], window_end: f64, tol: f64) -> SignScan<'s> {
-        let mut scan = self.scan(xs, Goal::Count { tol, last: 0.0, changes: 0 });
-        scan.k_window = xs.partition_point(|&x| x < window_end);
+    fn count_scan<'s>(&'s self, cached: Segments<'s>, xs: &'s [f64], window_end: f64, tol: f64) -> SignScan<'s> {
+        let mut scan = self.scan(cached, xs, Goal::Count { tol, last: 0.0, changes: 0 });
+        scan.k_window = count_below(xs, scan.inv_dx, |x| x < window_end, window_end);
         scan
     }
 
@@ -336,7 +387,7 @@ impl Relative<'_> {
     /// not decide it. `scale` (m) bounds the rounding of r: |u| and |f| are at most about it.
     /// `xs` are increasing.
     pub fn one_sign(&self, a: f64, b: f64, xs: &[f64], positive: bool, scale: f64) -> bool {
-        self.one_sign_given(self.range(a, b), a, b, xs, positive, scale)
+        self.one_sign_given(Segments::default(), self.range(a, b), (a, b), xs, positive, scale)
     }
 
     /// As [`Relative::one_sign`], with the range of r on [a, b] from the pieces of
@@ -344,10 +395,20 @@ impl Relative<'_> {
     pub fn one_sign_in(&self, pieces: &Pieces, a: f64, b: f64, xs: &[f64], positive: bool, scale: f64) -> bool {
         // Bounds, not the range, on the two pieces [a, b] cuts: when they do not settle it, the
         // scan that follows forms the ranges it needs (the answer is the samples' either way).
-        self.one_sign_given(self.bounds_in(pieces, a, b, loose_range), a, b, xs, positive, scale)
+        let bounds = self.bounds_in(pieces, a, b, loose_range);
+        self.one_sign_given(pieces.segments(), bounds, (a, b), xs, positive, scale)
     }
 
-    fn one_sign_given(&self, (lo, hi): (f64, f64), a: f64, b: f64, xs: &[f64], positive: bool, scale: f64) -> bool {
+    /// [`Relative::one_sign`] on [a, b] given bounds (lo, hi) of r there (m).
+    fn one_sign_given(
+        &self,
+        cached: Segments<'_>,
+        (lo, hi): (f64, f64),
+        (a, b): (f64, f64),
+        xs: &[f64],
+        positive: bool,
+        scale: f64,
+    ) -> bool {
         let (lo, hi) = if positive { (lo, hi) } else { (-hi, -lo) };
         let margin = 1e-12 * scale;
         if lo > margin {
@@ -364,10 +425,11 @@ impl Relative<'_> {
         }
         // The samples are increasing: those in [a, b] are one run of them, scanned piece by
         // piece as the shape is (ranges first, samples only where r comes near zero).
-        let mut scan = self.scan(xs, Goal::OneSign { positive, margin, holds: true });
-        (scan.k, scan.k_window) = (xs.partition_point(|&x| x < a), xs.partition_point(|&x| x <= b));
+        let mut scan = self.scan(cached, xs, Goal::OneSign { positive, margin, holds: true });
+        (scan.k, scan.k_window) =
+            (count_below(xs, scan.inv_dx, |x| x < a, a), count_below(xs, scan.inv_dx, |x| x <= b, b));
         scan.k_window = scan.k_window.max(scan.k);
-        self.pieces(a, b, |p, q, _, d| scan.piece(p, q, &d, cubic_range(&d)));
+        self.pieces(cached, a, b, |p, q, _, d| scan.piece(p, q, &d, cubic_range(&d)));
         matches!(scan.goal, Goal::OneSign { holds: true, .. })
     }
 
@@ -394,7 +456,7 @@ impl Relative<'_> {
             let (l, h) = if (p, q) == (piece.p, piece.q) {
                 (piece.lo, piece.hi)
             } else {
-                cut(&self.piece(piece.segments.0, piece.segments.1, p, q))
+                cut(&self.piece(pieces.segments(), piece.segments.0, piece.segments.1, p, q))
             };
             lo = lo.min(l);
             hi = hi.max(h);
@@ -411,6 +473,16 @@ impl Relative<'_> {
 #[derive(Debug, Clone, Default)]
 pub struct Pieces {
     list: Vec<Piece>,
+    /// The segments of the whisker and the wall chain (formed once: the pieces cut by a window
+    /// and the scans' cursors read them instead of forming them again).
+    whisker: Vec<Segment>,
+    wall: Vec<Segment>,
+}
+
+impl Pieces {
+    fn segments(&self) -> Segments<'_> {
+        Segments { whisker: &self.whisker, wall: &self.wall }
+    }
 }
 
 /// One piece: r on [p, q] (m) in power form `d` on s ∈ [0, 1], from the whisker and wall
@@ -441,6 +513,8 @@ enum Goal {
 /// which are then evaluated.
 struct SignScan<'c> {
     relative: Relative<'c>,
+    /// The chains' segments, where formed once.
+    cached: Segments<'c>,
     /// The sample depths.
     xs: &'c [f64],
     /// Next sample index.
@@ -540,7 +614,8 @@ impl SignScan<'_> {
             let Relative { whisker, wall } = self.relative;
             for k in self.k..end {
                 let x = self.xs[k];
-                let r = self.cursors.0.at(whisker, x) - self.cursors.1.at(wall, x);
+                let r =
+                    self.cursors.0.at(whisker, self.cached.whisker, x) - self.cursors.1.at(wall, self.cached.wall, x);
                 self.take(r);
             }
         }
@@ -1048,6 +1123,28 @@ mod tests {
             let mut pieces = Pieces::default();
             relative.pieces_into(&mut pieces);
             prop_assert_eq!(relative.one_sign_in(&pieces, a, b, &x, positive, r_scale(&w, &f)), brute);
+        }
+    }
+
+    /// The counting from an estimate is the binary search's count for samples evenly spaced or
+    /// not, for depths on samples, between them, outside them, infinite or NaN.
+    #[test]
+    fn counting_from_an_estimate_equals_the_binary_search() {
+        let mut even = Vec::new();
+        profile_depths_into(0.0, 1e-3, &mut even);
+        let uneven: Vec<f64> = (0..200).map(|k| 1e-3 * (k as f64 / 199.0).powi(3)).collect();
+        for xs in [&even[..], &uneven[..], &[0.5e-3][..], &[][..]] {
+            let inv_dx = match xs {
+                [first, .., last] if last > first => (xs.len() - 1) as f64 / (last - first),
+                _ => 0.0,
+            };
+            let mut ats: Vec<f64> = xs.to_vec();
+            ats.extend((0..=300).map(|k| -0.1e-3 + 1.2e-3 * k as f64 / 300.0));
+            ats.extend([f64::NAN, f64::INFINITY, f64::NEG_INFINITY, -0.0, 1e-3 + 1e-19]);
+            for at in ats {
+                assert_eq!(count_below(xs, inv_dx, |x| x < at, at), xs.partition_point(|&x| x < at), "< {at}");
+                assert_eq!(count_below(xs, inv_dx, |x| x <= at, at), xs.partition_point(|&x| x <= at), "<= {at}");
+            }
         }
     }
 

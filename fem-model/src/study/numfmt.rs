@@ -31,7 +31,8 @@ pub fn push_f64(out: &mut Vec<u8>, v: f64) {
     // ryu's scientific form ("-d.ddde-x", used below 1e-5 and from 1e16 on in magnitude, where a
     // study's r values mostly lie) is already std's `{:e}`: the same digits, no exponent sign
     // for positive exponents, no padding.
-    if s.contains(&b'e') {
+    // (The exponent is the last five bytes at most, "e-324": no memchr over the whole text.)
+    if s.iter().rev().take(5).any(|&c| c == b'e') {
         out.extend_from_slice(s);
         return;
     }
