@@ -140,21 +140,23 @@ impl Chain {
     }
 }
 
-/// `xs.partition_point(below)` for increasing samples `xs` and a `below` that holds for x less
-/// than (or up to) `at` (m): started at the estimate for samples evenly spaced at 1/`inv_dx`
-/// and corrected by a step or two (any increasing samples give the same index, only more
-/// slowly), where the binary search took a dozen unpredictable steps.
-fn count_below(xs: &[f64], inv_dx: f64, below: impl Fn(f64) -> bool, at: f64) -> usize {
+/// `xs.partition_point(below).clamp(lo, hi)` (lo ≤ hi ≤ `xs.len()`) for increasing samples `xs`
+/// and a `below` that holds for x less than (or up to) `at` (m): started at the estimate for
+/// samples evenly spaced at 1/`inv_dx` and corrected by a step or two (any increasing samples
+/// give the same index, only more slowly), where a binary search takes a dozen unpredictable
+/// steps.
+fn count_below(xs: &[f64], inv_dx: f64, below: impl Fn(f64) -> bool, at: f64, (lo, hi): (usize, usize)) -> usize {
     let estimate = match xs.first() {
         Some(&x0) => (at - x0) * inv_dx,
-        None => return 0,
+        None => return lo,
     };
-    // (`as` saturates and truncates: the floor of a non-negative estimate, at most usize::MAX.)
-    let mut k = if estimate >= 0.0 { (estimate as usize).min(xs.len()) } else { 0 };
-    while k > 0 && !below(xs[k - 1]) {
+    // The sample just past the estimate is mostly the answer: one comparison on each side
+    // confirms it. (`as` saturates and truncates: the floor of a non-negative estimate.)
+    let mut k = if estimate >= 0.0 { (estimate as usize).saturating_add(1).clamp(lo, hi) } else { lo };
+    while k > lo && !below(xs[k - 1]) {
         k -= 1;
     }
-    while k < xs.len() && below(xs[k]) {
+    while k < hi && below(xs[k]) {
         k += 1;
     }
     k
@@ -378,7 +380,7 @@ impl Relative<'_> {
     /// A shape scan of the samples `xs` below `window_end`, ignoring |r| ≤ `tol`.
     fn count_scan<'s>(&'s self, cached: Segments<'s>, xs: &'s [f64], window_end: f64, tol: f64) -> SignScan<'s> {
         let mut scan = self.scan(cached, xs, Goal::Count { tol, last: 0.0, changes: 0 });
-        scan.k_window = count_below(xs, scan.inv_dx, |x| x < window_end, window_end);
+        scan.k_window = count_below(xs, scan.inv_dx, |x| x < window_end, window_end, (0, xs.len()));
         scan
     }
 
@@ -426,8 +428,9 @@ impl Relative<'_> {
         // The samples are increasing: those in [a, b] are one run of them, scanned piece by
         // piece as the shape is (ranges first, samples only where r comes near zero).
         let mut scan = self.scan(cached, xs, Goal::OneSign { positive, margin, holds: true });
+        let all = (0, xs.len());
         (scan.k, scan.k_window) =
-            (count_below(xs, scan.inv_dx, |x| x < a, a), count_below(xs, scan.inv_dx, |x| x <= b, b));
+            (count_below(xs, scan.inv_dx, |x| x < a, a, all), count_below(xs, scan.inv_dx, |x| x <= b, b, all));
         scan.k_window = scan.k_window.max(scan.k);
         self.pieces(cached, a, b, |p, q, _, d| scan.piece(p, q, &d, cubic_range(&d)));
         matches!(scan.goal, Goal::OneSign { holds: true, .. })
@@ -534,20 +537,7 @@ const SPLIT_ABOVE: usize = 8;
 impl SignScan<'_> {
     /// The first sample index from `self.k` with x > q, at most the window's end.
     fn first_sample_after(&self, q: f64) -> usize {
-        // Profile samples are evenly spaced: start at the estimate and correct it by a step or
-        // two (any increasing samples give the right index, only more slowly).
-        // (`as` truncates: the floor of a positive estimate.)
-        // The estimate + 1 is mostly the answer: one comparison on each side confirms it.
-        let estimate = (q - self.xs[0]) * self.inv_dx;
-        let mut k =
-            if estimate >= 0.0 { (estimate as usize).saturating_add(1).clamp(self.k, self.k_window) } else { self.k };
-        while k > self.k && self.xs[k - 1] > q {
-            k -= 1;
-        }
-        while k < self.k_window && self.xs[k] <= q {
-            k += 1;
-        }
-        k
+        count_below(self.xs, self.inv_dx, |x| x <= q, q, (self.k, self.k_window))
     }
 
     /// The sign changes counted (0 for a one-sign scan).
@@ -621,9 +611,7 @@ impl SignScan<'_> {
         }
         self.k = end;
     }
-}
 
-impl SignScan<'_> {
     /// Cuts (fractions of the piece (p, q], increasing from 0 to 1) that isolate the samples
     /// next to the one crossing of r on it, for a piece of `samples` samples whose r has
     /// opposite signs at its ends: the parts on either side are then settled by their ranges,
@@ -1141,9 +1129,15 @@ mod tests {
             let mut ats: Vec<f64> = xs.to_vec();
             ats.extend((0..=300).map(|k| -0.1e-3 + 1.2e-3 * k as f64 / 300.0));
             ats.extend([f64::NAN, f64::INFINITY, f64::NEG_INFINITY, -0.0, 1e-3 + 1e-19]);
+            let n = xs.len();
             for at in ats {
-                assert_eq!(count_below(xs, inv_dx, |x| x < at, at), xs.partition_point(|&x| x < at), "< {at}");
-                assert_eq!(count_below(xs, inv_dx, |x| x <= at, at), xs.partition_point(|&x| x <= at), "<= {at}");
+                // The whole range, and narrower ones (a scan's remaining window).
+                for (lo, hi) in [(0, n), (n / 3, n), (0, n / 2), (n / 4, n / 4), (n, n)] {
+                    let bs = |pp: usize| pp.clamp(lo, hi);
+                    let count = |below: &dyn Fn(f64) -> bool| count_below(xs, inv_dx, below, at, (lo, hi));
+                    assert_eq!(count(&|x| x < at), bs(xs.partition_point(|&x| x < at)), "< {at} in {lo}..={hi}");
+                    assert_eq!(count(&|x| x <= at), bs(xs.partition_point(|&x| x <= at)), "<= {at} in {lo}..={hi}");
+                }
             }
         }
     }
