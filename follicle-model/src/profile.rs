@@ -530,6 +530,10 @@ struct SignScan<'c> {
     cursors: (Cursor, Cursor),
 }
 
+/// Newton steps refining a crossing's secant estimate in [`SignScan::around_crossing`]: two
+/// were faster than three (each waits on a division) and than one on fig6-fine's points.
+const NEWTON_STEPS: usize = 2;
+
 /// A piece with more samples than this that comes near zero is split; one with fewer has them
 /// evaluated (a split costs about as much as evaluating this many samples).
 const SPLIT_ABOVE: usize = 8;
@@ -624,10 +628,10 @@ impl SignScan<'_> {
         if samples <= 2 * SPLIT_ABOVE || !crossing {
             return None;
         }
-        // The secant's root, refined by three Newton steps where they stay inside: only an
+        // The secant's root, refined by Newton steps where they stay inside: only an
         // estimate (a poor one costs time, not correctness: the parts are scanned exactly).
         let mut s = v0 / (v0 - v1);
-        for _ in 0..3 {
+        for _ in 0..NEWTON_STEPS {
             let value = d[0] + s * (d[1] + s * (d[2] + s * d[3]));
             let slope = d[1] + s * (2.0 * d[2] + 3.0 * s * d[3]);
             let next = s - value / slope;

@@ -182,10 +182,14 @@ impl Points {
             p.overrides.extend_from_slice(&v.overrides);
         };
         match &self.kind {
-            // Mixed-radix digits, last axis fastest.
+            // Mixed-radix digits, last axis fastest: one division per axis (none for a stride
+            // of 1), where `(i / stride) % len` takes two.
             Kind::Grid { axes, strides } => {
+                let mut rest = i;
                 for (axis, &stride) in axes.iter().zip(strides) {
-                    push(&axis[(i / stride) % axis.len()]);
+                    let digit = if stride == 1 { rest } else { rest / stride };
+                    rest -= digit * stride;
+                    push(&axis[digit]);
                 }
             }
             Kind::Rows(rows) => push(&rows[i]),
@@ -400,5 +404,30 @@ mod tests {
         // Parameter 0 is varied, so its fixed value is dropped; parameter 5 stays, first.
         assert_eq!(p.get(4).unwrap().overrides, [(5, 7.0), (0, 2.0), (1, 20.0)]);
         assert_eq!(p.get(6), None);
+    }
+
+    #[test]
+    fn grid_points_are_the_nested_loops_in_axis_order() {
+        // Axis lengths 3, 1, 4, 2: a length-1 axis in between gives an inner stride equal to
+        // an outer one's, the case where a digit is the whole remaining index.
+        let lens = [3usize, 1, 4, 2];
+        let axes: Vec<Vec<AxisValue>> = lens
+            .iter()
+            .enumerate()
+            .map(|(k, &n)| axis(k, &(0..n).map(|v| (10 * k + v) as f64).collect::<Vec<_>>()))
+            .collect();
+        let p = Points::grid(vec![], axes);
+        let mut expected = Vec::new();
+        for a in 0..3 {
+            for b in 0..1 {
+                for c in 0..4 {
+                    for d in 0..2 {
+                        expected.push(vec![a as f64, (10 + b) as f64, (20 + c) as f64, (30 + d) as f64]);
+                    }
+                }
+            }
+        }
+        let vars: Vec<Vec<f64>> = p.iter().map(|q| q.vars).collect();
+        assert_eq!(vars, expected);
     }
 }

@@ -14,6 +14,7 @@ use std::path::Path;
 
 use crate::error::ModelError;
 use crate::output::{csv_text, write_atomic};
+use crate::study::memo::BitsMemo;
 
 /// Marginal bins per variable in `feasible_marginals.csv`.
 pub const BINS: usize = 10;
@@ -35,19 +36,19 @@ struct Axis {
     hi: f64,
     all: Vec<u64>,
     feasible: Vec<u64>,
-    /// The last value counted (its bits) and its fine bin: a grid's slow axis repeats one value
-    /// over a whole row, and a log axis would take a logarithm for each.
-    last: Option<(u64, usize)>,
+    /// The fine bins of values counted: a grid's axes repeat their values, and a log axis
+    /// would take a logarithm for each.
+    bins: BitsMemo<u32>,
 }
 
 impl Axis {
-    /// [`Axis::bin`] in [`FINE_BINS`], remembering the last value.
+    /// [`Axis::bin`] in [`FINE_BINS`], remembered per value.
     fn fine_bin(&mut self, x: f64) -> usize {
-        match self.last {
-            Some((bits, k)) if bits == x.to_bits() => k,
-            _ => {
+        match self.bins.find(x) {
+            Ok(k) => k as usize,
+            Err(slot) => {
                 let k = self.bin(x, FINE_BINS);
-                self.last = Some((x.to_bits(), k));
+                self.bins.keep(slot, x, k as u32);
                 k
             }
         }
@@ -112,7 +113,7 @@ impl Region {
                 hi: 0.0,
                 all: vec![0; FINE_BINS],
                 feasible: vec![0; FINE_BINS],
-                last: None,
+                bins: BitsMemo::default(),
             })
             .collect();
         Region { axes, all: 0, feasible: 0 }
@@ -132,7 +133,7 @@ impl Region {
         for a in &mut self.axes {
             a.log = a.min > 0.0 && a.max > 10.0 * a.min;
             (a.lo, a.hi) = (a.scaled(a.min), a.scaled(a.max));
-            a.last = None;
+            a.bins.clear();
         }
     }
 

@@ -24,6 +24,7 @@ pub mod columnar;
 pub mod design;
 pub mod feasible;
 pub mod figures;
+pub mod memo;
 pub mod numfmt;
 pub mod run;
 pub mod sensitivity;

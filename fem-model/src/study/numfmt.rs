@@ -3,6 +3,8 @@
 //! `write!` because the digits come from `ryu` and nothing goes through `fmt` machinery.
 //! Formatting was 25–35 % of a 10⁶-point study's wall time.
 
+use crate::study::memo::BitsMemo;
+
 /// Appends `v` formatted exactly as `format!("{v:e}")` would.
 pub fn push_f64(out: &mut Vec<u8>, v: f64) {
     if !v.is_finite() {
@@ -117,25 +119,21 @@ pub fn push_usize(out: &mut Vec<u8>, mut n: usize) {
 }
 
 /// Recently formatted values of each column, with their bytes: a grid's axes repeat their
-/// values (the slow axis one value over a whole row of the grid, the fast axis its list once per
-/// row), which then cost a copy instead of a formatting. Per column a direct-mapped table of
-/// [`CACHED_PER_COLUMN`] values keyed by their bits, allocated at the column's first value; a
-/// value that is not there is formatted and replaces the one in its slot.
+/// values, which then cost a copy instead of a formatting (a [`BitsMemo`] per column, so that
+/// an axis of up to [`crate::study::memo::KEPT`] values is formatted once).
 #[derive(Debug, Clone, Default)]
 pub struct ValueCache {
-    /// Per column: its table (empty until the column's first value).
-    columns: Vec<Vec<Slot>>,
+    /// Per column: the texts of its values.
+    columns: Vec<BitsMemo<Text>>,
 }
 
-/// Values kept per column: a grid axis of up to this many values is formatted once per chunk
-/// (a power of two: the slot is the top bits of a multiplicative hash).
-pub const CACHED_PER_COLUMN: usize = 1024;
+/// Values a column keeps for certain ([`crate::study::memo::KEPT`]).
+pub const CACHED_PER_COLUMN: usize = crate::study::memo::KEPT;
 
-/// One cached value: its bits, its byte count (0: empty) and its bytes (`{:e}` of an f64 takes
-/// at most 24: "-1.2345678901234567e-308").
+/// A value's text: its byte count (0: not kept) and its bytes (`{:e}` of an f64 takes at most
+/// 24: "-1.2345678901234567e-308").
 #[derive(Debug, Clone, Copy)]
-struct Slot {
-    bits: u64,
+struct Text {
     len: u8,
     bytes: [u8; 24],
 }
@@ -144,32 +142,39 @@ impl ValueCache {
     /// Appends `v` as [`push_f64`] does, for column `column`.
     pub fn push_f64(&mut self, column: usize, out: &mut Vec<u8>, v: f64) {
         if column >= self.columns.len() {
-            self.columns.resize(column + 1, Vec::new());
+            self.columns.resize(column + 1, BitsMemo::default());
         }
-        let table = &mut self.columns[column];
-        if table.is_empty() {
-            *table = vec![Slot { bits: 0, len: 0, bytes: [0; 24] }; CACHED_PER_COLUMN];
-        }
-        let bits = v.to_bits();
-        // Fibonacci hashing: consecutive grid values differ in their low mantissa bits.
-        let hash = bits.wrapping_mul(0x9e37_79b9_7f4a_7c15) >> (64 - CACHED_PER_COLUMN.trailing_zeros());
-        let slot = &mut table[hash as usize];
-        if slot.len > 0 && slot.bits == bits {
-            out.extend_from_slice(&slot.bytes[..usize::from(slot.len)]);
-            return;
-        }
+        let memo = &mut self.columns[column];
+        let slot = match memo.find(v) {
+            Ok(text) if text.len > 0 => {
+                out.extend_from_slice(&text.bytes[..usize::from(text.len)]);
+                return;
+            }
+            Ok(_) => return push_f64(out, v),
+            Err(slot) => slot,
+        };
         let start = out.len();
         push_f64(out, v);
-        let text = &out[start..];
-        let len = if text.len() <= slot.bytes.len() { text.len() } else { 0 };
-        slot.bytes[..len].copy_from_slice(&text[..len]);
-        (slot.bits, slot.len) = (bits, len as u8);
+        let written = &out[start..];
+        let mut text = Text { len: 0, bytes: [0; 24] };
+        if written.len() <= text.bytes.len() {
+            text.bytes[..written.len()].copy_from_slice(written);
+            text.len = written.len() as u8;
+        }
+        memo.keep(slot, v, text);
+    }
+
+    /// Values formatted so far (not found in a column's memo).
+    #[cfg(test)]
+    fn misses(&self) -> u64 {
+        self.columns.iter().map(BitsMemo::misses).sum()
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::study::memo::KEPT;
 
     fn fast(v: f64) -> String {
         let mut out = Vec::new();
@@ -190,13 +195,37 @@ mod tests {
         }
         // More values than slots, cycled as a grid's fast axis is: hits, misses and replaced
         // slots all give std's bytes.
-        let axis: Vec<f64> = (0..3 * CACHED_PER_COLUMN).map(|i| 1e3 * 1.0023f64.powi(i as i32)).collect();
+        let axis: Vec<f64> = (0..3 * crate::study::memo::SLOTS).map(|i| 1e3 * 1.0023f64.powi(i as i32)).collect();
         for _ in 0..3 {
             for &v in &axis {
                 let mut out = Vec::new();
                 last.push_f64(1, &mut out, v);
                 assert_eq!(String::from_utf8(out).unwrap(), format!("{v:e}"));
             }
+        }
+    }
+
+    #[test]
+    fn a_grid_axis_of_up_to_the_kept_count_is_formatted_once() {
+        // A study's fast axis: log-spaced (as `Log` grids are, 1e3 to 1e6 N/m) and evenly spaced
+        // values, 10 to KEPT of them, cycled three times after a slow-axis value.
+        let log =
+            |n: usize| -> Vec<f64> { (0..n).map(|i| 1e3 * 10f64.powf(3.0 * i as f64 / (n - 1) as f64)).collect() };
+        let even = |n: usize| -> Vec<f64> { (0..n).map(|i| 0.5 + 1e-3 * i as f64).collect() };
+        for axis in [log(10), log(1000), log(KEPT), even(1000), even(KEPT)] {
+            let mut cache = ValueCache::default();
+            let mut out = Vec::new();
+            for _ in 0..3 {
+                cache.push_f64(0, &mut out, 2.5e4);
+                for &v in &axis {
+                    cache.push_f64(1, &mut out, v);
+                }
+            }
+            assert_eq!(cache.misses(), 1 + axis.len() as u64, "{} values", axis.len());
+            let expected: String = (0..3)
+                .map(|_| format!("{:e}", 2.5e4) + &axis.iter().map(|v| format!("{v:e}")).collect::<String>())
+                .collect();
+            assert_eq!(String::from_utf8(out).unwrap(), expected);
         }
     }
 
