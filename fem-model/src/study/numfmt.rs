@@ -130,8 +130,8 @@ pub struct ValueCache {
 /// Values a column keeps for certain ([`crate::study::memo::KEPT`]).
 pub const CACHED_PER_COLUMN: usize = crate::study::memo::KEPT;
 
-/// A value's text: its byte count (0: not kept) and its bytes (`{:e}` of an f64 takes at most
-/// 24: "-1.2345678901234567e-308").
+/// A value's text: its byte count and its bytes (`{:e}` of an f64 takes at most 24:
+/// "-1.2345678901234567e-308").
 #[derive(Debug, Clone, Copy)]
 struct Text {
     len: u8,
@@ -146,22 +146,18 @@ impl ValueCache {
         }
         let memo = &mut self.columns[column];
         let slot = match memo.find(v) {
-            Ok(text) if text.len > 0 => {
-                out.extend_from_slice(&text.bytes[..usize::from(text.len)]);
-                return;
-            }
-            Ok(_) => return push_f64(out, v),
+            Ok(text) => return out.extend_from_slice(&text.bytes[..usize::from(text.len)]),
             Err(slot) => slot,
         };
         let start = out.len();
         push_f64(out, v);
         let written = &out[start..];
-        let mut text = Text { len: 0, bytes: [0; 24] };
-        if written.len() <= text.bytes.len() {
-            text.bytes[..written.len()].copy_from_slice(written);
-            text.len = written.len() as u8;
+        let mut text = Text { len: written.len() as u8, bytes: [0; 24] };
+        // (Always true: `{:e}` of an f64 fits; a longer text would simply not be kept.)
+        if let Some(bytes) = text.bytes.get_mut(..written.len()) {
+            bytes.copy_from_slice(written);
+            memo.keep(slot, v, text);
         }
-        memo.keep(slot, v, text);
     }
 
     /// Values formatted so far (not found in a column's memo).
