@@ -257,6 +257,10 @@ pub struct Assembler {
     max_local: usize,
 }
 
+/// Matrix entries of the elements [`Assembler::add_element_into`] gives a small stack buffer
+/// (up to four DOFs: a spring, a dashpot, a point mass).
+const SMALL_ELEMENT_ENTRIES: usize = 16;
+
 impl Assembler {
     /// Builds the pattern and scatter map for `elements` numbered by `map`.
     ///
@@ -373,7 +377,12 @@ impl Assembler {
                 expected: entries,
             });
         }
-        // Beam and spring matrices fit on the stack; larger elements get a heap buffer.
+        // Beam and spring matrices fit on the stack; larger elements get a heap buffer. A sweep
+        // re-adds its springs (4 entries) at every point: zeroing a beam-sized 1152-byte buffer
+        // for them was 1–2 % of a study's time.
+        if entries <= SMALL_ELEMENT_ENTRIES {
+            return self.scatter_element(index, element, kind, &mut [0.0; SMALL_ELEMENT_ENTRIES], values);
+        }
         let mut stack = [0.0; 144];
         let mut heap = Vec::new();
         let buf = if entries <= stack.len() {

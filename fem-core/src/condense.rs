@@ -31,6 +31,9 @@ use crate::linalg::mechanism::{scaled_rayleigh_quotient, start_direction};
 /// The largest varying set that is condensed: S is dense, and factored at every solve.
 pub const MAX_CONDENSED_DOFS: usize = 48;
 
+/// Varying sets up to this size get a small stack scratch in [`Certificate::lower_bound`].
+const SMALL_CONDENSED_DOFS: usize = 8;
+
 /// The largest static block for which a [`Certificate`] is formed (its inverse is formed, one
 /// solve per row); larger ones are checked by the probe at every solve.
 const MAX_CERTIFIED_STATIC: usize = 64;
@@ -401,13 +404,26 @@ impl Certificate {
     /// The lower bound on λ_min(Â) for system values `a`, with the Schur complement of `c`
     /// factored (a bound of 0 or NaN certifies nothing).
     fn lower_bound(&self, c: &Condensation, diagonal: &[usize], a: &[f64]) -> f64 {
+        // Scratch of three V-vectors on the stack, sized for the common few varying rows: zeroing
+        // the largest size at every solve was measurable in a sweep of two springs.
+        if c.v.len() <= SMALL_CONDENSED_DOFS {
+            self.lower_bound_with(c, diagonal, a, &mut [0.0; 3 * SMALL_CONDENSED_DOFS])
+        } else {
+            self.lower_bound_with(c, diagonal, a, &mut [0.0; 3 * MAX_CONDENSED_DOFS])
+        }
+    }
+
+    /// [`Certificate::lower_bound`] with `scratch` of at least three times n_V entries.
+    fn lower_bound_with(&self, c: &Condensation, diagonal: &[usize], a: &[f64], scratch: &mut [f64]) -> f64 {
         let (nv, ns) = (c.v.len(), c.s.len());
+        let (scale, rest) = scratch.split_at_mut(nv);
+        let (pivot_inverse, rest) = rest.split_at_mut(nv);
+        let work = &mut rest[..nv];
         // 1/√d of the V rows (these diagonal entries vary).
-        let mut scale = [0.0; MAX_CONDENSED_DOFS];
         for (s, &i) in scale.iter_mut().zip(&c.v) {
             *s = 1.0 / a[diagonal[i]].sqrt();
         }
-        let scale = &scale[..nv];
+        let scale = &*scale;
         let b_hat = scale.iter().zip(&self.b_weight).map(|(s, w)| w * s * s).sum::<f64>().sqrt();
         let vs_hat = scale.iter().zip(&self.vs_weight).map(|(s, w)| w * s * s).sum::<f64>().sqrt();
         let vv_hat =
@@ -418,7 +434,7 @@ impl Certificate {
                 c_hat += (self.c_abs[l * nv + k] * scale[k] * scale[l]).powi(2);
             }
         }
-        let (l_hat, l_inv_hat) = scaled_factor_norms(&c.schur, nv, scale);
+        let (l_hat, l_inv_hat) = scaled_factor_norms(&c.schur, nv, scale, (pivot_inverse, work));
         // Rounding of the computed S = A_VV − A_VS B (B solved to κ(Â_SS) ε) and of its factor.
         let n = (ns + nv + 2) as f64;
         let rounding = 4.0
@@ -430,8 +446,8 @@ impl Certificate {
 }
 
 /// ‖L̂‖_F² and ‖L̂⁻¹‖_F² for L̂ = diag(scale) L, L the lower factor of [`dense_cholesky`]
-/// (column-major, n × n).
-fn scaled_factor_norms(l: &[f64], n: usize, scale: &[f64]) -> (f64, f64) {
+/// (column-major, n × n), with two n-vectors of scratch (their contents are not read).
+fn scaled_factor_norms(l: &[f64], n: usize, scale: &[f64], (pivot_inverse, x): (&mut [f64], &mut [f64])) -> (f64, f64) {
     let mut forward = 0.0;
     for j in 0..n {
         for i in j..n {
@@ -441,12 +457,10 @@ fn scaled_factor_norms(l: &[f64], n: usize, scale: &[f64]) -> (f64, f64) {
     // L⁻¹ column by column (forward substitution of the unit vectors); (L̂⁻¹)_ij = (L⁻¹)_ij / scale_j.
     // With the pivots' reciprocals: n divisions instead of n(n+1)/2 (a bound, not a solution:
     // its rounding is far inside the margins `lower_bound` adds).
-    let mut pivot_inverse = [0.0; MAX_CONDENSED_DOFS];
     for (r, p) in pivot_inverse[..n].iter_mut().enumerate() {
         *p = 1.0 / l[r * n + r];
     }
     let mut inverse = 0.0;
-    let mut x = [0.0; MAX_CONDENSED_DOFS];
     for (j, &scale_j) in scale.iter().enumerate().take(n) {
         let mut column = 0.0;
         for r in j..n {

@@ -96,6 +96,13 @@ impl Spring {
         })
     }
 
+    /// Sets the stiffness (N/m, or N·m/rad for rotations; ≥ 0), checked as [`Spring::try_new`]
+    /// checks it; on an error the spring is unchanged.
+    pub fn set_stiffness(&mut self, stiffness: f64) -> Result<(), ElementError> {
+        self.stiffness = non_negative("spring", "stiffness (N/m)", stiffness)?;
+        Ok(())
+    }
+
     /// The same spring with force law `law` (its parameters checked: `transition` and `toe`
     /// > 0, `stiffness_2` ≥ 0).
     pub fn try_with_law(mut self, law: SpringLaw) -> Result<Self, ElementError> {
@@ -149,6 +156,19 @@ impl Element for Spring {
 mod tests {
     use super::*;
     use fem_core::{DofKind, NodeId};
+
+    #[test]
+    fn a_stiffness_set_in_place_is_checked_as_a_new_springs() {
+        let (a, b) = (Dof::new(NodeId(0), DofKind::Uy), Dof::new(NodeId(1), DofKind::Uy));
+        let mut s = Spring::try_new(a, b, 7.0).unwrap();
+        s.set_stiffness(3e4).unwrap();
+        assert_eq!(s, Spring::try_new(a, b, 3e4).unwrap());
+        for bad in [-1.0, f64::NAN, f64::INFINITY] {
+            let refused = s.set_stiffness(bad).unwrap_err();
+            assert_eq!(refused.to_string(), Spring::try_new(a, b, bad).unwrap_err().to_string());
+            assert_eq!(s.stiffness, 3e4, "unchanged by a refused value");
+        }
+    }
 
     #[test]
     fn each_law_has_its_force_and_its_tangent_is_the_derivative() {

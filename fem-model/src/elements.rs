@@ -216,6 +216,13 @@ pub trait Kind {
     fn compile(spec: &Self::Spec, c: &mut Compiler) -> Result<Self::Def, ModelError>;
     /// Builds the element from its evaluated inputs.
     fn build(def: &Self::Def, inputs: &Inputs) -> Result<AnyElement, BuildError>;
+    /// Brings `element`, built by this kind from other inputs, to what [`Kind::build`] makes
+    /// of `inputs` (default: builds it afresh). A sweep refreshes its varying elements at every
+    /// point: a kind may update the changed fields in place instead of moving a whole element.
+    fn refresh(def: &Self::Def, inputs: &Inputs, element: &mut AnyElement) -> Result<(), BuildError> {
+        *element = Self::build(def, inputs)?;
+        Ok(())
+    }
     /// Whether this element's matrices use its nodes' positions (default [`Kind::POSITIONED`];
     /// a spring along the line between its nodes does, one along a DOF does not).
     fn uses_positions(def: &Self::Def) -> bool {
@@ -315,6 +322,10 @@ macro_rules! element_kinds {
             /// Builds the element.
             pub fn build(&self, inputs: &Inputs) -> Result<AnyElement, BuildError> {
                 match self { $(KindDef::$variant(d) => $kind::build(d, inputs),)* }
+            }
+            /// Brings `element` (built by this kind) up to date with `inputs` ([`Kind::refresh`]).
+            pub fn refresh(&self, inputs: &Inputs, element: &mut AnyElement) -> Result<(), BuildError> {
+                match self { $(KindDef::$variant(d) => $kind::refresh(d, inputs, element),)* }
             }
             /// Whether the element's matrices use its nodes' positions.
             pub fn positioned(&self) -> bool {
@@ -1066,6 +1077,18 @@ impl Kind for SpringKind {
             }
             _ => Err((Some("law"), "a spring `law` needs a `dof` spring, not one along a `direction`".into())),
         }
+    }
+    fn refresh(def: &Self::Def, i: &Inputs, element: &mut AnyElement) -> Result<(), BuildError> {
+        // A linear spring along a DOF differs from `build`'s only in its stiffness: set in place
+        // (moving whole elements was about 2 % of a two-spring sweep's time).
+        if let ((AxisDef::Dof(dof), k, LawDef::Linear), AnyElement::Spring(s)) = (def, &mut *element)
+            && s.law == SpringLaw::Linear
+            && s.dofs() == [Dof::new(i.node(0), *dof), Dof::new(i.node(1), *dof)]
+        {
+            return s.set_stiffness(i.get(*k)).map_err(element_error);
+        }
+        *element = Self::build(def, i)?;
+        Ok(())
     }
     fn uses_positions(&(axis, _, _): &Self::Def) -> bool {
         axis == AxisDef::BetweenNodes

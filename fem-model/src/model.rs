@@ -11,7 +11,7 @@ use std::path::Path;
 use std::sync::Arc;
 
 pub use crate::elements::AnyElement;
-use crate::elements::{Compiled, Compiler, Inputs, KindDef};
+use crate::elements::{BuildError, Compiled, Compiler, Inputs, KindDef};
 use fem_core::{
     Assembler, ConstraintMethod, CoreError, Dof, DofKind, DofMap, Element, MassLumping, MatrixKind, NodeId,
     StaticSolution, StaticSolver, TimeFunction,
@@ -813,6 +813,27 @@ impl Model {
 
     /// Element `i` at parameter `values` and node positions `xs`, `yz` (m).
     fn build_element(&self, i: usize, values: &[f64], xs: &[f64], yz: &[[f64; 2]]) -> Result<AnyElement, ModelError> {
+        self.with_element_inputs(i, (values, xs, yz), |kind, inputs| kind.build(inputs))
+    }
+
+    /// Brings `element`, element `i` built at other values, to [`Model::build_element`]'s.
+    fn refresh_element(
+        &self,
+        i: usize,
+        (values, xs, yz): (&[f64], &[f64], &[[f64; 2]]),
+        element: &mut AnyElement,
+    ) -> Result<(), ModelError> {
+        self.with_element_inputs(i, (values, xs, yz), |kind, inputs| kind.refresh(inputs, element))
+    }
+
+    /// `f` of element `i`'s kind and its inputs at parameter `values` and node positions `xs`,
+    /// `yz` (m), with `f`'s error located at the element (or its field).
+    fn with_element_inputs<T>(
+        &self,
+        i: usize,
+        (values, xs, yz): (&[f64], &[f64], &[[f64; 2]]),
+        f: impl FnOnce(&KindDef, &Inputs) -> Result<T, BuildError>,
+    ) -> Result<T, ModelError> {
         let def = &self.elements[i];
         let loc = || self.labels.elements[i].clone();
         // At most a handful of fields per element: a stack buffer, no allocation per point.
@@ -837,7 +858,7 @@ impl Model {
             dimension: self.dimension,
             node_names: &self.node_names,
         };
-        def.kind.build(&inputs).map_err(|(field, message)| match field {
+        f(&def.kind, &inputs).map_err(|(field, message)| match field {
             Some(f) => self.invalid(format!("{} field {f}", loc()), message),
             None => self.invalid(loc(), message),
         })
@@ -923,14 +944,15 @@ impl Model {
 
     /// Brings `out`, an instance of this model at values that differ from `values` only in the
     /// parameters `marked` by [`Parameters::dependents`], up to date at `values`: rebuilds the
-    /// elements `varying` (and the node positions when `node_x_varies`), the prescribed values,
-    /// loads and penalty; the other elements are unchanged by construction.
+    /// elements `varying` (and the node positions when `node_x_varies`), and the prescribed
+    /// values, loads and penalty when `rhs_varies` ([`Model::rhs_depends`]); the rest is
+    /// unchanged by construction.
     fn refresh_instance(
         &self,
         values: &[f64],
         out: &mut Instance,
         varying: &[usize],
-        node_x_varies: bool,
+        (node_x_varies, rhs_varies): (bool, bool),
     ) -> Result<(), ModelError> {
         out.parameters.clear();
         out.parameters.extend_from_slice(values);
@@ -939,9 +961,20 @@ impl Model {
             self.node_yz_into(values, &mut out.node_yz)?;
         }
         for &e in varying {
-            out.elements[e] = self.build_element(e, values, &out.node_x, &out.node_yz)?;
+            self.refresh_element(e, (values, &out.node_x, &out.node_yz), &mut out.elements[e])?;
         }
-        self.rhs_into(values, out)
+        if rhs_varies { self.rhs_into(values, out) } else { Ok(()) }
+    }
+
+    /// Whether the prescribed values, loads or penalty of an instance can change with the
+    /// parameters `marked`: any of their expressions reads one, or there are member loads
+    /// (which read the elements too).
+    fn rhs_depends(&self, marked: &[bool]) -> bool {
+        let depends = |e: &Expr| reads_any(e, marked);
+        !self.member_loads.is_empty()
+            || self.constraints.iter().any(|c| depends(&c.value))
+            || self.loads.iter().any(|(_, e, _)| depends(e))
+            || self.penalty.as_ref().is_some_and(depends)
     }
 
     fn time_function(&self, t: &TimeDef, values: &[f64], location: &str) -> Result<TimeFunction, ModelError> {
@@ -1074,6 +1107,7 @@ impl Model {
         solver.varying_dofs = self.varying_dofs(varied);
         let (marked, varying_elements, node_x_varies) = self.dependence(varied);
         solver.sweep = Some(SweepCache {
+            rhs_varies: self.rhs_depends(&marked),
             marked,
             varying_elements,
             node_x_varies,
@@ -1249,6 +1283,8 @@ struct SweepCache {
     varying_elements: Vec<usize>,
     /// Whether a node position depends on them.
     node_x_varies: bool,
+    /// Whether the prescribed values, loads or penalty do ([`Model::rhs_depends`]).
+    rhs_varies: bool,
     /// The instance last built; valid for points whose unmarked parameters equal its own.
     instance: Instance,
     valid: bool,
@@ -1297,7 +1333,12 @@ impl ModelSolver<'_> {
                 c.valid = false;
                 let asm = &model.assembler;
                 if reusable {
-                    model.refresh_instance(values, &mut c.instance, &c.varying_elements, c.node_x_varies)?;
+                    model.refresh_instance(
+                        values,
+                        &mut c.instance,
+                        &c.varying_elements,
+                        (c.node_x_varies, c.rhs_varies),
+                    )?;
                 } else {
                     model.instance_into(values, &mut c.instance)?;
                     c.k_static.fill(0.0);

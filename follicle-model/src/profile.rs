@@ -709,6 +709,9 @@ pub struct Transverse {
 
 impl Transverse {
     /// From the components along and across ψ at the RS and the across profile.
+    // Not inlined, as `Along::angle`: inlined into a study's output loop, its `sin_cos` was
+    // hoisted out of the loop and run at every point of a Plane study too (0.6 % of its time).
+    #[inline(never)]
     pub fn new(direction: f64, r_rs_along: f64, r_rs_across: f64, r_across: Vec<f64>) -> Self {
         let (s, c) = direction.sin_cos();
         let (ry, rz) = (r_rs_along * c - r_rs_across * s, r_rs_along * s + r_rs_across * c);

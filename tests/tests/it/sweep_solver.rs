@@ -51,7 +51,20 @@ fn the_sweep_solver_matches_the_general_solver() {
             let (d, r) = (&a.solution, &b.solution);
             assert!(max_rel(&d.displacements, &r.displacements) < AGREE, "{method:?} point {i}");
             assert!(max_rel(&d.reactions, &r.reactions) < AGREE, "{method:?} point {i}");
-            assert_eq!(a.instance.elements, b.instance.elements, "the rebuilt instance is the full one");
+            // The springs k2 and k3 are refreshed in place, and the loads and prescribed values
+            // (which read neither) kept: the instance must still be the one built afresh.
+            assert_eq!(a.instance, b.instance, "{method:?} point {i}: the refreshed instance is the full one");
+        }
+        // A sweep of the prescribed rotation θ8 (with k2): the prescribed values are evaluated
+        // again at every point (a kept one would leave every point at the first θ8).
+        let theta = p("theta_deg");
+        let mut sweep = model.sweep_solver(method, &[k2, theta]).unwrap();
+        for i in 0..20 {
+            let values = model.evaluate(&[(k2, spring(i)), (theta, -20.0 + 0.9 * i as f64)]).unwrap();
+            general.solve_into(&values, &mut a).unwrap();
+            sweep.solve_into(&values, &mut b).unwrap();
+            assert!(max_rel(&a.solution.displacements, &b.solution.displacements) < AGREE, "{method:?} θ {i}");
+            assert_eq!(a.instance, b.instance, "{method:?} θ {i}");
         }
         // A geometric sweep: the RS node moves, so the beams on either side change length.
         let mut sweep = model.sweep_solver(method, &[x_rs]).unwrap();
@@ -114,6 +127,28 @@ fn the_sweep_solver_reports_what_the_general_solver_reports() {
     let swept = model.sweep_solver(BcMethod::Penalty, &idx[4..]).unwrap().solve(&values).unwrap_err().to_string();
     assert_eq!(general, swept);
     assert!(general.contains("mechanism") || general.contains("singular"), "{general}");
+}
+
+#[test]
+fn a_spring_refreshed_in_place_refuses_what_a_built_one_refuses() {
+    // After a good point the sweep refreshes k2's spring in place: a negative stiffness must give
+    // the fresh build's error (element, field, how to fix), and the next good point its result.
+    let model = luo();
+    let k2 = model.parameters().index("k2").unwrap();
+    let mut general = model.solver(BcMethod::Penalty).unwrap();
+    let mut sweep = model.sweep_solver(BcMethod::Penalty, &[k2]).unwrap();
+    let mut out = Solution::default();
+    for (i, k) in [7.2e3, -5.0, 3e4].into_iter().enumerate() {
+        let values = model.evaluate(&[(k2, k)]).unwrap();
+        match (general.solve(&values), sweep.solve_into(&values, &mut out)) {
+            (Ok(a), Ok(())) => assert_eq!(a.instance, out.instance, "point {i}"),
+            (Err(a), Err(b)) => {
+                assert_eq!(a.to_string(), b.to_string());
+                assert!(a.to_string().contains("stiffness"), "{a}");
+            }
+            (a, b) => panic!("point {i}: general {:?}, sweep {:?}", a.map(|_| ()), b),
+        }
+    }
 }
 
 #[test]
