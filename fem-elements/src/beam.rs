@@ -143,7 +143,13 @@ pub fn hermite_shape(xi: f64, length: f64) -> Vector4<f64> {
 /// Deflection (m) at ξ ∈ [0, 1] of a beam of `length` (m) with nodal values
 /// `[u_a, θ_a, u_b, θ_b]` (m, rad). Exact for an element without distributed load.
 pub fn hermite_deflection(xi: f64, length: f64, nodal: [f64; 4]) -> f64 {
-    hermite_shape(xi, length).dot(&Vector4::from(nodal))
+    hermite_deflection_with(&hermite_shape(xi, length).into(), nodal)
+}
+
+/// [`hermite_deflection`] (m) from the shape functions of [`hermite_shape`] as evaluated before,
+/// bit for bit: a caller that reads many deflections at one ξ and L forms them once.
+pub fn hermite_deflection_with(shape: &[f64; 4], nodal: [f64; 4]) -> f64 {
+    Vector4::from(*shape).dot(&Vector4::from(nodal))
 }
 
 impl Element for EulerBernoulliBeam {

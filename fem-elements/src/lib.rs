@@ -23,7 +23,8 @@ mod spring;
 mod tapered_beam;
 
 pub use beam::{
-    EulerBernoulliBeam, hermite_deflection, hermite_mass, hermite_shape, hermite_stiffness, hermite_stiffness_extended,
+    EulerBernoulliBeam, hermite_deflection, hermite_deflection_with, hermite_mass, hermite_shape, hermite_stiffness,
+    hermite_stiffness_extended,
 };
 pub use contact::{ContactPoint, PENALTY_FACTOR, PoleContact};
 pub use corotational::{CorotationalBar, CorotationalBeam};

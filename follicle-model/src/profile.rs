@@ -8,7 +8,7 @@
 use std::fmt;
 
 use fem_core::{Dof, DofKind, NodeId};
-use fem_elements::hermite_deflection;
+use fem_elements::{hermite_deflection, hermite_deflection_with, hermite_shape};
 use serde::Serialize;
 
 use fem_model::plot::{LineFigure, PALETTE, Series};
@@ -129,14 +129,49 @@ impl Chain {
 
     /// Deflection at `x` (m) by cubic Hermite interpolation; `None` outside the chain.
     pub fn deflection(&self, x: f64) -> Option<f64> {
+        let (i, xi, l) = self.locate(x)?;
+        Some(hermite_deflection(xi, l, self.nodal(i)))
+    }
+
+    /// The segment holding `x` (m) with ξ there and its length (m); `None` outside the chain.
+    fn locate(&self, x: f64) -> Option<(usize, f64, f64)> {
         let n = self.x.len();
         if n < 2 || x < self.x[0] || x > self.x[n - 1] {
             return None;
         }
         let i = self.x.partition_point(|&xi| xi <= x).clamp(1, n - 1) - 1;
         let l = self.x[i + 1] - self.x[i];
-        let xi = (x - self.x[i]) / l;
-        Some(hermite_deflection(xi, l, [self.u[i], self.theta[i], self.u[i + 1], self.theta[i + 1]]))
+        Some((i, (x - self.x[i]) / l, l))
+    }
+
+    /// Segment `i`'s nodal values [u_i, θ_i, u_i+1, θ_i+1] (m, rad).
+    fn nodal(&self, i: usize) -> [f64; 4] {
+        [self.u[i], self.theta[i], self.u[i + 1], self.theta[i + 1]]
+    }
+}
+
+/// [`Chain::deflection`] at one depth for chains whose node positions seldom change (a study's
+/// r at the RS, point after point): the segment and its shape functions are kept from the last
+/// call with the same depth and positions, so that a call costs a dot product. Bit for bit
+/// [`Chain::deflection`]'s values.
+#[derive(Debug, Clone, Default)]
+pub struct DepthReader {
+    depth: f64,
+    /// The chain's node positions (m) when the shape was formed; empty before.
+    x: Vec<f64>,
+    segment: usize,
+    shape: [f64; 4],
+}
+
+impl DepthReader {
+    /// The deflection (m) of `chain` at `depth` (m); `None` outside the chain.
+    pub fn deflection(&mut self, chain: &Chain, depth: f64) -> Option<f64> {
+        if self.x.is_empty() || depth.to_bits() != self.depth.to_bits() || self.x != chain.x {
+            let (i, xi, l) = chain.locate(depth)?;
+            self.x.clone_from(&chain.x);
+            (self.depth, self.segment, self.shape) = (depth, i, hermite_shape(xi, l).into());
+        }
+        Some(hermite_deflection_with(&self.shape, chain.nodal(self.segment)))
     }
 }
 
@@ -790,7 +825,12 @@ fn chain_into(
             }
         }
     }
-    if out.x.windows(2).any(|w| w[1] <= w[0]) {
+    check_increasing(model, what, out)
+}
+
+/// The error for a chain `what` whose nodes are not base first with strictly increasing x.
+fn check_increasing(model: &Model, what: &str, chain: &Chain) -> Result<(), ModelError> {
+    if chain.x.windows(2).any(|w| w[1] <= w[0]) {
         return Err(ModelError::Invalid {
             path: model.path().into(),
             location: format!("follicle field {what}"),
@@ -798,6 +838,56 @@ fn chain_into(
         });
     }
     Ok(())
+}
+
+/// Where the chains of a follicle read a solution of a Line or Plane model: per node, its
+/// index and the equation indices of its Uy and Rz, found once (for a study, whose points
+/// would otherwise look up every DOF again: most of the time of reading the chains by name).
+#[derive(Debug, Clone, PartialEq)]
+pub struct ChainIndices {
+    whisker: Vec<[usize; 3]>,
+    wall: Vec<[usize; 3]>,
+}
+
+impl ChainIndices {
+    /// For follicle `index` of [`follicles`]; None in a Space model, for a follicle the model
+    /// lacks or a node without a Uy or Rz DOF ([`follicle_chains_into`] then reads the chains,
+    /// or says what is wrong).
+    pub fn try_new(model: &Model, index: usize) -> Option<Self> {
+        let def = follicles(model).get(index).filter(|def| def.direction.is_none())?;
+        let map = model.dof_map();
+        let nodes = |nodes: &[NodeId]| -> Option<Vec<[usize; 3]>> {
+            nodes
+                .iter()
+                .map(|&n| Some([n.0, map.index(Dof::new(n, DofKind::Uy))?, map.index(Dof::new(n, DofKind::Rz))?]))
+                .collect()
+        };
+        Some(Self { whisker: nodes(&def.whisker)?, wall: nodes(&def.wall)? })
+    }
+}
+
+/// [`follicle_chains_into`] for the follicle of `indices` (bit for bit the same chains and
+/// errors).
+pub fn follicle_chains_indexed_into(
+    model: &Model,
+    solution: &Solution,
+    indices: &ChainIndices,
+    whisker: &mut Chain,
+    wall: &mut Chain,
+) -> Result<(), ModelError> {
+    let (x, d) = (&solution.instance.node_x, &solution.solution.displacements);
+    for (what, nodes, out) in [("whisker", &indices.whisker, &mut *whisker), ("wall", &indices.wall, &mut *wall)] {
+        out.x.clear();
+        out.u.clear();
+        out.theta.clear();
+        for &[n, u, theta] in nodes {
+            out.x.push(x[n]);
+            out.u.push(d[u]);
+            out.theta.push(d[theta]);
+        }
+        check_increasing(model, what, out)?;
+    }
+    check_span(model, whisker, wall)
 }
 
 /// The angle ψ (rad) of follicle `index`'s signed direction in a Space model at parameter
@@ -855,6 +945,11 @@ fn chains_along(
     })?;
     chain_into(model, solution, &def.whisker, "whisker", along, whisker)?;
     chain_into(model, solution, &def.wall, "wall", along, wall)?;
+    check_span(model, whisker, wall)
+}
+
+/// The error for a wall chain that does not span the whisker chain.
+fn check_span(model: &Model, whisker: &Chain, wall: &Chain) -> Result<(), ModelError> {
     let (x0, x1) = (whisker.x[0], whisker.x[whisker.x.len() - 1]);
     if wall.x[0] > x0 || wall.x[wall.x.len() - 1] < x1 {
         return Err(ModelError::Invalid {
@@ -1053,6 +1148,27 @@ mod tests {
     }
 
     proptest! {
+        // A reader kept across chains and depths gives `Chain::deflection`'s bits at each call:
+        // its kept shape is used only for the depth and node positions it was formed for (the
+        // wall chain of `chains` moves a node with the offset, and depths repeat and change).
+        #[test]
+        fn a_depth_reader_reads_what_the_chain_reads(
+            v in proptest::collection::vec(-1.0f64..1.0, 16),
+            offsets in proptest::collection::vec(-0.1e-3f64..0.1e-3, 1..4),
+            depths in proptest::collection::vec(-0.1e-3f64..1.1e-3, 1..6),
+        ) {
+            let mut reader = DepthReader::default();
+            for &offset in &offsets {
+                let (w, f) = chains(&v, offset);
+                for &depth in depths.iter().chain(&depths) {
+                    for chain in [&f, &w, &f] {
+                        let (kept, direct) = (reader.deflection(chain, depth), chain.deflection(depth));
+                        prop_assert_eq!(kept.map(f64::to_bits), direct.map(f64::to_bits), "depth {}", depth);
+                    }
+                }
+            }
+        }
+
         // Random piecewise cubics cross zero several times, at depths that fall anywhere between
         // samples: the shortcut must count exactly what the samples show.
         #[test]

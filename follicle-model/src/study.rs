@@ -9,7 +9,8 @@ use fem_model::{ModelError, Solution};
 
 use crate::Follicle;
 use crate::profile::{
-    Chain, PROFILE_POINTS, Pieces, Relative, Shape, follicle_chains_into, profile_depths_into, shape_sign_changes_in,
+    Chain, ChainIndices, DepthReader, PROFILE_POINTS, Pieces, Relative, Shape, follicle_chains_indexed_into,
+    follicle_chains_into, profile_depths_into, shape_sign_changes_in,
 };
 use crate::sections::{follicle, follicle_depths};
 use crate::study_spec::{DepthSpec, EntranceComponent, FigureSpec, OutputSpec, RComponent, RuleSpec, SideSpec};
@@ -97,6 +98,11 @@ pub struct FollicleWorker {
     xs: Vec<f64>,
     /// The pieces of r, formed once per point for the scale and the shape scan.
     pieces: Pieces,
+    /// Where the chains read a solution, once found (None inside: a Space model, read by the
+    /// general path).
+    indices: Option<Option<ChainIndices>>,
+    /// The whisker's and the wall's deflection at the depth last asked for.
+    readers: (DepthReader, DepthReader),
 }
 
 /// The follicle results of a study (its points' [`FolliclePoint`]s with the generic ones).
@@ -285,12 +291,16 @@ impl StudyExtension<Follicle> for FollicleStudy {
             return Ok((FolliclePoint::default(), true));
         }
         let model = &study.model;
-        follicle_chains_into(model, solution, 0, &mut w.whisker, &mut w.wall)?;
+        match w.indices.get_or_insert_with(|| ChainIndices::try_new(model, 0)) {
+            Some(indices) => follicle_chains_indexed_into(model, solution, indices, &mut w.whisker, &mut w.wall)?,
+            None => follicle_chains_into(model, solution, 0, &mut w.whisker, &mut w.wall)?,
+        }
         let (x0, x1) = (w.whisker.x[0], w.whisker.x[w.whisker.x.len() - 1]);
         if w.xs.first() != Some(&x0) || w.xs.last() != Some(&x1) {
             profile_depths_into(x0, x1, &mut w.xs);
         }
         let (whisker, wall, xs) = (&w.whisker, &w.wall, &w.xs);
+        let readers = std::cell::RefCell::new(&mut w.readers);
         let relative = Relative { whisker, wall };
         let outside = |depth: f64, what: &dyn Fn() -> String| ModelError::Invalid {
             path: study.path.clone(),
@@ -308,7 +318,8 @@ impl StudyExtension<Follicle> for FollicleStudy {
             if at.to_bits() == depth.to_bits() {
                 return Ok(r);
             }
-            match (whisker.deflection(depth), wall.deflection(depth)) {
+            let (u, f) = &mut **readers.borrow_mut();
+            match (u.deflection(whisker, depth), f.deflection(wall, depth)) {
                 (Some(u), Some(f)) => {
                     last.set((depth, u - f));
                     Ok(u - f)

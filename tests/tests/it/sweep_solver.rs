@@ -166,3 +166,29 @@ fn study_points_equal_direct_solves() {
         assert_eq!(result.ext.shape, f.shape);
     }
 }
+
+#[test]
+fn chains_read_through_found_indices_are_the_chains_read_by_name() {
+    use follicle_model::profile::{Chain, ChainIndices, follicle_chains_indexed_into, follicle_chains_into};
+    use follicle_model::sections::follicles;
+    // Every shipped model with follicles that a linear solve takes, every follicle: the study's
+    // indexed read gives the general read's chains bit for bit; a Space model has no indices
+    // (its chains are components along ψ, read by the general path).
+    let mut compared = 0;
+    for name in ["luo2021.ron", "luo2021-8springs.ron", "luo2021-geometry.ron", "whisker-row.ron", "luo2021-3d.ron"] {
+        let model = follicle_model::load(model_path(name)).unwrap();
+        let solution = model.solve(&[], BcMethod::Penalty).unwrap();
+        for index in 0..follicles(&model).len() {
+            let Some(indices) = ChainIndices::try_new(&model, index) else {
+                assert!(follicles(&model)[index].direction.is_some(), "{name} {index}: only Space models have none");
+                continue;
+            };
+            let (mut a, mut b) = ((Chain::default(), Chain::default()), (Chain::default(), Chain::default()));
+            follicle_chains_into(&model, &solution, index, &mut a.0, &mut a.1).unwrap();
+            follicle_chains_indexed_into(&model, &solution, &indices, &mut b.0, &mut b.1).unwrap();
+            assert_eq!(a, b, "{name} follicle {index}");
+            compared += 1;
+        }
+    }
+    assert!(compared >= 5, "the row's follicles and the single models: {compared}");
+}
