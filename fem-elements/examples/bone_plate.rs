@@ -61,7 +61,7 @@ fn main() {
     let p = Plate { e: 110e9, i: 12e-3 * 4e-3_f64.powi(3) / 12.0, length: 0.1, k_screw: 1e6, load: -100.0 };
     let ([s1, s2, s3], w_load) = solve(&p);
     println!("screw forces (N, +y): s1 {s1:+.6}, s2 {s2:+.6}, s3 {s3:+.6}; deflection at the load {w_load:+.6e} m");
-    // Closed form (derived in tests/tests/reuse_core.rs), ψ = k L³/(E I): compatibility at the
+    // Closed form (derived in tests/tests/it/reuse_core.rs), ψ = k L³/(E I): compatibility at the
     // middle screw gives S2; force and moment balance give S1, S3; the load point is the chord
     // through the end screws plus the simply supported beam's deflection. Exact for Hermite
     // beams loaded at nodes, so only rounding (≪ 1e-9 here) separates the two.
