@@ -31,6 +31,23 @@ pub const MAX_GENERATED: usize = 1_000_000;
 /// How deep `extends` and `Include` may nest (a guard against cycles the path check misses).
 const MAX_DEPTH: usize = 16;
 
+/// Most elements a composed model may have in all (its generators' and its included files'
+/// together): each generator is limited to [`MAX_GENERATED`], but several, or includes of
+/// includes, multiply.
+pub const MAX_MODEL_ELEMENTS: usize = 2_000_000;
+
+/// Most model files one composition reads, counting a file each time it is included: three
+/// includes of a file that includes itself three times, twelve deep, are half a million reads.
+pub const MAX_FILE_READS: usize = 1000;
+
+/// The state of one composition: the files being read (outermost first), for cycles and depth,
+/// and how many files it has read.
+#[derive(Debug, Default)]
+struct Composing {
+    stack: Vec<PathBuf>,
+    reads: usize,
+}
+
 /// Cross-section of a generated beam chain: a `Beam` section. A `Tapered` one varies linearly
 /// along the whole chain, from `radius_from` at its first node to `radius_to` at its last, and
 /// each element is a [`crate::spec::ElementSpec::TaperedBeam`] with its share of the taper.
@@ -180,31 +197,42 @@ fn invalid(path: &Path, location: String, message: String) -> ModelError {
 
 /// Reads a model file and resolves `extends` and `generators`, returning a plain specification.
 pub fn load_spec<S: Sections>(path: &Path) -> Result<ModelSpec<S>, ModelError> {
-    load_at_depth(path, &mut Vec::new())
+    load_at_depth(path, &mut Composing::default())
 }
 
 /// Resolves `extends` and `generators` of a parsed specification read from `path`.
 pub fn resolve_spec<S: Sections>(spec: ModelSpec<S>, path: &Path) -> Result<ModelSpec<S>, ModelError> {
-    resolve(spec, path, &mut vec![canonical(path)])
+    resolve(spec, path, &mut Composing { stack: vec![canonical(path)], reads: 1 })
 }
 
 fn canonical(path: &Path) -> PathBuf {
     std::fs::canonicalize(path).unwrap_or_else(|_| path.to_path_buf())
 }
 
-fn load_at_depth<S: Sections>(path: &Path, stack: &mut Vec<PathBuf>) -> Result<ModelSpec<S>, ModelError> {
+fn load_at_depth<S: Sections>(path: &Path, c: &mut Composing) -> Result<ModelSpec<S>, ModelError> {
     let key = canonical(path);
-    if stack.contains(&key) {
-        let chain: Vec<String> = stack.iter().chain(std::iter::once(&key)).map(|p| p.display().to_string()).collect();
+    if c.stack.contains(&key) {
+        let chain: Vec<String> = c.stack.iter().chain(std::iter::once(&key)).map(|p| p.display().to_string()).collect();
         return Err(invalid(path, "extends".into(), format!("circular inclusion: {}", chain.join(" -> "))));
     }
-    if stack.len() >= MAX_DEPTH {
+    if c.stack.len() >= MAX_DEPTH {
         return Err(invalid(path, "extends".into(), format!("models nest more than {MAX_DEPTH} deep")));
     }
+    c.reads += 1;
+    if c.reads > MAX_FILE_READS {
+        return Err(invalid(
+            path,
+            "extends".into(),
+            format!(
+                "the model reads more than {MAX_FILE_READS} files (counting each include of a file); include \
+                 fewer files, or generate repeated parts with generators"
+            ),
+        ));
+    }
     let spec: ModelSpec<S> = parse_ron(&read_file(path)?, &path.display().to_string(), "Model")?;
-    stack.push(key);
-    let out = resolve(spec, path, stack);
-    stack.pop();
+    c.stack.push(key);
+    let out = resolve(spec, path, c);
+    c.stack.pop();
     out
 }
 
@@ -212,13 +240,9 @@ fn relative(path: &Path, file: &str) -> PathBuf {
     path.parent().unwrap_or(Path::new(".")).join(file)
 }
 
-fn resolve<S: Sections>(
-    mut spec: ModelSpec<S>,
-    path: &Path,
-    stack: &mut Vec<PathBuf>,
-) -> Result<ModelSpec<S>, ModelError> {
+fn resolve<S: Sections>(mut spec: ModelSpec<S>, path: &Path, c: &mut Composing) -> Result<ModelSpec<S>, ModelError> {
     if let Some(base_file) = spec.extends.take() {
-        let base = load_at_depth(&relative(path, &base_file), stack)
+        let base = load_at_depth(&relative(path, &base_file), c)
             .map_err(|e| e.referred_from(&path.display().to_string(), "extends"))?;
         spec = merge(base, spec, path)?;
     } else if !spec.remove.is_empty() {
@@ -229,8 +253,26 @@ fn resolve<S: Sections>(
         ));
     }
     let generators = std::mem::take(&mut spec.generators);
+    // The chains' elements counted before any is made (each count is checked on its own too).
+    let chained = generators
+        .iter()
+        .map(|g| match g {
+            GeneratorSpec::BeamChain { count, .. } | GeneratorSpec::CurvedChain { count, .. } => *count,
+            _ => 0,
+        })
+        .fold(spec.elements.len(), usize::saturating_add);
+    if chained > MAX_MODEL_ELEMENTS {
+        return Err(invalid(
+            path,
+            "generators".into(),
+            format!(
+                "the chains would make {chained} elements, more than the {MAX_MODEL_ELEMENTS} a model may have in \
+                 all; use fewer or coarser chains"
+            ),
+        ));
+    }
     for (i, g) in generators.iter().enumerate() {
-        expand(&mut spec, g, path, stack).map_err(|e| match e {
+        expand(&mut spec, g, path, c).map_err(|e| match e {
             ModelError::Invalid { path, location, message } => {
                 ModelError::Invalid { path, location: format!("generator #{} ({location})", i + 1), message }
             }
@@ -404,7 +446,28 @@ fn expand<S: Sections>(
     spec: &mut ModelSpec<S>,
     g: &GeneratorSpec,
     path: &Path,
-    stack: &mut Vec<PathBuf>,
+    c: &mut Composing,
+) -> Result<(), ModelError> {
+    let result = expand_one(spec, g, path, c);
+    if result.is_ok() && spec.elements.len() > MAX_MODEL_ELEMENTS {
+        return Err(invalid(
+            path,
+            "elements".into(),
+            format!(
+                "{} elements after this generator, more than the {MAX_MODEL_ELEMENTS} a model may have in all; use \
+                 fewer or coarser chains",
+                spec.elements.len()
+            ),
+        ));
+    }
+    result
+}
+
+fn expand_one<S: Sections>(
+    spec: &mut ModelSpec<S>,
+    g: &GeneratorSpec,
+    path: &Path,
+    c: &mut Composing,
 ) -> Result<(), ModelError> {
     match g {
         GeneratorSpec::BeamChain {
@@ -470,7 +533,7 @@ fn expand<S: Sections>(
             Ok(())
         }
         GeneratorSpec::Include { file, prefix, constraints, loads } => {
-            let mut other: ModelSpec<S> = load_at_depth(&relative(path, file), stack)
+            let mut other: ModelSpec<S> = load_at_depth(&relative(path, file), c)
                 .map_err(|e| e.referred_from(&path.display().to_string(), "file"))?;
             prefix_names(&mut other, prefix);
             for (key, file) in std::mem::take(&mut other.origins.entries) {

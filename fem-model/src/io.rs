@@ -54,8 +54,9 @@ pub fn read_text(path: &Path, limit: u64) -> Result<String, ModelError> {
     })
 }
 
-/// Checks that `text` starts (after whitespace and comments) with `Name(` or `(`, where `Name`
-/// is `expected` (`Model`, `Study`); otherwise the file is refused without quoting it.
+/// Checks that `text` starts (after whitespace and comments) with `Name(`, where `Name` is
+/// `expected` (`Model`, `Study`); otherwise the file is refused without quoting it (RON's
+/// unnamed `(` is refused too: the parser's errors would quote another file's field names).
 pub fn check_start(text: &str, expected: &str, path: &str) -> Result<(), ModelError> {
     let (mut rest, mut line, mut column) = (text, 1, 1);
     loop {
@@ -79,8 +80,7 @@ pub fn check_start(text: &str, expected: &str, path: &str) -> Result<(), ModelEr
         }
         rest = skipped;
     }
-    let body = rest.strip_prefix(expected).map_or(rest, str::trim_start);
-    if body.starts_with('(') {
+    if rest.strip_prefix(expected).is_some_and(|body| body.trim_start().starts_with('(')) {
         return Ok(());
     }
     Err(ModelError::Parse {
@@ -112,7 +112,7 @@ mod tests {
     #[test]
     fn the_first_token_must_be_the_expected_struct() {
         assert!(check_start("// c\n/* x */ Model(", "Model", "m").is_ok());
-        assert!(check_start("(schema_version: 1)", "Model", "m").is_ok());
+        assert!(check_start("(SECRET_TOKEN: 1)", "Model", "m").is_err(), "an unnamed ( could be any file");
         let e = check_start("\n\nroot:x:0:0:secret", "Model", "m").unwrap_err().to_string();
         assert!(e.starts_with("m:3:1:") && !e.contains("root") && !e.contains("secret"), "{e}");
         assert!(check_start("Study (", "Study", "s").is_ok());

@@ -287,6 +287,8 @@ fn ron_options() -> ron::Options {
 /// `path:line:col: message`. A text that does not start with `expected(` is refused without
 /// quoting it ([`crate::io::check_start`]).
 pub fn parse_ron<T: serde::de::DeserializeOwned>(text: &str, path: &str, expected: &str) -> Result<T, ModelError> {
+    // Some editors start UTF-8 files with a byte-order mark; it is not part of the text.
+    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
     crate::io::check_start(text, expected, path)?;
     ron_options().from_str(text).map_err(|e| ModelError::Parse {
         path: path.to_string(),

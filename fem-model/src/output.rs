@@ -16,27 +16,76 @@ fn io_error(path: &Path) -> impl FnOnce(std::io::Error) -> ModelError + '_ {
     move |source| ModelError::Io { path: path.to_path_buf(), source }
 }
 
-/// Creates `dir` (and parents) if needed.
+/// Creates `dir` (and parents) if needed; an existing file there is refused (`--out` and the
+/// folders inside it are folders).
 pub fn ensure_dir(dir: &Path) -> Result<(), ModelError> {
+    if dir.exists() && !dir.is_dir() {
+        return Err(ModelError::Io {
+            path: dir.to_path_buf(),
+            source: std::io::Error::other("exists and is not a folder; give --out a new or existing folder"),
+        });
+    }
     std::fs::create_dir_all(dir).map_err(io_error(dir))
+}
+
+/// Temporary files being written: removed if the process is interrupted.
+static IN_PROGRESS: std::sync::Mutex<Vec<PathBuf>> = std::sync::Mutex::new(Vec::new());
+
+/// A temporary file `<path>.tmp-<pid>` next to `path`, registered while it lives so that an
+/// interrupted process (SIGINT, SIGTERM or SIGHUP) removes it before it exits (with status
+/// 130): an interrupted run leaves no partial file behind, under any name.
+#[derive(Debug)]
+pub struct TempPath(PathBuf);
+
+impl TempPath {
+    /// The temporary path for `path`, registered (nothing is created yet).
+    pub fn new(path: &Path) -> Self {
+        static HANDLER: std::sync::Once = std::sync::Once::new();
+        HANDLER.call_once(|| {
+            // Another handler (a library user's) takes precedence: then only this is lost.
+            let _ = ctrlc::set_handler(|| {
+                let list = IN_PROGRESS.lock().unwrap_or_else(|e| e.into_inner());
+                for p in list.iter() {
+                    let _ = std::fs::remove_file(p);
+                }
+                std::process::exit(130);
+            });
+        });
+        let mut name = path.file_name().map(|n| n.to_os_string()).unwrap_or_default();
+        name.push(format!(".tmp-{}", std::process::id()));
+        let tmp = path.with_file_name(name);
+        IN_PROGRESS.lock().unwrap_or_else(|e| e.into_inner()).push(tmp.clone());
+        TempPath(tmp)
+    }
+
+    /// The path.
+    pub fn path(&self) -> &Path {
+        &self.0
+    }
+}
+
+impl Drop for TempPath {
+    fn drop(&mut self) {
+        let mut list = IN_PROGRESS.lock().unwrap_or_else(|e| e.into_inner());
+        if let Some(k) = list.iter().position(|p| *p == self.0) {
+            list.swap_remove(k);
+        }
+    }
 }
 
 /// Writes `bytes` to `path` through a temporary file in the same folder and a rename, so that a
 /// failure never leaves a half-written file behind.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), ModelError> {
-    let tmp: PathBuf = {
-        let mut name = path.file_name().map(|n| n.to_os_string()).unwrap_or_default();
-        name.push(format!(".tmp-{}", std::process::id()));
-        path.with_file_name(name)
-    };
+    let guard = TempPath::new(path);
+    let tmp = guard.path();
     let result = (|| {
-        let mut file = std::fs::File::create(&tmp)?;
+        let mut file = std::fs::File::create(tmp)?;
         file.write_all(bytes)?;
         file.sync_all()?;
-        std::fs::rename(&tmp, path)
+        std::fs::rename(tmp, path)
     })();
     if result.is_err() {
-        let _ = std::fs::remove_file(&tmp);
+        let _ = std::fs::remove_file(tmp);
     }
     result.map_err(io_error(path))
 }

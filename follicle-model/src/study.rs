@@ -219,7 +219,9 @@ impl FollicleStudy {
             s.landmarks = follicle_depths(model, 0, &base).map(|(_, l)| l).unwrap_or_default();
         }
         for (k, f) in figures.iter().enumerate() {
-            fem_model::study::check_file_name(crate::figures::file_stem(f))
+            let stem = crate::figures::file_stem(f);
+            fem_model::study::check_file_name(stem)
+                .and_then(|()| study.check_figure_file(stem, figures[..k].iter().map(crate::figures::file_stem)))
                 .map_err(|m| invalid(format!("figures[{k}] field file"), m))?;
             crate::figures::validate(study, &s, f).map_err(|m| invalid(format!("figures[{k}]"), m))?;
         }

@@ -136,9 +136,15 @@ pub fn run<P: Plugin>(args: &StudyArgs) -> Result<(), ModelError> {
             ),
         });
     }
+    // A run refused before it writes leaves no empty folder behind.
+    let created = !dir.exists();
     ensure_dir(&dir)?;
-    let plan = estimate(&study, range.clone(), threads)?;
-    check_disk(&dir, plan.bytes)?;
+    let plan = estimate(&study, range.clone(), threads).and_then(|plan| check_disk(&dir, plan.bytes).map(|()| plan));
+    let plan = plan.inspect_err(|_| {
+        if created {
+            let _ = std::fs::remove_dir(&dir);
+        }
+    })?;
     let table = args.format.file_name();
     // The Parquet file is smaller than the CSV (compressed, binary): the CSV size bounds it.
     let bound = if args.format == Format::Csv { "about" } else { "at most about" };
@@ -226,18 +232,17 @@ pub fn write_streamed<T>(
     fill: impl FnOnce(&mut std::fs::File) -> Result<T, ModelError>,
 ) -> Result<T, ModelError> {
     let io = |source| ModelError::Io { path: path.to_path_buf(), source };
-    let mut name = path.file_name().map(|n| n.to_os_string()).unwrap_or_default();
-    name.push(format!(".tmp-{}", std::process::id()));
-    let tmp = path.with_file_name(name);
+    let guard = crate::output::TempPath::new(path);
+    let tmp = guard.path();
     let result = (|| {
-        let mut file = std::fs::File::create(&tmp).map_err(io)?;
+        let mut file = std::fs::File::create(tmp).map_err(io)?;
         let value = fill(&mut file)?;
         file.sync_all().map_err(io)?;
-        std::fs::rename(&tmp, path).map_err(io)?;
+        std::fs::rename(tmp, path).map_err(io)?;
         Ok(value)
     })();
     if result.is_err() {
-        let _ = std::fs::remove_file(&tmp);
+        let _ = std::fs::remove_file(tmp);
     }
     result
 }

@@ -86,8 +86,15 @@ enum Kind {
         seed: u64,
         axes: Vec<SampledAxis>,
     },
-    /// Rows held in memory (a table read from a file).
+    /// Rows held in memory.
     Rows(Vec<AxisValue>),
+    /// A table's rows (read from a file), flat: row i is `values[i c..(i + 1) c]` for the c
+    /// parameters `columns`, each value both a variable and an override. Eight bytes a value,
+    /// where a row of its own would take two allocations.
+    Table {
+        columns: Vec<usize>,
+        values: Vec<f64>,
+    },
 }
 
 /// The points of a study, in order: a grid (the Cartesian product of the axes, first axis
@@ -151,6 +158,43 @@ impl Points {
         Points { fixed: unvaried(fixed, &varied), len: rows.len(), kind: Kind::Rows(rows) }
     }
 
+    /// The rows of a table (`values` row after row, one value per parameter of `columns`, SI;
+    /// each is a variable and an override), after the `fixed` values that no column sets.
+    pub fn table(fixed: Vec<(usize, f64)>, columns: Vec<usize>, values: Vec<f64>) -> Self {
+        let len = if columns.is_empty() { 0 } else { values.len() / columns.len() };
+        Points { fixed: unvaried(fixed, &columns), kind: Kind::Table { columns, values }, len }
+    }
+
+    /// How many distinct values variable `var` takes over the points: from its axis for a grid,
+    /// counted for rows; None for a sampled design (its points are scattered) or no such
+    /// variable.
+    pub fn distinct_values(&self, var: usize) -> Option<usize> {
+        let mut column: Vec<f64> = match &self.kind {
+            Kind::Grid { axes, .. } => {
+                // Variables are numbered axis after axis (a coupled axis has two).
+                let mut first = 0;
+                let mut found = None;
+                for axis in axes {
+                    let width = axis.first().map_or(0, |v| v.vars.len());
+                    if var < first + width {
+                        found = Some(axis.iter().map(|v| v.vars[var - first]).collect());
+                        break;
+                    }
+                    first += width;
+                }
+                found?
+            }
+            Kind::Rows(rows) => rows.iter().map(|r| r.vars.get(var).copied()).collect::<Option<_>>()?,
+            Kind::Table { columns, values } => {
+                (var < columns.len()).then(|| values.iter().skip(var).step_by(columns.len()).copied().collect())?
+            }
+            Kind::Sampled { .. } => return None,
+        };
+        column.sort_by(f64::total_cmp);
+        column.dedup();
+        Some(column.len())
+    }
+
     /// Number of points.
     pub fn len(&self) -> usize {
         self.len
@@ -193,6 +237,11 @@ impl Points {
                 }
             }
             Kind::Rows(rows) => push(&rows[i]),
+            Kind::Table { columns, values } => {
+                let row = &values[i * columns.len()..(i + 1) * columns.len()];
+                p.vars.extend_from_slice(row);
+                p.overrides.extend(columns.iter().copied().zip(row.iter().copied()));
+            }
             Kind::Sampled { sampling, seed, axes } => {
                 let mut dim = 0u64;
                 let mut unit = || {
@@ -254,7 +303,7 @@ fn draw(seed: u64, point: u64, dim: u64, stream: u64) -> f64 {
 fn unit_coordinate(sampling: Sampling, seed: u64, i: u64, n: u64, dim: u64) -> f64 {
     match sampling {
         Sampling::Random => draw(seed, i, dim, 0),
-        // Index and dimension fit u32: checked when the study is read (≤ 2³² points, ≤ 256
+        // Index and dimension fit u32: checked when the study is read (< 2³² points, ≤ 256
         // inputs). The seed is mixed down to the crate's 32 bits.
         Sampling::Sobol => f64::from(sobol_burley::sample(i as u32, dim as u32, mix64(seed) as u32)),
         Sampling::Saltelli(k) => {

@@ -13,6 +13,10 @@ use crate::plugin::{Plugin, StudyExtension as _};
 use crate::units::scale_for_all;
 
 /// Checks a figure's references against the study; the message says what to change.
+/// Most cells a HeatMap draws (500 × 500): one SVG rectangle each, and far more than a figure
+/// can show.
+pub const MAX_HEATMAP_CELLS: usize = 250_000;
+
 pub fn validate<P: Plugin>(study: &Study<P>, figure: &FigureSpec) -> Result<(), String> {
     let variable = |name: &str| {
         study.variable(name).map(|_| ()).ok_or_else(|| {
@@ -40,7 +44,21 @@ pub fn validate<P: Plugin>(study: &Study<P>, figure: &FigureSpec) -> Result<(), 
             if h.x == h.y {
                 return Err("`x` and `y` are the same variable; use two different ones".into());
             }
-            output(&h.value)
+            output(&h.value)?;
+            // One cell per distinct (x, y): scattered points would make a cell each.
+            let distinct = |name: &str| study.variable(name).and_then(|v| study.points.distinct_values(v));
+            let (Some(nx), Some(ny)) = (distinct(&h.x), distinct(&h.y)) else {
+                return Err("a HeatMap needs x and y on a grid, and a sampled design scatters its points; use a \
+                            Grid design for the map, or a Curve"
+                    .into());
+            };
+            if nx.saturating_mul(ny) > MAX_HEATMAP_CELLS {
+                return Err(format!(
+                    "{nx} × {ny} cells, more than a HeatMap draws ({MAX_HEATMAP_CELLS}); use fewer values of `{}` or `{}`",
+                    h.x, h.y
+                ));
+            }
+            Ok(())
         }
     }
 }

@@ -54,6 +54,11 @@ pub const MAX_POINTS: usize = 1_000_000;
 /// minute on two cores and 5–10 GB of CSV, so a larger run should be asked for explicitly.
 pub const DEFAULT_MAX_POINTS: u64 = 100_000_000;
 
+/// Most bootstrap resamples a Saltelli design may ask for (each costs a pass over the base
+/// points per input; the default is 200): a typo such as `resamples: 1000000000` should fail
+/// before the run, not allocate after it.
+pub const MAX_RESAMPLES: usize = 10_000;
+
 /// A grid variable: a column of the results.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Variable {
@@ -258,6 +263,13 @@ fn range(spec: &ValuesSpec, what: &str, invalid: &dyn Fn(String, String) -> Mode
     if !(from.is_finite() && to.is_finite() && from <= to) {
         return Err(invalid(what.into(), format!("the range [{from}, {to}] is not a finite range; give from ≤ to")));
     }
+    // A width that overflows would put every draw at `to`.
+    if !(to - from).is_finite() {
+        return Err(invalid(
+            what.into(),
+            format!("the range [{from}, {to}] is wider than an f64 holds (to − from overflows); give a narrower range"),
+        ));
+    }
     if log && from <= 0.0 {
         return Err(invalid(
             what.into(),
@@ -267,11 +279,14 @@ fn range(spec: &ValuesSpec, what: &str, invalid: &dyn Fn(String, String) -> Mode
     Ok(Range { from, to, log })
 }
 
-/// The points of a `Table` design: a CSV file whose header names parameters (or the
-/// `results.csv` columns `<param>_<unit>`) and whose rows are SI values.
+/// Most values a `Table` design holds in memory (5·10⁸: 4 GB at 8 bytes each).
+pub const MAX_TABLE_VALUES: u64 = 500_000_000;
+
 /// Most sampled inputs of a `Sobol` design (the dimensions `sobol_burley` provides).
 const SOBOL_MAX_INPUTS: usize = 256;
 
+/// The points of a `Table` design: a CSV file whose header names parameters (or the
+/// `results.csv` columns `<param>_<unit>`) and whose rows are SI values.
 fn table(
     path: &Path,
     file: &str,
@@ -316,32 +331,48 @@ fn table(
         }
         columns.push(i);
     }
-    let mut rows = Vec::new();
-    for (n, line) in lines {
-        if rows.len() as u64 >= max {
+    // Rows counted first, so that the values are refused or allocated once, at their size.
+    let mut rows = 0u64;
+    for (n, _) in lines.clone() {
+        if rows >= max {
             return Err(at(
                 n + 1,
                 format!("more than this study's limit of {max} points; raise `max_points` or use fewer rows"),
             ));
         }
-        let mut vars = Vec::with_capacity(columns.len());
+        rows += 1;
+    }
+    let cells = rows.saturating_mul(columns.len() as u64);
+    if cells > MAX_TABLE_VALUES {
+        return Err(invalid(
+            "design field file".into(),
+            format!(
+                "{file} has {rows} rows × {} columns, more than the {MAX_TABLE_VALUES} values a table design holds in \
+                 memory (8 bytes each); split the table over several studies",
+                columns.len()
+            ),
+        ));
+    }
+    let mut values = Vec::with_capacity(cells as usize);
+    for (n, line) in lines {
+        let start = values.len();
         for (k, field) in line.split(',').enumerate() {
+            if k == columns.len() {
+                break; // counted below without storing
+            }
             let v: f64 = field.trim().parse().map_err(|_| at(n + 1, format!("value {} is not a number", k + 1)))?;
             if !v.is_finite() {
                 return Err(at(n + 1, format!("value {} is {v}; give a finite number", k + 1)));
             }
-            vars.push(v);
+            values.push(v);
         }
-        if vars.len() != columns.len() {
-            return Err(at(
-                n + 1,
-                format!("{} values for {} columns; give one value per column", vars.len(), columns.len()),
-            ));
+        let count = line.split(',').count();
+        if count != columns.len() {
+            return Err(at(n + 1, format!("{count} values for {} columns; give one value per column", columns.len())));
         }
-        let overrides = columns.iter().copied().zip(vars.iter().copied()).collect();
-        rows.push(AxisValue { vars, overrides });
+        debug_assert_eq!(values.len() - start, columns.len());
     }
-    if rows.is_empty() {
+    if rows == 0 {
         return Err(invalid(
             "design field file".into(),
             format!("{file} has a header but no rows; give one row per point"),
@@ -351,7 +382,7 @@ fn table(
         .iter()
         .map(|&i| Variable { name: params.list()[i].name.clone(), unit: params.list()[i].unit.clone() })
         .collect();
-    Ok((variables, columns, Points::rows(fixed, rows)))
+    Ok((variables, columns.clone(), Points::table(fixed, columns, values)))
 }
 
 impl<P: Plugin> Study<P> {
@@ -439,7 +470,9 @@ impl<P: Plugin> Study<P> {
         for (k, f) in spec.figures.into_iter().enumerate() {
             match f {
                 Item::Generic(f) => {
-                    check_file_name(f.file()).map_err(|m| invalid(format!("figures[{k}] field file"), m))?;
+                    check_file_name(f.file())
+                        .and_then(|()| study.check_figure_file(f.file(), []))
+                        .map_err(|m| invalid(format!("figures[{k}] field file"), m))?;
                     study.figures.push(f);
                 }
                 Item::Plugin(f) => plugin_figures.push(f),
@@ -465,7 +498,45 @@ impl<P: Plugin> Study<P> {
             figures::validate(&study, f).map_err(|m| invalid(format!("figures[{k}]"), m))?;
         }
         study.ext = Some(ext);
+        study.check_columns()?;
         Ok(study)
+    }
+
+    /// Whether a figure may write `stem.svg` and `stem.png`: not when a generic figure of the
+    /// study, one of `earlier` (a plugin's figures before it) or a Saltelli design's chart
+    /// (`sensitivity_<column>`) writes the same files; the message says which and how to fix.
+    pub fn check_figure_file<'a>(&self, stem: &str, earlier: impl IntoIterator<Item = &'a str>) -> Result<(), String> {
+        let twice = self.figures.iter().any(|f| f.file() == stem) || earlier.into_iter().any(|s| s == stem);
+        if twice {
+            return Err(format!("another figure writes `{stem}.svg` and `{stem}.png`; give each figure its own file"));
+        }
+        if matches!(self.design, DesignSpec::Saltelli { .. }) && stem.starts_with("sensitivity_") {
+            return Err(format!(
+                "a Saltelli design writes its charts as `sensitivity_<column>.svg/png`; give the figure a file \
+                 not starting with `sensitivity_` (not `{stem}`)"
+            ));
+        }
+        Ok(())
+    }
+
+    /// Refuses a study whose `results.csv` would have two columns of one name (an output named
+    /// like a variable's column, or `point` or `feasible`): a reader would take the first.
+    fn check_columns(&self) -> Result<(), ModelError> {
+        let header = self.csv_layout().header;
+        for (k, name) in header.iter().enumerate() {
+            if header[..k].contains(name) {
+                return Err(ModelError::Invalid {
+                    path: self.path.clone(),
+                    location: "outputs".into(),
+                    message: format!(
+                        "results.csv would have two columns named `{name}` (the columns are: {}); rename the output \
+                         that makes the second",
+                        header.join(", ")
+                    ),
+                });
+            }
+        }
+        Ok(())
     }
 
     /// The plugin's part of the study.
@@ -614,11 +685,14 @@ fn grid<O, R, F>(
         })
     };
     let unit_of = |i: usize| params.list()[i].unit.clone();
-    let mut fixed = Vec::new();
+    let mut fixed: Vec<(usize, f64)> = Vec::new();
     for (name, v) in &spec.fixed {
         let i = param(name, format!("fixed \"{name}\""))?;
         if !v.is_finite() {
             return Err(invalid(format!("fixed \"{name}\""), format!("{v} is not a finite number")));
+        }
+        if fixed.iter().any(|&(j, _)| j == i) {
+            return Err(invalid(format!("fixed \"{name}\""), "is given twice; give each parameter once".into()));
         }
         fixed.push((i, *v));
     }
@@ -644,13 +718,26 @@ fn grid<O, R, F>(
             }
             Some((Sampling::Sobol, points, seed))
         }
-        DesignSpec::Saltelli { base, seed, .. } => {
+        DesignSpec::Saltelli { base, seed, resamples } => {
             let inputs: usize =
                 spec.vary.iter().map(|a| if matches!(a, AxisSpec::SumRatio { .. }) { 2 } else { 1 }).sum();
             if base < 2 {
                 return Err(invalid("design field base".into(), format!("{base} base points; give at least 2")));
             }
-            Some((Sampling::Saltelli(inputs), base.saturating_mul(inputs as u64 + 2), seed))
+            // Checked before the run: the indices are computed after results.csv is written.
+            if !(1..=MAX_RESAMPLES).contains(&resamples) {
+                return Err(invalid(
+                    "design field resamples".into(),
+                    format!("{resamples} bootstrap resamples: give 1 to {MAX_RESAMPLES} (the default is 200)"),
+                ));
+            }
+            let Some(points) = base.checked_mul(inputs as u64 + 2) else {
+                return Err(invalid(
+                    "design field base".into(),
+                    format!("{base} base points × ({inputs} inputs + 2) overflows; give a smaller base"),
+                ));
+            };
+            Some((Sampling::Saltelli(inputs), points, seed))
         }
         DesignSpec::Table { ref file } => {
             if !spec.vary.is_empty() {
@@ -663,17 +750,22 @@ fn grid<O, R, F>(
         }
     };
     if let Some((sampling, points, _)) = sampled {
+        // Latin hypercube strata and Sobol indices are 32-bit: at most 2^32 − 1 points.
         let bounded = matches!(sampling, Sampling::LatinHypercube | Sampling::Sobol);
-        let cap = if bounded { max.min(1 << 32) } else { max };
+        let cap = if bounded { max.min(u64::from(u32::MAX)) } else { max };
         if points == 0 || points > cap || usize::try_from(points).is_err() {
+            let (field, count) = match sampling {
+                Sampling::Saltelli(inputs) => ("base", format!("base × ({inputs} inputs + 2) = {points} points")),
+                _ => ("points", format!("{points} points")),
+            };
             return Err(invalid(
-                "design field points".into(),
+                format!("design field {field}"),
                 format!(
-                    "{points} points: give 1 to {cap}{}",
+                    "{count}: give 1 to {cap}{}",
                     if cap == max {
                         " (raise `max_points` for more; a Saltelli design has base × (inputs + 2) points)"
                     } else {
-                        " (a Latin hypercube or Sobol design has at most 2^32)"
+                        " (a Latin hypercube or Sobol design has at most 2^32 − 1)"
                     }
                 ),
             ));

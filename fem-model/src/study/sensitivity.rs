@@ -75,7 +75,8 @@ fn point_estimates(e: Evaluations<'_>, rows: &[usize]) -> (Vec<f64>, Vec<f64>) {
     (first, total)
 }
 
-/// The Sobol indices from the evaluations, with `resamples` bootstrap resamples (seeded).
+/// The Sobol indices from the evaluations, with `resamples` bootstrap resamples (seeded; at
+/// least 1, or the intervals are NaN).
 pub fn sobol_indices(e: Evaluations<'_>, resamples: usize, seed: u64) -> Indices {
     let n = e.a.len();
     assert!(e.b.len() == n && e.ab.iter().all(|v| v.len() == n), "f(A), f(B), f(AB_i) of the same N points");

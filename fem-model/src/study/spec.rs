@@ -66,17 +66,17 @@ pub enum DesignSpec {
     /// A Latin hypercube of `points` samples: each axis's range cut into `points` equal strata
     /// (in log for `LogUniform`), each stratum sampled once, strata shuffled per axis.
     LatinHypercube {
-        /// Number of points (≥ 1, at most 2³²).
+        /// Number of points (≥ 1, below 2³²).
         points: u64,
         /// Seed of the shuffles and the jitter.
         seed: u64,
     },
     /// The first `points` points of an Owen-scrambled Sobol sequence (Burley 2020, the
     /// `sobol_burley` crate): low-discrepancy, so sums over the points converge faster than
-    /// random draws; at most 2³² points and 256 sampled inputs; coordinates have 24-bit
+    /// random draws; fewer than 2³² points, at most 256 sampled inputs; coordinates have 24-bit
     /// resolution (the crate's f32), enough for any stated parameter range.
     Sobol {
-        /// Number of points (≥ 1, at most 2³²; a power of two keeps the balance properties).
+        /// Number of points (≥ 1, below 2³²; a power of two keeps the balance properties).
         points: u64,
         /// Seed of the scrambling.
         seed: u64,
@@ -89,7 +89,8 @@ pub enum DesignSpec {
         base: u64,
         /// Seed of the draws.
         seed: u64,
-        /// Bootstrap resamples for the confidence intervals (default 200).
+        /// Bootstrap resamples for the confidence intervals (default 200; 1 to
+        /// [`MAX_RESAMPLES`](crate::study::MAX_RESAMPLES)).
         #[serde(default = "default_resamples")]
         resamples: usize,
     },

@@ -116,3 +116,89 @@ fn sobol_indices_of_the_follicle_model() {
     let csv = String::from_utf8(fem_model::study::sensitivity::table_csv(&s, &indices)).unwrap();
     assert_eq!(csv.lines().count(), 1 + 3);
 }
+
+/// A cantilever study (generic outputs) with `design`, `vary`, `outputs` and `figures` spliced in.
+fn cantilever(design: &str, vary: &str, outputs: &str, figures: &str) -> Result<Study, String> {
+    let text = format!(
+        r#"Study(schema_version: 1, name: "c", model: "../examples/cantilever.ron", design: {design}, max_points: 5000000000,
+            vary: [{vary}], outputs: [{outputs}], figures: [{figures}])"#
+    );
+    Study::from_ron(&text, &model_path("studies/designs.ron")).map_err(|e| e.to_string())
+}
+
+const TIP: &str = r#"Dof(name: "tip", node: "N10", dof: Uy)"#;
+const LENGTH: &str = r#"Param(name: "length", values: Uniform(from: 0.5, to: 2.0))"#;
+
+#[test]
+fn the_largest_latin_hypercube_runs_and_one_more_point_is_refused() {
+    // 2³² strata do not fit the 32-bit permutation (which then never ended); 2³² − 1 do.
+    let err = cantilever("LatinHypercube(points: 4294967296, seed: 1)", LENGTH, TIP, "").unwrap_err();
+    assert!(err.contains("design field points") && err.contains("2^32 − 1"), "{err}");
+    let s = cantilever("LatinHypercube(points: 4294967295, seed: 1)", LENGTH, TIP, "").unwrap();
+    let last = s.points.get(4294967294).expect("the last point");
+    assert!((0.5..=2.0).contains(&last.vars[0]), "{last:?}");
+}
+
+#[test]
+fn saltelli_resamples_and_bases_are_checked_before_the_run() {
+    for (resamples, why) in [("0", "no interval"), ("1000000000", "8 GB of resamples")] {
+        let design = format!("Saltelli(base: 16, seed: 1, resamples: {resamples})");
+        let err = cantilever(&design, LENGTH, TIP, "").unwrap_err();
+        assert!(err.contains("design field resamples") && err.contains("give 1 to"), "{why}: {err}");
+    }
+    let err = cantilever("Saltelli(base: 18446744073709551615, seed: 1)", LENGTH, TIP, "").unwrap_err();
+    assert!(err.contains("design field base") && err.contains("overflows"), "{err}");
+}
+
+#[test]
+fn a_sampled_range_wider_than_an_f64_is_refused() {
+    // Its width overflows to inf, which put every draw at the upper end.
+    let vary = r#"Param(name: "density", values: Uniform(from: -1.7e308, to: 1.7e308))"#;
+    let err = cantilever("Random(points: 8, seed: 1)", vary, TIP, "").unwrap_err();
+    assert!(err.contains("vary[0]") && err.contains("overflows"), "{err}");
+}
+
+#[test]
+fn heat_maps_need_points_on_a_grid_of_few_enough_cells() {
+    let vary2 = r#"Param(name: "length", values: Uniform(from: 0.5, to: 2.0)),
+                   Param(name: "E", values: LogUniform(from: 7e10, to: 2.1e11))"#;
+    let map = r#"HeatMap(file: "m", x: "length", y: "E", value: "tip")"#;
+    let err = cantilever("Random(points: 2000, seed: 1)", vary2, TIP, map).unwrap_err();
+    assert!(err.contains("figures[0]") && err.contains("Grid design"), "{err}");
+    // 600 × 600 values: more cells than a map draws.
+    let grid = r#"Param(name: "length", values: Linear(from: 0.5, to: 2.0, points: 600)),
+                  Param(name: "E", values: Log(from: 7e10, to: 2.1e11, points: 600))"#;
+    let err = cantilever("Grid", grid, TIP, map).unwrap_err();
+    assert!(err.contains("600 × 600 cells"), "{err}");
+    let small = grid.replace("600", "6");
+    cantilever("Grid", &small, TIP, map).expect("a 6 × 6 map");
+}
+
+#[test]
+fn two_columns_or_figures_of_one_name_are_refused() {
+    // Column names are stems and units: a unitless output named `w_m` is `w_m`, as the output
+    // `w` in m is; `point` and `feasible` are the index and feasibility columns.
+    for clash in ["w_m", "point", "feasible"] {
+        let text = format!(
+            r#"Study(schema_version: 1, name: "c", model: "../luo2021.ron",
+                vary: [Param(name: "k3", values: List([1e4, 1e5]))],
+                outputs: [Dof(name: "w", node: "W4", dof: Uy), Parameter(name: "{clash}", param: "k6_over_k5")],
+                feasible: [Bounds(output: "w", max: 1.0)])"#
+        );
+        let err = study(&text).unwrap_err();
+        assert!(err.contains(&format!("two columns named `{clash}`")), "{clash}: {err}");
+    }
+    let grid = r#"Param(name: "length", values: Linear(from: 0.5, to: 2.0, points: 3))"#;
+    let curves = r#"Curve(file: "same", x: "length", y: ["tip"]), Curve(file: "same", x: "length", y: ["tip"])"#;
+    let err = cantilever("Grid", grid, TIP, curves).unwrap_err();
+    assert!(err.contains("figures[1]") && err.contains("another figure writes"), "{err}");
+    let chart = r#"Curve(file: "sensitivity_tip_m", x: "length", y: ["tip"])"#;
+    let err = cantilever("Saltelli(base: 8, seed: 1)", LENGTH, TIP, chart).unwrap_err();
+    assert!(err.contains("sensitivity_"), "{err}");
+    let text = format!(
+        r#"Study(schema_version: 1, name: "c", model: "../examples/cantilever.ron", fixed: [("E", 1e11), ("E", 2e11)],
+            vary: [{grid}], outputs: [{TIP}])"#
+    );
+    let err = Study::from_ron(&text, &model_path("studies/designs.ron")).unwrap_err().to_string();
+    assert!(err.contains("fixed \"E\"") && err.contains("twice"), "{err}");
+}

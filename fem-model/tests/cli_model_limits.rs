@@ -1,0 +1,113 @@
+//! Model files at the edges of composition (issue #15's hardening): the whole model's size is
+//! bounded, not only each generator's, includes of includes cannot multiply without end, and a
+//! file that is not a model is not quoted.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+struct Dir(PathBuf);
+
+impl Dir {
+    fn new(tag: &str) -> Self {
+        let d = std::env::temp_dir().join(format!("fem-model-limits-{tag}-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&d);
+        std::fs::create_dir_all(&d).unwrap();
+        Dir(d)
+    }
+    fn file(&self, name: &str, text: &str) -> PathBuf {
+        let p = self.0.join(name);
+        std::fs::write(&p, text).unwrap();
+        p
+    }
+}
+
+impl Drop for Dir {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
+}
+
+/// `fem solve <model>`: exit code and stderr.
+fn solve(model: &Path) -> (i32, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_fem"))
+        .args(["solve", model.to_str().unwrap()])
+        .stdin(Stdio::null())
+        .output()
+        .unwrap();
+    (out.status.code().unwrap_or(-1), String::from_utf8_lossy(&out.stderr).into())
+}
+
+const SPRING: &str = r#"Model(schema_version: 1, name: "s",
+    nodes: [Node(name: "A", x: 0.0), Node(name: "B", x: 1.0)],
+    elements: [Spring(name: "k", from: "A", to: "B", stiffness: 100.0)],
+    constraints: [Fix(node: "A", dof: Uy)], loads: [Force(node: "B", dof: Uy, value: 1.0)])"#;
+
+#[test]
+fn several_chains_are_limited_together() {
+    let d = Dir::new("chains");
+    // Four chains of 10⁶ elements: each within its own limit, 4·10⁶ in all.
+    let chain = |k: usize| {
+        format!(
+            r#"BeamChain(name: "c{k}", from: "N{k}", to: "N{}", count: 1000000, youngs_modulus: 1e9,
+                section: General(second_moment_of_area: 1e-8))"#,
+            k + 1
+        )
+    };
+    let nodes: Vec<String> = (0..5).map(|k| format!(r#"Node(name: "N{k}", x: {k}.0)"#)).collect();
+    let chains: Vec<String> = (0..4).map(chain).collect();
+    let model = d.file(
+        "m.ron",
+        &format!(
+            r#"Model(schema_version: 1, name: "m", nodes: [{}], generators: [{}],
+                constraints: [Fix(node: "N0", dof: Uy)])"#,
+            nodes.join(", "),
+            chains.join(", ")
+        ),
+    );
+    let start = Instant::now();
+    let (code, err) = solve(&model);
+    assert_eq!(code, 1, "{err}");
+    assert!(err.contains("4000000 elements") && err.contains("fewer or coarser chains"), "{err}");
+    // Refused before any chain is made (making 10⁶ elements alone takes seconds).
+    assert!(start.elapsed() < Duration::from_secs(30), "took {:?}", start.elapsed());
+}
+
+#[test]
+fn includes_of_includes_are_limited_in_number() {
+    let d = Dir::new("includes");
+    d.file("y12.ron", SPRING);
+    // Each level includes the next three times: 3¹² reads of the spring at the bottom.
+    for i in (0..12).rev() {
+        let includes: Vec<String> =
+            ["a", "b", "c"].iter().map(|p| format!(r#"Include(file: "y{}.ron", prefix: "{p}{i}")"#, i + 1)).collect();
+        d.file(
+            &format!("y{i}.ron"),
+            &format!(r#"Model(schema_version: 1, name: "y", generators: [{}])"#, includes.join(", ")),
+        );
+    }
+    let start = Instant::now();
+    let (code, err) = solve(&d.0.join("y0.ron"));
+    assert_eq!(code, 1, "{err}");
+    assert!(err.contains("more than 1000 files"), "{err}");
+    assert!(start.elapsed() < Duration::from_secs(30), "took {:?}", start.elapsed());
+}
+
+#[test]
+fn a_file_that_starts_with_a_bare_parenthesis_is_not_quoted() {
+    let d = Dir::new("bare");
+    d.file("secret.txt", "(SECRET_TOKEN_abc123: 5)");
+    let model = d.file("m.ron", &SPRING.replacen("name: \"s\",", "name: \"s\", extends: \"secret.txt\",", 1));
+    let (code, err) = solve(&model);
+    assert_eq!(code, 1, "{err}");
+    assert!(err.contains("does not look like a model file"), "{err}");
+    assert!(!err.contains("SECRET"), "{err}");
+}
+
+#[test]
+fn a_byte_order_mark_before_the_model_is_skipped() {
+    let d = Dir::new("bom");
+    let model = d.file("m.ron", &format!("\u{feff}{SPRING}"));
+    let (code, err) = solve(&model);
+    assert_eq!(code, 0, "{err}");
+}
