@@ -101,6 +101,10 @@ pub fn user_message(code: &ron::Error) -> String {
         ron::Error::ExceededRecursionLimit => {
             "the file nests too deeply (more than 128 levels of brackets); flatten it".into()
         }
+        // serde names the untagged type only: say what a value may be.
+        other if other.to_string().contains("untagged enum ValueSpec") => {
+            "expected a value: a number (`2e11`) or an expression in quotes (`\"2 * E0\"`)".into()
+        }
         other => other.to_string().replace("enum ", "").replace("struct ", ""),
     }
 }

@@ -111,3 +111,13 @@ fn a_byte_order_mark_before_the_model_is_skipped() {
     let (code, err) = solve(&model);
     assert_eq!(code, 0, "{err}");
 }
+
+#[test]
+fn a_value_of_the_wrong_type_says_what_a_value_may_be() {
+    let d = Dir::new("value");
+    let model = d.file("m.ron", &SPRING.replace("stiffness: 100.0", "stiffness: true"));
+    let (code, err) = solve(&model);
+    assert_eq!(code, 1, "{err}");
+    assert!(err.contains("m.ron:3:") && err.contains("a number") && err.contains("expression"), "{err}");
+    assert!(!err.contains("untagged"), "{err}");
+}
