@@ -301,6 +301,8 @@ fn table(
         message,
     };
     let text = crate::io::read_text(path, crate::io::MAX_TABLE_BYTES)?;
+    // A spreadsheet's "CSV UTF-8" starts with a byte-order mark: not part of the first name.
+    let text = text.strip_prefix('\u{feff}').unwrap_or(&text);
     let mut lines = text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty());
     let (_, header) = lines.next().ok_or_else(|| {
         invalid(

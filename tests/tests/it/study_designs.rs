@@ -85,6 +85,14 @@ fn a_table_design_gives_the_results_of_the_same_points_on_a_grid() {
     std::fs::write(dir.join("points.csv"), "k2,k3\n1e3,secret\n").unwrap();
     let err = Study::from_ron(&text, &dir.join("t.ron")).unwrap_err().to_string();
     assert!(err.contains("line 2") && !err.contains("secret"), "{err}");
+    // A spreadsheet's byte-order mark is not part of the first column's name; rows past the
+    // study's `max_points` are refused (counted before the values are stored).
+    std::fs::write(dir.join("points.csv"), "\u{feff}k2,k3\n1e3,1e4\n").unwrap();
+    assert_eq!(Study::from_ron(&text, &dir.join("t.ron")).unwrap().points.len(), 1);
+    std::fs::write(dir.join("points.csv"), "k2,k3\n1e3,1e4\n2e3,1e4\n3e3,1e4\n").unwrap();
+    let capped = text.replace("design: Table", "max_points: 2, design: Table");
+    let err = Study::from_ron(&capped, &dir.join("t.ron")).unwrap_err().to_string();
+    assert!(err.contains("line 4") && err.contains("max_points"), "{err}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
