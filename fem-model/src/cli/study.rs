@@ -7,7 +7,7 @@ use crate::error::ModelError;
 use crate::output::{ensure_dir, write_atomic};
 use crate::plugin::{Plugin, StudyExtension};
 use crate::study::spec::DesignSpec;
-use crate::study::{Format, Study, StudyResults, figures, sensitivity};
+use crate::study::{Fnv1a, Format, Study, StudyResults, figures, sensitivity};
 
 /// Arguments of `study`.
 #[derive(Debug, Clone, clap::Args)]
@@ -49,25 +49,154 @@ fn parse_shard(text: &str) -> Result<(usize, usize), String> {
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct ShardInfo {
     /// Study name.
+    #[serde(deserialize_with = "text_key")]
     pub study: String,
     /// Shard index, 1-based.
+    #[serde(deserialize_with = "shard_key")]
     pub shard: usize,
     /// Number of shards.
+    #[serde(deserialize_with = "of_key")]
     pub of: usize,
     /// First grid point of the shard (0-based).
+    #[serde(deserialize_with = "start_key")]
     pub start: usize,
     /// One past the last grid point.
+    #[serde(deserialize_with = "end_key")]
     pub end: usize,
     /// Points in the whole grid.
+    #[serde(deserialize_with = "total_key")]
     pub total: usize,
-    /// Content hash of the study file and its model file (hex FNV-1a 64), so that shards of
-    /// different studies (or of an edited study) are not merged.
+    /// Content hash of every file the study reads: the study file, its model file, the model
+    /// files that one composes (`extends`, `Include`) and a `Table` design's table (hex FNV-1a
+    /// 64, [`crate::study::Study::source_hash`]), so that shards of different studies (or of an
+    /// edited study or input) are not merged.
+    #[serde(deserialize_with = "hash_key")]
     pub hash: String,
     /// The input columns (after `point`) of the feasible region, for a study with rules: `merge`
     /// then writes `feasible.csv` and `feasible_marginals.csv` of the merged table, as a single
     /// run does. Empty (and absent from the file) for a study without rules.
-    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    #[serde(default, skip_serializing_if = "Vec::is_empty", deserialize_with = "names_key")]
     pub region_inputs: Vec<String>,
+    /// Hex FNV-1a 64 of the results file's bytes as the shard wrote them, so that `merge`
+    /// refuses a file changed or damaged since. Absent in shards of earlier versions.
+    #[serde(default, skip_serializing_if = "Option::is_none", deserialize_with = "checksum_key")]
+    pub checksum: Option<String>,
+    /// What each column of the results table holds, in header order, so that `merge` checks
+    /// every cell. Empty (absent) in shards of earlier versions.
+    #[serde(default, skip_serializing_if = "Vec::is_empty", deserialize_with = "columns_key")]
+    pub columns: Vec<ColumnKind>,
+}
+
+/// What a results column holds (the cells the study writes there).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ColumnKind {
+    /// The grid index, a whole number ≥ 0.
+    Point,
+    /// A variable (or coupled parameter): a finite number, in SI units.
+    Input,
+    /// An output: a number in SI units, or `NaN`/`inf`/`-inf` where it is undefined.
+    Output,
+    /// A plugin's whole-number column.
+    Integer,
+    /// A plugin's text column.
+    Text,
+    /// `true` or `false`.
+    Feasible,
+}
+
+impl ShardInfo {
+    /// Reads a `shard.json`; `path` names it in errors, which give the line:column and the key
+    /// but never the value found (the file may not be what its name says).
+    pub fn from_json(text: &str, path: &Path) -> Result<Self, ModelError> {
+        serde_json::from_str(text).map_err(|e| {
+            let what = e.to_string();
+            let what = what.strip_suffix(&format!(" at line {} column {}", e.line(), e.column())).unwrap_or(&what);
+            let message = match e.classify() {
+                // Our own messages (and serde's for a missing or repeated key) name only the key.
+                serde_json::error::Category::Data
+                    if ["key `", "missing field `", "duplicate field `"].iter().any(|p| what.starts_with(p)) =>
+                {
+                    format!("{what}; run the shard again to rewrite its shard.json")
+                }
+                serde_json::error::Category::Data => "not a shard description (a JSON object with the keys study, \
+                                                       shard, of, start, end, total and hash); run the shard again"
+                    .into(),
+                _ => "not valid JSON here (a syntax error, or the file is cut short); run the shard again".into(),
+            };
+            ModelError::Parse { path: path.display().to_string(), line: e.line(), column: e.column(), message }
+        })
+    }
+}
+
+/// Deserialises `T`, replacing any error (which may quote the value read) by one naming `key`
+/// and what it must hold.
+fn keyed<'de, D: serde::Deserializer<'de>, T: serde::Deserialize<'de>>(
+    d: D,
+    key: &str,
+    expected: &str,
+) -> Result<T, D::Error> {
+    T::deserialize(d)
+        .map_err(|_| <D::Error as serde::de::Error>::custom(format_args!("key `{key}` must be {expected}")))
+}
+
+/// One [`keyed`] reader per field of [`ShardInfo`] (serde's `deserialize_with` takes a path).
+macro_rules! key_readers {
+    ($($name:ident: $t:ty = $key:literal, $expected:literal;)*) => {$(
+        fn $name<'de, D: serde::Deserializer<'de>>(d: D) -> Result<$t, D::Error> {
+            keyed(d, $key, $expected)
+        }
+    )*};
+}
+
+key_readers! {
+    text_key: String = "study", "a string (the study's name)";
+    shard_key: usize = "shard", "a whole number (the shard's 1-based index)";
+    of_key: usize = "of", "a whole number (the number of shards)";
+    start_key: usize = "start", "a whole number (the shard's first grid point)";
+    end_key: usize = "end", "a whole number (one past the shard's last grid point)";
+    total_key: usize = "total", "a whole number (the points of the whole grid)";
+    hash_key: String = "hash", "a string (the study's content hash)";
+    names_key: Vec<String> = "region_inputs", "a list of strings (column names)";
+    checksum_key: Option<String> = "checksum", "a string (the results file's checksum)";
+    columns_key: Vec<ColumnKind> = "columns", "a list of column kinds (point, input, output, integer, text, feasible)";
+}
+
+/// The kinds of the columns of `study`'s results table, in header order.
+fn column_kinds<P: Plugin>(study: &Study<P>) -> Vec<ColumnKind> {
+    let layout = study.csv_layout();
+    let (inputs, numbers) = (layout.input_names().len(), layout.number_columns());
+    let mut kinds = vec![ColumnKind::Point];
+    kinds.extend((0..numbers).map(|j| if j < inputs { ColumnKind::Input } else { ColumnKind::Output }));
+    kinds.extend(study.ext().column_types().iter().map(|t| match t {
+        crate::study::columnar::ColumnType::Int => ColumnKind::Integer,
+        crate::study::columnar::ColumnType::Text => ColumnKind::Text,
+    }));
+    if layout.has_rules() {
+        kinds.push(ColumnKind::Feasible);
+    }
+    kinds
+}
+
+/// A writer that hashes what goes through it, when asked ([`ShardInfo::checksum`]; a whole
+/// run records none and skips the cost, about 1 ns a byte).
+struct Hashing<W> {
+    inner: W,
+    hash: Option<Fnv1a>,
+}
+
+impl<W: std::io::Write> std::io::Write for Hashing<W> {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        let n = self.inner.write(buf)?;
+        if let Some(h) = &mut self.hash {
+            h.write(&buf[..n]);
+        }
+        Ok(n)
+    }
+
+    fn flush(&mut self) -> std::io::Result<()> {
+        self.inner.flush()
+    }
 }
 
 /// Writes a study's tables and figures into `dir`.
@@ -151,16 +280,24 @@ pub fn run<P: Plugin>(args: &StudyArgs) -> Result<(), ModelError> {
     );
     let solving = Instant::now();
     let table_path = dir.join(table);
-    let summary = write_streamed(&table_path, |file| match args.format {
-        // CSV rows arrive in blocks of tens of kB: no buffer needed.
-        Format::Csv => study.run_streaming_as(Format::Csv, range.clone(), threads, true, keep, file, &table_path),
-        // The Parquet writer writes page by page, in many small pieces.
-        Format::Parquet => {
-            let mut w = std::io::BufWriter::with_capacity(1 << 20, file);
-            let s = study.run_streaming_as(Format::Parquet, range.clone(), threads, true, keep, &mut w, &table_path)?;
-            std::io::Write::flush(&mut w).map_err(|source| ModelError::Io { path: table_path.clone(), source })?;
-            Ok(s)
-        }
+    // The bytes are hashed as they are written, for the shard's checksum.
+    let (summary, checksum) = write_streamed(&table_path, |file| {
+        let mut file = Hashing { inner: file, hash: args.shard.map(|_| Fnv1a::default()) };
+        let s = match args.format {
+            // CSV rows arrive in blocks of tens of kB: no buffer needed.
+            Format::Csv => {
+                study.run_streaming_as(Format::Csv, range.clone(), threads, true, keep, &mut file, &table_path)?
+            }
+            // The Parquet writer writes page by page, in many small pieces.
+            Format::Parquet => {
+                let mut w = std::io::BufWriter::with_capacity(1 << 20, &mut file);
+                let s =
+                    study.run_streaming_as(Format::Parquet, range.clone(), threads, true, keep, &mut w, &table_path)?;
+                std::io::Write::flush(&mut w).map_err(|source| ModelError::Io { path: table_path.clone(), source })?;
+                s
+            }
+        };
+        Ok((s, file.hash.map(Fnv1a::finish)))
     })?;
     let solved = solving.elapsed();
     if let Some((index, count)) = args.shard {
@@ -176,6 +313,8 @@ pub fn run<P: Plugin>(args: &StudyArgs) -> Result<(), ModelError> {
                 Some(_) => study.csv_layout().input_names().to_vec(),
                 None => Vec::new(),
             },
+            checksum: checksum.map(|h| format!("{h:016x}")),
+            columns: column_kinds(&study),
         };
         write_atomic(&dir.join("shard.json"), &serde_json::to_vec_pretty(&info).expect("serializable"))?;
         return super::print(&format!(

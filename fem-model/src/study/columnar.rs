@@ -310,15 +310,17 @@ pub fn merge_parquet<W: Write + Send>(
 }
 
 /// Calls `each(inputs, feasible)` for every row of a `results.parquet` in order: the DOUBLE
-/// columns 1..=`n` (the inputs after `point`) and the BOOLEAN `feasible` column (the last).
-/// Reads the columns in lockstep batches of 2¹⁶ rows, so memory does not grow with the file.
-pub fn for_each_row(path: &Path, n: usize, mut each: impl FnMut(&[f64], bool)) -> Result<(), ModelError> {
+/// columns 1..=`n` (the inputs after `point`), which must be finite, and the BOOLEAN
+/// `feasible` column (the last). Reads the columns in lockstep batches of 2¹⁶ rows, so memory
+/// does not grow with the file. Errors name the row and column, never a value; `hint` says how
+/// to rewrite the file.
+pub fn for_each_row(path: &Path, n: usize, hint: &str, mut each: impl FnMut(&[f64], bool)) -> Result<(), ModelError> {
     use parquet::column::reader::ColumnReader;
     use parquet::file::reader::{FileReader, SerializedFileReader};
     let invalid = |message: String| ModelError::Invalid {
         path: path.display().to_string(),
         location: "results.parquet".into(),
-        message: format!("{message}; run the study again"),
+        message: format!("{message}; {hint}"),
     };
     let file = std::fs::File::open(path).map_err(|source| ModelError::Io { path: path.to_path_buf(), source })?;
     let reader = SerializedFileReader::new(file).map_err(|e| invalid(format!("not a complete Parquet file ({e})")))?;
@@ -329,6 +331,10 @@ pub fn for_each_row(path: &Path, n: usize, mut each: impl FnMut(&[f64], bool)) -
     const BATCH: usize = 1 << 16;
     let (mut inputs, mut feasible) = (vec![Vec::with_capacity(BATCH); n], Vec::with_capacity(BATCH));
     let mut row = vec![0.0; n];
+    let names: Vec<String> =
+        reader.metadata().file_metadata().schema_descr().columns().iter().map(|c| c.name().to_string()).collect();
+    // Rows before this batch (1-based rows in errors).
+    let mut done = 0usize;
     for g in 0..reader.metadata().num_row_groups() {
         let unreadable = |e: parquet::errors::ParquetError| invalid(format!("row group {g} cannot be read ({e})"));
         let group = reader.get_row_group(g).map_err(unreadable)?;
@@ -359,10 +365,18 @@ pub fn for_each_row(path: &Path, n: usize, mut each: impl FnMut(&[f64], bool)) -
                     }
                 }
             }
+            for (j, values) in inputs.iter().enumerate() {
+                // The feasible summaries need finite inputs, as the study writes them.
+                if let Some(i) = values.iter().position(|v| !v.is_finite()) {
+                    let name = super::feasible::column_label(&names[j + 1]);
+                    return Err(invalid(format!("row {}, column {name}: not a finite number", done + i + 1)));
+                }
+            }
             for (i, &ok) in feasible.iter().enumerate() {
                 row.iter_mut().zip(&inputs).for_each(|(r, values)| *r = values[i]);
                 each(&row, ok);
             }
+            done += count;
         }
     }
     Ok(())

@@ -10,8 +10,9 @@
 //! decade, else linear; quantiles are resolved to 1/[`FINE_BINS`] of the range.
 
 use std::io::{BufRead, BufReader};
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
+use super::columnar::Format;
 use crate::error::ModelError;
 use crate::output::{csv_text, write_atomic};
 use crate::study::memo::BitsMemo;
@@ -78,7 +79,9 @@ impl Axis {
         for (k, &c) in self.feasible.iter().enumerate() {
             seen += c;
             if seen >= want {
-                return self.edge(k + 1, FINE_BINS).clamp(self.feasible_min, self.feasible_max);
+                // `max` then `min`, not `clamp`: no panic when no finite feasible value widened
+                // the range (its ends then stay ±inf); callers keep values finite anyway.
+                return self.edge(k + 1, FINE_BINS).max(self.feasible_min).min(self.feasible_max);
             }
         }
         self.feasible_max
@@ -174,90 +177,144 @@ impl Region {
     /// Writes `feasible.csv` and `feasible_marginals.csv` into `dir`; returns the number of
     /// feasible points and of all points.
     pub fn write(&self, dir: &Path) -> Result<(u64, u64), ModelError> {
+        for (name, text) in self.files() {
+            write_atomic(&dir.join(name), text.as_bytes())?;
+        }
+        Ok((self.feasible, self.all))
+    }
+
+    /// The contents of `feasible.csv` and `feasible_marginals.csv`, with their names, for a
+    /// caller that writes them along with other files (`merge`: all or none).
+    pub fn files(&self) -> [(&'static str, String); 2] {
         let (all, feasible) = (self.all, self.feasible);
         let header = ["variable", "points", "feasible", "fraction", "min", "q05", "median", "q95", "max", "scale"];
         let summary = self.axes.iter().map(|a| {
-            let q = |p| if feasible > 0 { format!("{:e}", a.quantile(p, feasible)) } else { String::new() };
+            // No feasible value, or none finite (which callers refuse): empty cells, not ±inf.
+            let known = feasible > 0 && a.feasible_min <= a.feasible_max;
+            let q = |p| if known { format!("{:e}", a.quantile(p, feasible)) } else { String::new() };
             vec![
                 a.name.clone(),
                 all.to_string(),
                 feasible.to_string(),
                 format!("{:e}", feasible as f64 / all.max(1) as f64),
-                if feasible > 0 { format!("{:e}", a.feasible_min) } else { String::new() },
+                if known { format!("{:e}", a.feasible_min) } else { String::new() },
                 q(0.05),
                 q(0.5),
                 q(0.95),
-                if feasible > 0 { format!("{:e}", a.feasible_max) } else { String::new() },
+                if known { format!("{:e}", a.feasible_max) } else { String::new() },
                 (if a.log { "log10" } else { "linear" }).to_string(),
             ]
         });
-        write_atomic(&dir.join("feasible.csv"), csv_text(&header, summary).as_bytes())?;
+        let summary_text = csv_text(&header, summary);
         let header = ["variable", "bin_from", "bin_to", "points", "feasible", "fraction"];
         let mut marginals = Vec::new();
         for a in &self.axes {
             let per = FINE_BINS / BINS;
+            // No point widened the range (an empty table): no edges, rather than NaN.
+            let edge = |k| if a.min <= a.max { format!("{:e}", a.edge(k, FINE_BINS)) } else { String::new() };
             for b in 0..BINS {
                 let (pts, ok): (u64, u64) = (b * per..(b + 1) * per)
                     .map(|k| (a.all[k], a.feasible[k]))
                     .fold((0, 0), |s, x| (s.0 + x.0, s.1 + x.1));
                 marginals.push(vec![
                     a.name.clone(),
-                    format!("{:e}", a.edge(b * per, FINE_BINS)),
-                    format!("{:e}", a.edge((b + 1) * per, FINE_BINS)),
+                    edge(b * per),
+                    edge((b + 1) * per),
                     pts.to_string(),
                     ok.to_string(),
                     if pts > 0 { format!("{:e}", ok as f64 / pts as f64) } else { String::new() },
                 ]);
             }
         }
-        write_atomic(&dir.join("feasible_marginals.csv"), csv_text(&header, marginals).as_bytes())?;
-        Ok((feasible, all))
+        [("feasible.csv", summary_text), ("feasible_marginals.csv", csv_text(&header, marginals))]
     }
 }
 
-/// Rows of a results table: (values of the first `n` columns after `point`, feasible).
-fn rows(path: &Path, n: usize, each: &mut dyn FnMut(&[f64], bool)) -> Result<(), ModelError> {
+/// Calls `each(inputs, feasible)` for every row of a `results.csv`: the first `n` columns
+/// after `point`, which must be finite numbers, and the last, `feasible`, which must be `true`
+/// or `false`. A bad cell is refused with its line and column, never quoted; `hint` says how
+/// to rewrite the file.
+fn rows(path: &Path, n: usize, hint: &str, each: &mut dyn FnMut(&[f64], bool)) -> Result<(), ModelError> {
     let io = |source| ModelError::Io { path: path.to_path_buf(), source };
+    let at = |line: usize, message: String| ModelError::Invalid {
+        path: path.display().to_string(),
+        location: format!("line {line}"),
+        message: format!("{message}; {hint}"),
+    };
     let mut reader = BufReader::new(std::fs::File::open(path).map_err(io)?);
     let mut line = String::new();
     reader.read_line(&mut line).map_err(io)?;
+    let names: Vec<String> = line.trim_end().split(',').map(str::to_string).collect();
+    if names.len() < n + 2 || names.last().is_none_or(|c| c != "feasible") {
+        return Err(at(1, format!("the header has no {n} input columns after `point` and `feasible` last")));
+    }
     let mut values = Vec::with_capacity(n);
-    loop {
+    for number in 2.. {
         line.clear();
         if reader.read_line(&mut line).map_err(io)? == 0 {
             return Ok(());
         }
-        let row = line.trim_end();
+        let row = line.strip_suffix('\n').unwrap_or(&line);
         values.clear();
-        values.extend(row.split(',').skip(1).take(n).map(|f| f.parse::<f64>().unwrap_or(f64::NAN)));
-        each(&values, row.ends_with(",true"));
+        let mut cells = row.split(',');
+        cells.next();
+        for name in &names[1..=n] {
+            match cells.next().map(str::parse::<f64>) {
+                Some(Ok(v)) if v.is_finite() => values.push(v),
+                _ => return Err(at(number, format!("column {}: not a finite number", column_label(name)))),
+            }
+        }
+        let feasible = match row.rsplit(',').next() {
+            Some("true") => true,
+            Some("false") => false,
+            _ => return Err(at(number, "column `feasible`: neither true nor false".into())),
+        };
+        each(&values, feasible);
     }
+    Ok(())
+}
+
+/// A column named in an error: its header name when that is a plain name (letters, digits,
+/// `_`, `.`, `-`), else only "of the header", so that an odd file's text is not echoed.
+pub fn column_label(name: &str) -> String {
+    let plain = !name.is_empty()
+        && name.len() <= 64
+        && name.bytes().all(|b| b.is_ascii_alphanumeric() || matches!(b, b'_' | b'.' | b'-'));
+    if plain { format!("`{name}`") } else { "(an odd name in the header)".into() }
 }
 
 /// Writes `feasible.csv` and `feasible_marginals.csv` for the variables `names` (the first
 /// columns after `point` of `results`, with their units' CSV suffixes already in `names`),
 /// reading `results` twice. Returns the number of feasible points and of all points.
 pub fn write(results: &Path, names: &[String], dir: &Path) -> Result<(u64, u64), ModelError> {
-    write_from(names, dir, |each| rows(results, names.len(), each))
+    region_of(&[results.to_path_buf()], Format::Csv, names, "run the study again")?.write(dir)
 }
 
 /// As [`write()`], for a `results.parquet` (the same region: the file holds the same values).
 pub fn write_parquet(results: &Path, names: &[String], dir: &Path) -> Result<(u64, u64), ModelError> {
-    write_from(names, dir, |each| super::columnar::for_each_row(results, names.len(), each))
+    region_of(&[results.to_path_buf()], Format::Parquet, names, "run the study again")?.write(dir)
 }
 
-/// The two passes of [`write`] over the rows `rows` calls its argument with (the inputs, and
-/// whether the row is feasible), each time from the first row.
-fn write_from(
-    names: &[String],
-    dir: &Path,
-    rows: impl Fn(&mut dyn FnMut(&[f64], bool)) -> Result<(), ModelError>,
-) -> Result<(u64, u64), ModelError> {
+/// The feasible region of the variables `names` over the rows of the results `tables` (in
+/// `format`, read in order, twice: ranges, then counts), as of one table holding all their
+/// rows: `merge` reads it from its shards. Every input cell must be a finite number and every
+/// `feasible` cell a boolean; a bad one is refused naming its table, row and column, with
+/// `hint` saying how to rewrite it.
+pub fn region_of(tables: &[PathBuf], format: Format, names: &[String], hint: &str) -> Result<Region, ModelError> {
+    let rows = |each: &mut dyn FnMut(&[f64], bool)| -> Result<(), ModelError> {
+        for table in tables {
+            match format {
+                Format::Csv => rows(table, names.len(), hint, each)?,
+                Format::Parquet => super::columnar::for_each_row(table, names.len(), hint, &mut *each)?,
+            }
+        }
+        Ok(())
+    };
     let mut region = Region::new(names);
     rows(&mut |v, _| region.widen(v.iter().copied()))?;
     region.fix_scales();
     rows(&mut |v, ok| region.count(v.iter().copied(), ok))?;
-    region.write(dir)
+    Ok(region)
 }
 
 #[cfg(test)]
@@ -290,5 +347,47 @@ mod tests {
             assert!(line.contains(",0,"), "{line}");
         }
         std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn a_region_without_finite_values_writes_empty_cells_not_nan_and_does_not_panic() {
+        // NaN values (which callers refuse before counting) leave the feasible range at
+        // (inf, -inf): the quantiles' clamp to it panicked.
+        let mut region = Region::new(&["x_m".into()]);
+        region.widen([f64::NAN]);
+        region.fix_scales();
+        region.count([f64::NAN], true);
+        let [(_, summary), (_, marginals)] = region.files();
+        for text in [&summary, &marginals] {
+            assert!(!text.contains("NaN") && !text.contains("inf"), "{text}");
+        }
+        // An empty region too: no point, no edges.
+        let mut region = Region::new(&["x_m".into()]);
+        region.fix_scales();
+        let [(_, summary), (_, marginals)] = region.files();
+        assert!(!summary.contains("NaN") && !marginals.contains("NaN"), "{summary}{marginals}");
+    }
+
+    #[test]
+    fn reading_back_refuses_a_cell_that_is_not_a_finite_number_without_quoting_it() {
+        /// Removed when dropped, also when an assertion fails.
+        struct Tmp(std::path::PathBuf);
+        impl Drop for Tmp {
+            fn drop(&mut self) {
+                let _ = std::fs::remove_dir_all(&self.0);
+            }
+        }
+        let tmp = Tmp(std::env::temp_dir().join(format!("feasible-bad-cell-{}", std::process::id())));
+        let dir = &tmp.0;
+        std::fs::create_dir_all(dir).unwrap();
+        let results = dir.join("results.csv");
+        for (x, feasible) in [("SECRETCELL", "true"), ("NaN", "true"), ("inf", "false"), ("2e0", "SECRETCELL")] {
+            let csv = format!("point,x_m,feasible\n0,1e0,true\n1,{x},{feasible}\n");
+            std::fs::write(&results, csv).unwrap();
+            let err = write(&results, &["x_m".into()], dir).unwrap_err().to_string();
+            let column = if x == "2e0" { "`feasible`" } else { "`x_m`" };
+            assert!(err.contains("line 3") && err.contains(column), "{err}");
+            assert!(!err.contains("SECRETCELL") && !dir.join("feasible.csv").exists(), "{err}");
+        }
     }
 }

@@ -140,7 +140,8 @@ pub struct Study<P: Plugin> {
     pub figures: Vec<FigureSpec>,
     /// The plugin's part (its outputs, rules, figures); set once the generic part is valid.
     pub ext: Option<P::Study>,
-    /// FNV-1a 64 hash of the study text and its model file's text (recorded by shards).
+    /// FNV-1a 64 hash of the bytes of every file the study reads: the study, its model, the
+    /// models that one extends or includes, and a `Table` design's table (recorded by shards).
     pub source_hash: u64,
     /// Solve every point nonlinearly ([`crate::nonlinear`]): set by `study --nonlinear`, and
     /// implied when the model declares `analysis: Nonlinear(...)`.
@@ -149,15 +150,42 @@ pub struct Study<P: Plugin> {
 
 /// FNV-1a 64 of the byte strings, in order (a content hash, not a cryptographic one).
 pub fn fnv1a(parts: &[&[u8]]) -> u64 {
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    let mut h = Fnv1a::default();
     for part in parts {
-        for &b in *part {
-            h = (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3);
-        }
-        // A separator, so that ("ab", "c") and ("a", "bc") differ.
-        h = (h ^ 0xff).wrapping_mul(0x0100_0000_01b3);
+        h.write(part);
+        h.end_part();
     }
-    h
+    h.finish()
+}
+
+/// [`fnv1a`] fed piece by piece, for files too large to hold: a part is the bytes written
+/// between two [`Fnv1a::end_part`] calls.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Fnv1a(u64);
+
+impl Default for Fnv1a {
+    fn default() -> Self {
+        Fnv1a(0xcbf2_9ce4_8422_2325)
+    }
+}
+
+impl Fnv1a {
+    /// Adds `bytes` to the current part.
+    pub fn write(&mut self, bytes: &[u8]) {
+        for &b in bytes {
+            self.0 = (self.0 ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3);
+        }
+    }
+
+    /// Ends the current part with a separator, so that ("ab", "c") and ("a", "bc") differ.
+    pub fn end_part(&mut self) {
+        self.0 = (self.0 ^ 0xff).wrapping_mul(0x0100_0000_01b3);
+    }
+
+    /// The hash so far.
+    pub fn finish(self) -> u64 {
+        self.0
+    }
 }
 
 fn values(
@@ -354,6 +382,64 @@ fn table(
     Ok((variables, columns, Points::rows(fixed, rows)))
 }
 
+/// The content hash of everything a study reads ([`Study::source_hash`]): the study text, its
+/// model file, the files that model composes (`extends` and `Include`, recursively, base
+/// before variant) and a `Table` design's table. With no composed file and no table it is
+/// `fnv1a(study, model)`, the hash shards have always recorded.
+fn source_hash<P: Plugin>(text: &str, model: &Path, dir: &Path, design: &DesignSpec) -> Result<u64, ModelError> {
+    let mut hash = Fnv1a::default();
+    hash.write(text.as_bytes());
+    hash.end_part();
+    let mut texts = Vec::new();
+    composed_files::<P>(model, &mut texts, 0)?;
+    for text in texts {
+        hash.write(text.as_bytes());
+        hash.end_part();
+    }
+    if let DesignSpec::Table { file } = design {
+        // Streamed: a table may be gigabytes, and the design already holds its rows.
+        let path = dir.join(file);
+        let io = |source| ModelError::Io { path: path.clone(), source };
+        let mut reader = std::fs::File::open(&path).map_err(io)?;
+        let mut buf = vec![0; 1 << 16];
+        loop {
+            let n = std::io::Read::read(&mut reader, &mut buf).map_err(io)?;
+            if n == 0 {
+                break;
+            }
+            hash.write(&buf[..n]);
+        }
+        hash.end_part();
+    }
+    Ok(hash.finish())
+}
+
+/// Appends the texts of `model` and of the model files it pulls in, as [`crate::compose`]
+/// resolves them (`extends` first, then each `Include` generator), depth first. The model was
+/// loaded already, so these parse; `depth` guards against a file edited into a cycle meanwhile.
+fn composed_files<P: Plugin>(model: &Path, texts: &mut Vec<String>, depth: usize) -> Result<(), ModelError> {
+    if depth > 16 {
+        return Err(ModelError::Invalid {
+            path: model.display().to_string(),
+            location: "extends".into(),
+            message: "models nest more than 16 deep".into(),
+        });
+    }
+    let text = read_file(model)?;
+    let spec: crate::spec::ModelSpec<P::Sections> = parse_ron(&text, &model.display().to_string(), "Model")?;
+    texts.push(text);
+    let relative = |file: &str| model.parent().unwrap_or(Path::new(".")).join(file);
+    if let Some(base) = &spec.extends {
+        composed_files::<P>(&relative(base), texts, depth + 1)?;
+    }
+    for g in &spec.generators {
+        if let crate::compose::GeneratorSpec::Include { file, .. } = g {
+            composed_files::<P>(&relative(file), texts, depth + 1)?;
+        }
+    }
+    Ok(())
+}
+
 impl<P: Plugin> Study<P> {
     /// Loads and validates a study file; its `model` path is relative to the study file.
     pub fn from_file(path: impl AsRef<Path>) -> Result<Self, ModelError> {
@@ -366,9 +452,9 @@ impl<P: Plugin> Study<P> {
         let label = path.display().to_string();
         let spec: StudySpec<P::Output, P::Rule, P::Figure> = parse_ron(text, &label, "Study")?;
         let dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
-        let model_text = read_file(&dir.join(&spec.model)).unwrap_or_default();
+        let (model_path, design) = (dir.join(&spec.model), spec.design.clone());
         let mut study = Self::try_from_spec(spec, &label, &dir)?;
-        study.source_hash = fnv1a(&[text.as_bytes(), model_text.as_bytes()]);
+        study.source_hash = source_hash::<P>(text, &model_path, &dir, &design)?;
         Ok(study)
     }
 
