@@ -253,11 +253,14 @@ fn resolve<S: Sections>(mut spec: ModelSpec<S>, path: &Path, c: &mut Composing) 
         ));
     }
     let generators = std::mem::take(&mut spec.generators);
-    // The chains' elements counted before any is made (each count is checked on its own too).
+    // The chains' elements counted before any is made (a count past its own limit is refused
+    // by name when its generator is expanded).
     let chained = generators
         .iter()
         .map(|g| match g {
-            GeneratorSpec::BeamChain { count, .. } | GeneratorSpec::CurvedChain { count, .. } => *count,
+            GeneratorSpec::BeamChain { count, .. } | GeneratorSpec::CurvedChain { count, .. } => {
+                if *count > MAX_GENERATED { 0 } else { *count }
+            }
             _ => 0,
         })
         .fold(spec.elements.len(), usize::saturating_add);
