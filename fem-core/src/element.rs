@@ -58,6 +58,19 @@ pub trait Element {
         k.iter_mut().zip(rounded).for_each(|(x, v)| *x = DoubleDouble::from(v));
     }
 
+    /// Whether [`Element::stiffness_extended_into`] carries no f64 rounding into the energy of a
+    /// rigid motion: the residue K_e·u of every rigid translation and rotation u is at
+    /// double-double level (~1e-32 of the entries), as for a Hermite beam computed in
+    /// double-double, or an element whose f64 entries are exact (a spring's ±k, a mass's zeros). Only then can double-double overturn
+    /// an f64 mechanism verdict (see [`crate::StaticSolver::solve_elements_into`]): a promoted
+    /// f64 matrix whose rigid motions cost ~1e-16 of its entries (a frame member's rounded
+    /// 6EI/L² against 12EI/L³·L/2, its f64 direction cosines) makes a true mechanism look, to
+    /// double-double's far smaller rounding noise, like a very soft but valid structure.
+    /// Default: `false` (unknown), which keeps an f64 mechanism verdict.
+    fn extended_stiffness_is_exact_in_rigid_motions(&self) -> bool {
+        false
+    }
+
     /// Writes the local mass matrix into `m` (overwriting it). Default: zero.
     fn mass_into(&self, m: &mut [f64], lumping: MassLumping) {
         let _ = lumping;
@@ -115,6 +128,9 @@ impl<E: Element + ?Sized> Element for &E {
     fn stiffness_extended_into(&self, k: &mut [DoubleDouble]) {
         (**self).stiffness_extended_into(k)
     }
+    fn extended_stiffness_is_exact_in_rigid_motions(&self) -> bool {
+        (**self).extended_stiffness_is_exact_in_rigid_motions()
+    }
     fn mass_into(&self, m: &mut [f64], lumping: MassLumping) {
         (**self).mass_into(m, lumping)
     }
@@ -141,6 +157,9 @@ impl<E: Element + ?Sized> Element for Box<E> {
     }
     fn stiffness_extended_into(&self, k: &mut [DoubleDouble]) {
         (**self).stiffness_extended_into(k)
+    }
+    fn extended_stiffness_is_exact_in_rigid_motions(&self) -> bool {
+        (**self).extended_stiffness_is_exact_in_rigid_motions()
     }
     fn mass_into(&self, m: &mut [f64], lumping: MassLumping) {
         (**self).mass_into(m, lumping)

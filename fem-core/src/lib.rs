@@ -107,7 +107,7 @@ pub use linalg::{
     CholeskySolver, DENSE_DIAGNOSIS_LIMIT, FactorError, MIN_SCALED_EIGENVALUE, ROUNDING_MARGIN, STIFFNESS_RATIO_LIMIT,
     Skyline, mechanism_rows,
 };
-pub use modal::{Modes, try_modes};
+pub use modal::{MAX_MODAL_DOFS, Modes, try_modes};
 pub use nonlinear::{Control, NonlinearSettings, NonlinearSolution, NonlinearSolver, NonlinearStep, ROUNDING_FLOOR};
 pub use nonlinear_transient::{
     NonlinearTransientSettings, NonlinearTransientSolver, TransientRunSummary, TransientStep,

@@ -184,7 +184,16 @@ impl StaticSolver {
             Ok(()) => Ok(Precision::F64),
             // A mechanism in f64 is confirmed in double-double too: for a non-uniform fine mesh
             // (10⁵ elements) the f64 entries' rounding alone can make the softest mode's energy
-            // look like a mechanism's. Only error paths pay for this.
+            // look like a mechanism's. Only error paths pay for this. Double-double can only
+            // overturn a mechanism if every element's extended stiffness leaves its rigid
+            // motions at double-double rounding: a promoted f64 frame matrix gives a true
+            // mechanism (a Space frame spinning about an unsupported axis) an energy of f64
+            // rounding, which double-double would take for a soft, valid structure.
+            Err(e @ CoreError::SingularSystem { .. })
+                if !elements.iter().all(Element::extended_stiffness_is_exact_in_rigid_motions) =>
+            {
+                Err(e)
+            }
             Err(CoreError::InaccurateFactorization { .. } | CoreError::SingularSystem { .. })
                 if self.cholesky.uses_profile_backend() =>
             {

@@ -168,6 +168,11 @@ impl Element for EulerBernoulliBeam {
         k.copy_from_slice(&hermite_stiffness_extended(self.youngs_modulus, self.second_moment_of_area, self.length));
     }
 
+    /// Eq. 2 in double-double: the rigid residue is ~1e-32 (test below).
+    fn extended_stiffness_is_exact_in_rigid_motions(&self) -> bool {
+        true
+    }
+
     fn mass_into(&self, m: &mut [f64], lumping: MassLumping) {
         m.copy_from_slice(self.local_mass(lumping).as_slice());
     }

@@ -51,6 +51,11 @@ impl Element for Dashpot {
         k.fill(0.0);
     }
 
+    /// Its entries are exact in f64 (±k, or zero): promoted, they carry no rounding.
+    fn extended_stiffness_is_exact_in_rigid_motions(&self) -> bool {
+        true
+    }
+
     fn damping_into(&self, c: &mut [f64]) {
         let s = self.damping;
         c.copy_from_slice(&[s, -s, -s, s]);

@@ -84,6 +84,11 @@ impl Element for PointMass {
         k.fill(0.0);
     }
 
+    /// Its entries are exact in f64 (±k, or zero): promoted, they carry no rounding.
+    fn extended_stiffness_is_exact_in_rigid_motions(&self) -> bool {
+        true
+    }
+
     fn mass_into(&self, m: &mut [f64], _lumping: MassLumping) {
         m.fill(0.0);
         let n = self.n_dofs;

@@ -58,4 +58,8 @@ impl Element for RigidBeam {
     fn stiffness_extended_into(&self, k: &mut [fem_core::DoubleDouble]) {
         self.beam.stiffness_extended_into(k)
     }
+
+    fn extended_stiffness_is_exact_in_rigid_motions(&self) -> bool {
+        self.beam.extended_stiffness_is_exact_in_rigid_motions()
+    }
 }

@@ -137,6 +137,11 @@ impl Element for Spring {
         k.copy_from_slice(&[s, -s, -s, s]);
     }
 
+    /// Its entries are exact in f64 (±k, or zero): promoted, they carry no rounding.
+    fn extended_stiffness_is_exact_in_rigid_motions(&self) -> bool {
+        true
+    }
+
     fn internal_force_into(&self, u: &[f64], f: &mut [f64]) {
         let force = self.force(u[0], u[1]);
         f.copy_from_slice(&[-force, force]);

@@ -252,6 +252,9 @@ macro_rules! any_element {
             fn stiffness_extended_into(&self, k: &mut [fem_core::DoubleDouble]) {
                 match self { $(AnyElement::$variant(e) => e.stiffness_extended_into(k),)* }
             }
+            fn extended_stiffness_is_exact_in_rigid_motions(&self) -> bool {
+                match self { $(AnyElement::$variant(e) => e.extended_stiffness_is_exact_in_rigid_motions(),)* }
+            }
             fn mass_into(&self, m: &mut [f64], lumping: MassLumping) {
                 match self { $(AnyElement::$variant(e) => e.mass_into(m, lumping),)* }
             }

@@ -362,3 +362,86 @@ fn bad_time_steps_and_negative_masses_are_rejected() {
     assert!(PointMass::try_new(NodeId(1), -1.0, 0.0).unwrap_err().to_string().contains(">= 0"));
     assert!(Dashpot::try_new(uy(0), uy(1), -2.0).is_err());
 }
+
+/// A clamped cantilever of `n` consistent-mass elements whose tip node is numbered second
+/// (`tip_second`: node ids 0, 2, 3, …, n, 1 along the beam), so that the DOF numbering couples the
+/// first rows to the last, as a model file listing the tip early does; else in order.
+fn cantilever_numbered(n: usize, tip_second: bool) -> Vec<EulerBernoulliBeam> {
+    let id = |i: usize| {
+        if !tip_second || i == 0 {
+            i
+        } else if i == n {
+            1
+        } else {
+            i + 1
+        }
+    };
+    (0..n)
+        .map(|i| {
+            EulerBernoulliBeam::try_new(NodeId(id(i)), NodeId(id(i + 1)), L / n as f64, E, I)
+                .unwrap()
+                .try_with_mass_per_length(MU)
+                .unwrap()
+        })
+        .collect()
+}
+
+#[test]
+fn cantilever_frequencies_do_not_depend_on_the_node_order() {
+    // Before the shift-invert reduction, 90 elements with the tip numbered second gave mode 1 =
+    // 0 Hz, 70 gave 3e-4 off, 100 an "indefinite" K. Tolerances on f/f_exact − 1 for mode j:
+    // - discretisation: the Hermite element's eigenvalue error is (β_j h)⁴/720 to leading order
+    //   (half of it on f); the bound allows twice the leading term on f, (β_j h)⁴/720;
+    // - rounding: the assembled f64 entries alone move ω²₁ by ~ε/ρ with ρ ≈ 0.5 N⁻⁴ the scaled
+    //   softest eigenvalue (see fem_core's mechanism documentation), so 4 ε N⁴ (5e-7 at N = 150,
+    //   6e-8 at 90) bounds it, and bounds the difference between the two numberings too.
+    let beta_l = [1.875_104_068_711_96, 4.694_091_132_974_17, 7.854_757_438_237_61];
+    for n in [10usize, 70, 90, 150] {
+        let rounding = 4.0 * f64::EPSILON * (n as f64).powi(4);
+        let mut by_order = Vec::new();
+        for tip_second in [false, true] {
+            let beams = cantilever_numbered(n, tip_second);
+            let s = assemble(&beams, MassLumping::Consistent);
+            let modes = try_modes(&s.map, s.asm.pattern(), &[uy(0), rz(0)], &s.k, &s.m, 3).unwrap();
+            for (j, &b) in beta_l.iter().enumerate() {
+                let err = (modes.frequencies_hz[j] / cantilever_exact_hz(j) - 1.0).abs();
+                let bound = (b / n as f64).powi(4) / 720.0 + rounding;
+                assert!(err < bound, "N = {n}, tip second {tip_second}, mode {}: error {err:.3e} > {bound:.3e}", j + 1);
+            }
+            by_order.push(modes.frequencies_hz);
+        }
+        for j in 0..3 {
+            let diff = (by_order[0][j] / by_order[1][j] - 1.0).abs();
+            assert!(diff < rounding, "N = {n}, mode {}: the orders differ by {diff:.3e}", j + 1);
+        }
+    }
+}
+
+#[test]
+fn a_free_free_beam_has_exactly_two_rigid_modes_then_the_closed_form() {
+    // Unsupported: a rigid translation and rotation (ω² = 0 exactly: their energy is within
+    // rounding noise), then the free-free bending modes, (β L)² = 4.730041² (Blevins Table 8-1),
+    // to the same discretisation bound as above (40 elements: 4e-7 on f).
+    let n = 40;
+    for tip_second in [false, true] {
+        let beams = cantilever_numbered(n, tip_second);
+        let s = assemble(&beams, MassLumping::Consistent);
+        let modes = try_modes(&s.map, s.asm.pattern(), &[], &s.k, &s.m, 3).unwrap();
+        assert_eq!(&modes.eigenvalues[..2], &[0.0, 0.0], "tip second {tip_second}");
+        let b = 4.730_040_744_862_704;
+        let exact = b * b * (E * I / (MU * L.powi(4))).sqrt() / (2.0 * PI);
+        let err = (modes.frequencies_hz[2] / exact - 1.0).abs();
+        let bound = (b / n as f64).powi(4) / 720.0 + 4.0 * f64::EPSILON * (n as f64).powi(4);
+        assert!(err < bound, "tip second {tip_second}: error {err:.3e} > {bound:.3e}");
+    }
+}
+
+#[test]
+fn modal_refuses_more_dofs_than_its_dense_limit_before_allocating() {
+    // 1501 elements: 3002 free DOFs > MAX_MODAL_DOFS = 3000. Refused with the count and the fix,
+    // before the 72 MB matrices (a 20000-element chain used to abort on allocation).
+    let beams = cantilever(fem_core::MAX_MODAL_DOFS / 2 + 1);
+    let s = assemble(&beams, MassLumping::Consistent);
+    let err = try_modes(&s.map, s.asm.pattern(), &[uy(0), rz(0)], &s.k, &s.m, 3).unwrap_err().to_string();
+    assert!(err.contains("3002 free DOFs") && err.contains("3000") && err.contains("fewer elements"), "{err}");
+}

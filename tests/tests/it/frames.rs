@@ -500,3 +500,58 @@ fn the_shipped_space_l_frame_matches_its_closed_form() {
     let rx = value(&model, &solution, "J", DofKind::Rx);
     assert!(close(rx, -p * l2 * l1 / (g * j), 1e-10), "twist {rx} rad");
 }
+
+/// An L-frame O–J–T in space, O held in every DOF but the rotation about `axis` (x, y or z),
+/// both members perpendicular to `axis` or along it so that the whole frame spins about the
+/// axis through O, and a load at T that drives that spin: a mechanism, whatever the stiffness.
+fn spinning_l_frame(axis: char) -> String {
+    // (J, T, load DOF): the first member runs along the axis or across it, the second across
+    // it, so T is off the axis and the load is along T's spin direction.
+    // The member along z needs an orientation other than the default (0, 0, 1); 'x' is the
+    // reported model exactly.
+    let (j, t, load, orientation) = match axis {
+        'x' => ("x: 2", "x: 2, y: 1.2", "Uz", ""),
+        'y' => ("x: 0, y: 2", "x: 1.2, y: 2", "Uz", ""),
+        _ => ("x: 0, z: 2", "x: 1.2, z: 2", "Uy", ", orientation: (1, 0, 0)"),
+    };
+    let free = format!("R{axis}");
+    let fixes: String = ["Ux", "Uy", "Uz", "Rx", "Ry", "Rz"]
+        .iter()
+        .filter(|k| **k != free)
+        .map(|k| format!("Fix(node: \"O\", dof: {k}),"))
+        .collect();
+    format!(
+        r#"Model(schema_version: 1, name: "mech", dimension: Space,
+  nodes: [Node(name: "O", x: 0), Node(name: "J", {j}), Node(name: "T", {t})],
+  elements: [Beam(name: "a", from: "O", to: "J", youngs_modulus: 2e11, poissons_ratio: 0.3, section: Circular(radius: 0.02){orientation}),
+             Beam(name: "c", from: "J", to: "T", youngs_modulus: 2e11, poissons_ratio: 0.3, section: Circular(radius: 0.02))],
+  constraints: [{fixes}],
+  loads: [Force(node: "T", dof: {load}, value: -50)])"#
+    )
+}
+
+#[test]
+fn a_space_frame_spinning_about_an_unsupported_axis_is_a_mechanism() {
+    // Before the fix f64 found the mechanism, but the double-double re-check (whose frame
+    // stiffness is the f64 one promoted, rigid rotations costing f64 rounding) overturned it:
+    // "solved" with O Rx = -3.9e14 deg, exit 0. Both constraint methods must refuse it and name
+    // the free rotation at O.
+    for axis in ['x', 'y', 'z'] {
+        let text = spinning_l_frame(axis);
+        let model = Model::from_ron(&text, "mech.ron").unwrap_or_else(|e| panic!("{e}\n{text}"));
+        for method in [BcMethod::Elimination, BcMethod::Penalty] {
+            let err = match model.solve(&[], method) {
+                Ok(s) => panic!(
+                    "axis {axis}, {method:?}: solved, |u|max = {:e}",
+                    s.solution.displacements.iter().fold(0.0_f64, |m, v| m.max(v.abs()))
+                ),
+                Err(e) => e.to_string(),
+            };
+            assert!(err.contains("mechanism") && err.contains(&format!("O R{axis}")), "axis {axis}, {method:?}: {err}");
+        }
+    }
+    // Held about that axis too, the same frame is fine (no false positive).
+    let held = spinning_l_frame('x').replace("constraints: [", "constraints: [Fix(node: \"O\", dof: Rx),");
+    let model = Model::from_ron(&held, "held.ron").unwrap();
+    model.solve(&[], BcMethod::Elimination).unwrap();
+}
