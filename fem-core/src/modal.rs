@@ -229,10 +229,10 @@ fn lowest_modes(kc: &Mat<f64>, mc: &Mat<f64>, count: usize) -> Result<Shifted, C
         )));
     };
     let low = (0..count).map(|j| first.omega2(j)).find(|&w2| w2 > FIRST_PASS_ZERO * sigma1);
-    if let Some(sigma2) = low {
-        if let Some(second) = shift_invert(kc, mc, sigma2, true)? {
-            return Ok(second);
-        }
+    if let Some(sigma2) = low
+        && let Some(second) = shift_invert(kc, mc, sigma2, true)?
+    {
+        return Ok(second);
     }
     // All modes asked for are rigid, or (in theory only) the factor at σ₂ failed: σ₁ is fine.
     shift_invert(kc, mc, sigma1, true)?.ok_or_else(|| indefinite(format!("K + σM failed at σ = {sigma1:.3e}")))

@@ -410,8 +410,8 @@ fn cantilever_frequencies_do_not_depend_on_the_node_order() {
             }
             by_order.push(modes.frequencies_hz);
         }
-        for j in 0..3 {
-            let diff = (by_order[0][j] / by_order[1][j] - 1.0).abs();
+        for (j, (a, b)) in by_order[0].iter().zip(&by_order[1]).enumerate() {
+            let diff = (a / b - 1.0).abs();
             assert!(diff < rounding, "N = {n}, mode {}: the orders differ by {diff:.3e}", j + 1);
         }
     }
