@@ -11,6 +11,7 @@
 //! singular values of J show which directions the targets leave undetermined.
 
 use std::cell::RefCell;
+use std::collections::VecDeque;
 use std::path::Path;
 
 use argmin::core::{CostFunction, Executor, State as _};
@@ -18,6 +19,7 @@ use argmin::solver::neldermead::NelderMead;
 use serde::{Deserialize, Serialize};
 
 use crate::error::ModelError;
+use crate::model::Model;
 use crate::plugin::{Item, NoVariants, Plugin, Variants};
 use crate::study::run::StudyWorker;
 use crate::study::spec::{AxisSpec, DesignSpec, OutputSpec, StudySpec, ValuesSpec};
@@ -45,8 +47,12 @@ pub struct CalibrationSpec<O = NoVariants> {
     pub outputs: Vec<Item<OutputSpec, O>>,
     /// What the fit should reproduce.
     pub targets: Vec<TargetSpec>,
-    /// Budget of model evaluations (one solve per target each) for the optimiser (default
-    /// 4000; it stops after max_evaluations / 2 iterations).
+    /// Budget of Nelder–Mead's model evaluations (one solve per target each; default 4000),
+    /// given as an iteration limit: it stops after max_evaluations / 2 iterations and does not
+    /// restart once the evaluations reach it. An iteration takes one to p + 2 evaluations (p
+    /// fitted parameters), so the count can pass the budget; the Levenberg–Marquardt steps and
+    /// the Jacobian after it are not counted. At least 2 (p + 1) ([`min_evaluations`]): a
+    /// smaller budget would mean the same.
     #[serde(default)]
     pub max_evaluations: Option<u64>,
 }
@@ -72,7 +78,7 @@ pub struct FitSpec {
     pub from: f64,
     /// Upper bound (SI).
     pub to: f64,
-    /// Default `Log` when `from` > 0, else `Linear`.
+    /// Default `Log` when `from` > 0, else `Linear` (whose width `to` − `from` must be finite).
     #[serde(default)]
     pub scale: Option<Scale>,
 }
@@ -88,10 +94,12 @@ pub struct TargetSpec {
     pub at: Vec<(String, f64)>,
     /// The value to reproduce (SI).
     pub value: f64,
-    /// Its uncertainty (SI, > 0); without it the misfit is relative, times `weight`.
+    /// Its uncertainty (SI, within [`RESIDUAL_SCALE_RANGE`]); without it the misfit is
+    /// relative, times `weight`.
     #[serde(default)]
     pub sigma: Option<f64>,
-    /// Weight of the relative misfit (default 1), when there is no `sigma`.
+    /// Weight of the relative misfit (default 1, > 0), when there is no `sigma`; |value| / weight
+    /// must be within [`RESIDUAL_SCALE_RANGE`].
     #[serde(default)]
     pub weight: Option<f64>,
     /// Where the value comes from.
@@ -181,7 +189,7 @@ pub struct Calibration<P: Plugin> {
     pub fit: Vec<FitParam>,
     /// The targets, in file order.
     pub targets: Vec<Target>,
-    /// Most model evaluations.
+    /// Budget of Nelder–Mead model evaluations ([`CalibrationSpec::max_evaluations`]).
     pub max_evaluations: u64,
     /// The study whose worker evaluates the outputs (its axes: every parameter a fit or a
     /// target sets).
@@ -254,13 +262,53 @@ impl<P: Plugin> Calibration<P> {
         if spec.fit.is_empty() || spec.targets.is_empty() {
             return Err(invalid("fit".into(), "give at least one parameter in `fit` and one target".into()));
         }
+        // The checks that need no model come first: the evaluating study below names its items
+        // `vary[k]`, which a calibration file does not have, so it must only see valid values.
+        let min_evaluations = min_evaluations(spec.fit.len());
+        if let Some(m) = spec.max_evaluations.filter(|&m| m < min_evaluations) {
+            return Err(invalid(
+                "max_evaluations".into(),
+                format!(
+                    "{m} is too few for p = {p} fitted parameter(s): Nelder–Mead evaluates the p + 1 = {} points \
+                     of its starting simplex and runs max_evaluations / 2 iterations, at least p + 1; give at \
+                     least 2 (p + 1) = {min_evaluations} (or leave it out for the default {DEFAULT_MAX_EVALUATIONS})",
+                    spec.fit.len() + 1,
+                    p = spec.fit.len(),
+                ),
+            ));
+        }
+        for (k, (name, _)) in spec.fixed.iter().enumerate() {
+            if spec.fixed[..k].iter().any(|(n, _)| n == name) {
+                return Err(invalid(format!("fixed[{k}] (parameter \"{name}\")"), "set twice; list it once".into()));
+            }
+        }
+        let mut scales = Vec::new();
         for (k, f) in spec.fit.iter().enumerate() {
+            let loc = format!("fit[{k}] (parameter \"{}\")", f.param);
             if spec.fit[..k].iter().any(|g| g.param == f.param) {
+                return Err(invalid(loc, "fitted twice; list it once".into()));
+            }
+            if spec.fixed.iter().any(|(n, _)| *n == f.param) {
                 return Err(invalid(
-                    format!("fit[{k}] (parameter \"{}\")", f.param),
-                    "fitted twice; list it once".into(),
+                    loc,
+                    "is also in `fixed`; a parameter is either fitted or held fixed: remove it from one".into(),
                 ));
             }
+            scales.push(check_fit(f).map_err(|m| invalid(loc, m))?);
+        }
+        let mut scale_of_residual = Vec::new();
+        for (k, t) in spec.targets.iter().enumerate() {
+            for (j, (name, v)) in t.at.iter().enumerate() {
+                let loc = format!("targets[{k}].at (parameter \"{name}\")");
+                if t.at[..j].iter().any(|(n, _)| n == name) {
+                    return Err(invalid(loc, "set twice in this target's conditions; list it once".into()));
+                }
+                if !v.is_finite() {
+                    return Err(invalid(loc, format!("{v} is not a finite number; give the condition's value (SI)")));
+                }
+            }
+            let loc = format!("targets[{k}] (output \"{}\")", t.output);
+            scale_of_residual.push(check_target(t).map_err(|m| invalid(loc, m))?);
         }
         // Every parameter a fit or a target sets is an axis of the evaluating study (one value
         // each), so that its sweep solver knows what varies.
@@ -284,33 +332,28 @@ impl<P: Plugin> Calibration<P> {
                 .map(|(n, v)| AxisSpec::Param { name: n.clone(), values: ValuesSpec::List(vec![*v]) })
                 .collect(),
             max_points: None,
-            outputs: spec.outputs,
+            outputs: spec.outputs.clone(),
             feasible: Vec::new(),
             figures: Vec::new(),
         };
-        let study = Study::<P>::try_from_spec(study_spec, path, dir)?;
+        let study = match Study::<P>::try_from_spec(study_spec, path, dir) {
+            Ok(study) => study,
+            Err(e) => {
+                // An unknown name is reported by the study as one of its `vary[k]` axes: name the
+                // calibration file's own item instead (the model loads again only on this path).
+                if let Ok(model) = Model::load::<P>(dir.join(&spec.model), None) {
+                    check_names(&spec, &model).map_err(|(location, message)| invalid(location, message))?;
+                }
+                return Err(e);
+            }
+        };
         let model = &study.model;
+        check_names(&spec, model).map_err(|(location, message)| invalid(location, message))?;
         let fixed = model.overrides(&spec.fixed)?;
         let base = model.evaluate(&fixed)?;
         let mut fit = Vec::new();
-        for (k, f) in spec.fit.iter().enumerate() {
-            let loc = format!("fit[{k}] (parameter \"{}\")", f.param);
-            let index =
-                model.overrides(&[(f.param.clone(), 0.0)]).map_err(|e| invalid(loc.clone(), e.to_string()))?[0].0;
-            let scale = f.scale.unwrap_or(if f.from > 0.0 { Scale::Log } else { Scale::Linear });
-            let ordered = f.from.is_finite() && f.to.is_finite() && f.from < f.to;
-            if !ordered || !(f.from..=f.to).contains(&f.start) {
-                return Err(invalid(
-                    loc,
-                    format!(
-                        "give finite bounds from < to with from <= start <= to (from {}, start {}, to {})",
-                        f.from, f.start, f.to
-                    ),
-                ));
-            }
-            if scale == Scale::Log && f.from <= 0.0 {
-                return Err(invalid(loc, "a Log scale needs from > 0; use scale: Linear".into()));
-            }
+        for (f, scale) in spec.fit.iter().zip(scales) {
+            let index = model.overrides(&[(f.param.clone(), 0.0)])?[0].0;
             let unit = model.parameters().list()[index].unit.clone();
             fit.push(FitParam {
                 name: f.param.clone(),
@@ -324,31 +367,13 @@ impl<P: Plugin> Calibration<P> {
             });
         }
         let mut targets = Vec::new();
-        for (k, t) in spec.targets.iter().enumerate() {
+        for ((k, t), scale) in spec.targets.iter().enumerate().zip(scale_of_residual) {
             let loc = format!("targets[{k}] (output \"{}\")", t.output);
             let column = study.output(&t.output).ok_or_else(|| {
                 let names: Vec<&str> = study.outputs.iter().map(|o| o.name.as_str()).collect();
                 invalid(loc.clone(), format!("no output of that name; name one of: {}", names.join(", ")))
             })?;
-            let scale = match (t.sigma, t.weight) {
-                (Some(s), None) if s > 0.0 && s.is_finite() => s,
-                (None, w) if t.value != 0.0 && t.value.is_finite() && w.is_none_or(|w| w > 0.0 && w.is_finite()) => {
-                    t.value.abs() / w.unwrap_or(1.0)
-                }
-                _ => {
-                    return Err(invalid(
-                        loc,
-                        "give either sigma > 0 (SI) or, for a non-zero value, a weight > 0 (or neither)".into(),
-                    ));
-                }
-            };
-            if !t.value.is_finite() {
-                return Err(invalid(loc, format!("value {} is not a finite number", t.value)));
-            }
-            if let Some((name, v)) = t.at.iter().find(|(_, v)| !v.is_finite()) {
-                return Err(invalid(loc, format!("at: {name} = {v} is not a finite number")));
-            }
-            let conditions = model.overrides(&t.at).map_err(|e| invalid(loc.clone(), e.to_string()))?;
+            let conditions = model.overrides(&t.at)?;
             let mut overrides = fixed.clone();
             let mut fitted = Vec::new();
             for (k, f) in fit.iter().enumerate() {
@@ -376,7 +401,7 @@ impl<P: Plugin> Calibration<P> {
             path: path.into(),
             fit,
             targets,
-            max_evaluations: spec.max_evaluations.unwrap_or(4000).max(1),
+            max_evaluations: spec.max_evaluations.unwrap_or(DEFAULT_MAX_EVALUATIONS),
             study,
         })
     }
@@ -384,24 +409,58 @@ impl<P: Plugin> Calibration<P> {
     /// The outputs at every target with the fitted parameters at `values` (SI).
     pub fn model_values(&self, values: &[f64]) -> Result<Vec<f64>, ModelError> {
         let mut w = self.study.worker()?;
-        self.evaluate(&mut w, values)
+        self.evaluate(&mut w, values, "")
     }
 
-    fn evaluate(&self, w: &mut StudyWorker<'_, P>, values: &[f64]) -> Result<Vec<f64>, ModelError> {
+    /// The outputs at every target with the fitted parameters at `values` (SI). An error (the
+    /// model cannot be solved there, or an output is not a finite number) names the
+    /// calibration point and ends with `hint`, how to avoid it.
+    fn evaluate(&self, w: &mut StudyWorker<'_, P>, values: &[f64], hint: &str) -> Result<Vec<f64>, ModelError> {
         let mut out = Vec::with_capacity(self.targets.len());
-        for t in &self.targets {
+        for (i, t) in self.targets.iter().enumerate() {
             let mut overrides = t.overrides.clone();
             for &(slot, k) in &t.fitted {
                 overrides[slot].1 = values[k];
             }
             let point = GridPoint { vars: Vec::new(), overrides };
-            out.push(self.study.solve_at(w, point)?[t.column]);
+            let m = match self.study.solve_at(w, point) {
+                Ok(outputs) => outputs[t.column],
+                Err(e) => return Err(self.point_error(values, i, e.to_string(), hint)),
+            };
+            if !m.is_finite() {
+                return Err(self.point_error(values, i, format!("the output \"{}\" is {m}", t.output), hint));
+            }
+            out.push(m);
         }
         Ok(out)
     }
 
+    /// An error at the calibration point `values` (the fitted parameters, SI) for target `i`
+    /// (its conditions hold there too).
+    fn point_error(&self, values: &[f64], i: usize, message: String, hint: &str) -> ModelError {
+        let t = &self.targets[i];
+        let mut at: Vec<String> = self
+            .fit
+            .iter()
+            .zip(values)
+            .filter(|(f, _)| !t.at.iter().any(|(n, _)| *n == f.name))
+            .map(|(f, x)| format!("{} = {x:e}", f.name))
+            .collect();
+        at.extend(t.at.iter().map(|(n, v)| format!("{n} = {v:e}")));
+        ModelError::Invalid {
+            path: self.path.clone(),
+            location: format!("calibration point {} (targets[{i}], output \"{}\")", at.join(", "), t.output),
+            message: if hint.is_empty() { message } else { format!("{message}; {hint}") },
+        }
+    }
+
     fn residuals_of(&self, model: &[f64]) -> Vec<f64> {
         self.targets.iter().zip(model).map(|(t, m)| (m - t.value) / t.scale).collect()
+    }
+
+    /// The fitted values (SI) at the optimiser's coordinates `u`.
+    fn values_at(&self, u: &[f64]) -> Vec<f64> {
+        self.fit.iter().zip(u).map(|(f, &u)| f.value_at(u)).collect()
     }
 
     /// Runs the fit.
@@ -409,8 +468,9 @@ impl<P: Plugin> Calibration<P> {
         let problem = Problem {
             cal: self,
             worker: RefCell::new(self.study.worker()?),
-            error: RefCell::new(None),
             count: RefCell::new(0),
+            pending: RefCell::new(VecDeque::new()),
+            failures: RefCell::new((0, None)),
         };
         let p = self.fit.len();
         let start: Vec<f64> = self.fit.iter().map(|f| f.coordinate(f.start)).collect();
@@ -418,20 +478,23 @@ impl<P: Plugin> Calibration<P> {
         // simplex (a tenth of the last step) until a restart no longer improves the cost.
         let (mut best_u, mut best_cost, mut iterations, mut stopped) = (start.clone(), f64::INFINITY, 0, String::new());
         let mut step = 0.1;
-        for _restart in 0..MAX_RESTARTS {
+        for restart in 0..MAX_RESTARTS {
             let budget = self.max_evaluations.saturating_sub(*problem.count.borrow());
             if budget == 0 {
                 break;
             }
-            let solver = NelderMead::new(self.simplex(&best_u, step))
-                .with_sd_tolerance(1e-9)
-                .map_err(|e| self.error(e.to_string()))?;
+            // argmin unwraps the cost of every starting point: they are evaluated here first.
+            // At the start a failure is the user's to fix; a restart just ends the restarts.
+            let simplex = match self.start_simplex(&problem, &best_u, step) {
+                Ok(simplex) => simplex,
+                Err(e) if restart == 0 => return Err(e),
+                Err(_) => break,
+            };
+            let solver = NelderMead::new(simplex).with_sd_tolerance(1e-9).map_err(|e| self.error(e.to_string()))?;
             // An iteration costs one to p + 2 evaluations; most take one or two.
             let iters = (budget / 2).max(p as u64 + 1);
             let result = Executor::new(&problem, solver).configure(|s| s.max_iters(iters)).run();
-            if let Some(e) = problem.error.borrow_mut().take() {
-                return Err(e);
-            }
+            problem.pending.borrow_mut().clear();
             let result = result.map_err(|e| self.error(e.to_string()))?;
             let state = result.state();
             iterations += state.get_iter();
@@ -447,20 +510,34 @@ impl<P: Plugin> Calibration<P> {
             }
             step *= 0.1;
         }
+        if let (n @ 1.., Some(first)) = &*problem.failures.borrow() {
+            stopped += &format!(
+                " ({n} points where the model cannot be solved were treated as infinitely costly; the first: {first})"
+            );
+        }
         let mut w = problem.worker.borrow_mut();
         let (u, polish, why) = self.polish(&mut w, self.clamp(&best_u))?;
         let stopped = format!("Nelder–Mead: {stopped}; then {polish} Levenberg–Marquardt steps: {why}");
-        drop(w);
-        let values: Vec<f64> = self.fit.iter().zip(&u).map(|(f, &u)| f.value_at(u)).collect();
-        let mut w = problem.worker.borrow_mut();
-        let model = self.evaluate(&mut w, &values)?;
+        let values = self.values_at(&u);
+        let model = self.evaluate(&mut w, &values, FIT_HINT)?;
         let residuals = self.residuals_of(&model);
         let cost = half_sum_sq(&residuals);
         let starts: Vec<f64> = self.fit.iter().map(|f| f.start).collect();
-        let start_cost = half_sum_sq(&self.residuals_of(&self.evaluate(&mut w, &starts)?));
+        let start_cost = half_sum_sq(&self.residuals_of(&self.evaluate(&mut w, &starts, START_HINT)?));
         let shipped: Vec<f64> = self.fit.iter().map(|f| f.model_value).collect();
-        let model_cost = half_sum_sq(&self.residuals_of(&self.evaluate(&mut w, &shipped)?));
-        let jac = self.jacobian(&mut w, &u)?;
+        let model_cost = half_sum_sq(&self.residuals_of(&self.evaluate(&mut w, &shipped, MODEL_HINT)?));
+        let jac = self.jacobian(&mut w, &u, &residuals)?;
+        // Non-finite derivatives would give NaN errors: refuse them rather than report those.
+        let jtj_finite = jac.iter().all(|row| row.iter().all(|d| (d * d * self.targets.len() as f64).is_finite()));
+        if !(cost.is_finite() && start_cost.is_finite() && model_cost.is_finite() && jtj_finite) {
+            return Err(ModelError::Invalid {
+                path: self.path.clone(),
+                location: format!("calibration point {}", self.describe(&values)),
+                message: "the residuals or their derivatives at the fit are too large to be numbers; give larger \
+                          sigmas (or smaller weights)"
+                    .into(),
+            });
+        }
         let (std_u, correlation, singular_values) =
             covariance(&jac, cost, self.targets.len(), self.targets.iter().all(|t| t.has_sigma));
         let std_errors =
@@ -492,17 +569,23 @@ impl<P: Plugin> Calibration<P> {
         })
     }
 
+    /// `name = value, ...` of the fitted parameters at `values` (SI).
+    fn describe(&self, values: &[f64]) -> String {
+        self.fit.iter().zip(values).map(|(f, x)| format!("{} = {x:e}", f.name)).collect::<Vec<_>>().join(", ")
+    }
+
     /// Levenberg–Marquardt steps from `u` (bounded by clamping), to converge where
     /// Nelder–Mead creeps along a valley: least squares converge quadratically near a
     /// minimum with a small residual. Returns the point and the steps taken.
     fn polish(&self, w: &mut StudyWorker<'_, P>, mut u: Vec<f64>) -> Result<(Vec<f64>, u64, &'static str), ModelError> {
-        let at = |u: &[f64]| -> Vec<f64> { self.fit.iter().zip(u).map(|(f, &u)| f.value_at(u)).collect() };
-        let mut r = self.residuals_of(&self.evaluate(w, &at(&u))?);
+        let mut r = self.residuals_of(&self.evaluate(w, &self.values_at(&u), FIT_HINT)?);
         let mut cost = half_sum_sq(&r);
         let (mut mu, mut steps) = (1e-3, 0);
         while steps < MAX_POLISH_STEPS {
             steps += 1;
-            let jac = self.jacobian(w, &u)?;
+            let Ok(jac) = self.jacobian(w, &u, &r) else {
+                return Ok((u, steps, "stopped: the model cannot be solved next to this point"));
+            };
             let p = u.len();
             let mut a = vec![vec![0.0; p]; p];
             let mut g = vec![0.0; p];
@@ -514,6 +597,9 @@ impl<P: Plugin> Calibration<P> {
                     }
                 }
             }
+            if !a.iter().flatten().chain(&g).all(|x| x.is_finite()) {
+                return Ok((u, steps, "stopped: the residuals' derivatives are too large to take a step"));
+            }
             let mut accepted = false;
             while mu < 1e12 {
                 let mut damped = a.clone();
@@ -522,9 +608,15 @@ impl<P: Plugin> Calibration<P> {
                 }
                 let step = solve_symmetric(damped, &g);
                 let trial = self.clamp(&u.iter().zip(&step).map(|(x, d)| x + d).collect::<Vec<_>>());
-                let tr = self.residuals_of(&self.evaluate(w, &at(&trial))?);
-                let tc = half_sum_sq(&tr);
-                if tc < cost {
+                // A step to a point the model cannot solve (or to no number) is rejected.
+                let tr = match trial.iter().all(|x| x.is_finite()) {
+                    true => self.evaluate(w, &self.values_at(&trial), "").map(|m| self.residuals_of(&m)).ok(),
+                    false => None,
+                };
+                let tc = tr.as_deref().map_or(f64::INFINITY, half_sum_sq);
+                if let Some(tr) = tr
+                    && tc < cost
+                {
                     let moved = trial.iter().zip(&u).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
                     let gain = cost - tc;
                     (u, r, cost) = (trial, tr, tc);
@@ -544,16 +636,59 @@ impl<P: Plugin> Calibration<P> {
         Ok((u, steps, "stopped at the step limit; the fit may not have converged"))
     }
 
-    /// A simplex at `u`: the point and one step of `step` (of each range) along each axis,
-    /// inward at a bound.
-    fn simplex(&self, u: &[f64], step: f64) -> Vec<Vec<f64>> {
+    /// The starting simplex at `u`: the point and one step of `step` (of each range) along each
+    /// axis, inward at a bound, or the other way where the model cannot be solved. Every point
+    /// is evaluated (and counted) here and queued for Nelder–Mead, which would panic on a
+    /// failure; an error names the point and says how to avoid it.
+    fn start_simplex(&self, problem: &Problem<'_, P>, u: &[f64], step: f64) -> Result<Vec<Vec<f64>>, ModelError> {
         let mut simplex = vec![u.to_vec()];
+        let cost = problem.evaluate(u, START_HINT)?;
+        if !cost.is_finite() {
+            return Err(self.overflow_error(problem, u));
+        }
+        problem.pending.borrow_mut().push_back((u.to_vec(), cost));
         for k in 0..u.len() {
+            let (up, down) = (u[k] + step, u[k] - step);
+            let (first, other) = if up <= 1.0 { (up, down) } else { (down, up) };
             let mut v = u.to_vec();
-            v[k] = if v[k] + step <= 1.0 { v[k] + step } else { v[k] - step };
+            v[k] = first;
+            let mut tried = problem.evaluate(&v, STEP_HINT);
+            if !tried.as_ref().is_ok_and(|c| c.is_finite()) && (0.0..=1.0).contains(&other) {
+                v[k] = other;
+                tried = problem.evaluate(&v, STEP_HINT);
+            }
+            match tried {
+                Ok(cost) if cost.is_finite() => problem.pending.borrow_mut().push_back((v.clone(), cost)),
+                Ok(_) => return Err(self.overflow_error(problem, &v)),
+                Err(e) => return Err(e),
+            }
             simplex.push(v);
         }
-        simplex
+        Ok(simplex)
+    }
+
+    /// The error for a starting point `u` whose cost is not a finite number: the target whose
+    /// residual overflows.
+    fn overflow_error(&self, problem: &Problem<'_, P>, u: &[f64]) -> ModelError {
+        let values = self.values_at(&self.clamp(u));
+        let model = self.evaluate(&mut problem.worker.borrow_mut(), &values, "").unwrap_or_default();
+        let i = model.iter().zip(&self.targets).position(|(m, t)| !((m - t.value) / t.scale).powi(2).is_finite());
+        let message = match i {
+            Some(i) => {
+                let t = &self.targets[i];
+                format!(
+                    "the residual of targets[{i}] (output \"{}\"), (model − value) / scale = ({:e} − {:e}) / {:e}, \
+                     has a square that overflows",
+                    t.output, model[i], t.value, t.scale
+                )
+            }
+            None => "the cost ½ Σ r² overflows".into(),
+        };
+        ModelError::Invalid {
+            path: self.path.clone(),
+            location: format!("calibration point {}", self.describe(&values)),
+            message: format!("{message}; give larger sigmas (or smaller weights), or a start nearer the targets"),
+        }
     }
 
     /// Scaled coordinates clamped into their bounds.
@@ -568,20 +703,27 @@ impl<P: Plugin> Calibration<P> {
             .collect()
     }
 
-    /// ∂rᵢ/∂uⱼ by central differences (one-sided at a bound), step 1e-4 of the scaled range.
-    fn jacobian(&self, w: &mut StudyWorker<'_, P>, u: &[f64]) -> Result<Vec<Vec<f64>>, ModelError> {
+    /// ∂rᵢ/∂uⱼ by central differences (one-sided at a bound, or next to a point the model
+    /// cannot solve), step 1e-4 of the scaled range; `r0` are the residuals at `u`.
+    fn jacobian(&self, w: &mut StudyWorker<'_, P>, u: &[f64], r0: &[f64]) -> Result<Vec<Vec<f64>>, ModelError> {
         let mut jac = vec![vec![0.0; u.len()]; self.targets.len()];
         for (j, f) in self.fit.iter().enumerate() {
             let (lo, hi) = f.bounds_u();
             let h = 1e-4 * (hi - lo);
             let (a, b) = ((u[j] - h).max(lo), (u[j] + h).min(hi));
             let at = |x: f64| {
-                let mut v: Vec<f64> = self.fit.iter().zip(u).map(|(f, &u)| f.value_at(u)).collect();
+                let mut v = self.values_at(u);
                 v[j] = f.value_at(x);
                 v
             };
-            let ra = self.residuals_of(&self.evaluate(w, &at(a))?);
-            let rb = self.residuals_of(&self.evaluate(w, &at(b))?);
+            let ra = self.evaluate(w, &at(a), FIT_HINT).map(|m| self.residuals_of(&m));
+            let rb = self.evaluate(w, &at(b), FIT_HINT).map(|m| self.residuals_of(&m));
+            let (ra, a, rb, b) = match (ra, rb) {
+                (Ok(ra), Ok(rb)) => (ra, a, rb, b),
+                (Ok(ra), Err(_)) if a < u[j] => (ra, a, r0.to_vec(), u[j]),
+                (Err(_), Ok(rb)) if b > u[j] => (r0.to_vec(), u[j], rb, b),
+                (Err(e), _) | (_, Err(e)) => return Err(e),
+            };
             for i in 0..self.targets.len() {
                 jac[i][j] = (rb[i] - ra[i]) / (b - a);
             }
@@ -593,9 +735,124 @@ impl<P: Plugin> Calibration<P> {
         ModelError::Invalid {
             path: self.path.clone(),
             location: "fit".into(),
-            message: format!("the optimiser failed: {message}"),
+            message: format!(
+                "the optimiser (Nelder–Mead) cannot continue: {message}; try another start or narrower bounds"
+            ),
         }
     }
+}
+
+/// How to avoid a start where the model cannot be solved.
+const START_HINT: &str =
+    "this is the fit's start: choose another start (or narrower bounds) where the model can be solved";
+
+/// How to avoid a first step of the optimiser where the model cannot be solved.
+const STEP_HINT: &str = "the optimiser's first step from the start (a tenth of each range) reaches this point: choose \
+                         another start, or narrower bounds inside which the model can be solved";
+
+/// How to avoid a fit next to where the model cannot be solved.
+const FIT_HINT: &str = "the fit ends next to where the model cannot be solved: narrow the bounds to where it can";
+
+/// How to repair the model file's own values of the fitted parameters.
+const MODEL_HINT: &str = "these are the model file's own values of the fitted parameters (with `fixed`), \
+                          reported for comparison: fix the model file or `fixed`";
+
+/// The default budget of Nelder–Mead model evaluations ([`CalibrationSpec::max_evaluations`]).
+pub const DEFAULT_MAX_EVALUATIONS: u64 = 4000;
+
+/// The smallest meaningful `max_evaluations` for `p` fitted parameters: Nelder–Mead runs
+/// max_evaluations / 2 iterations and at least p + 1, so any smaller budget means the same.
+pub fn min_evaluations(p: usize) -> u64 {
+    2 * (p as u64 + 1)
+}
+
+/// The range of a target's residual scale, sigma or |value| / weight (SI): within it the
+/// residual (model − value) / scale and its square neither overflow nor vanish for any output
+/// of a realistic size (below 1e50 SI), so the cost keeps its meaning.
+pub const RESIDUAL_SCALE_RANGE: (f64, f64) = (1e-100, 1e100);
+
+/// Checks a fit's start and bounds; its scale, or what is wrong and how to fix it.
+fn check_fit(f: &FitSpec) -> Result<Scale, String> {
+    for (field, v) in [("start", f.start), ("from", f.from), ("to", f.to)] {
+        if !v.is_finite() {
+            return Err(format!("{field} is {v}; give a finite number (SI)"));
+        }
+    }
+    if f.from >= f.to || !(f.from..=f.to).contains(&f.start) {
+        return Err(format!(
+            "give finite bounds from < to with from <= start <= to (from {}, start {}, to {})",
+            f.from, f.start, f.to
+        ));
+    }
+    let scale = f.scale.unwrap_or(if f.from > 0.0 { Scale::Log } else { Scale::Linear });
+    if scale == Scale::Log && f.from <= 0.0 {
+        return Err("a Log scale needs from > 0; use scale: Linear".into());
+    }
+    // The optimiser moves in fractions of the range: its width must be a number.
+    if scale == Scale::Linear && !(f.to - f.from).is_finite() {
+        return Err(format!(
+            "the range from {:e} to {:e} is too wide: its width to − from overflows to infinity; narrow it to the \
+             values the parameter can take (or use scale: Log for a positive range)",
+            f.from, f.to
+        ));
+    }
+    Ok(scale)
+}
+
+/// Checks a target's value and its sigma or weight; the scale of its residual (SI), or what is
+/// wrong and how to fix it.
+fn check_target(t: &TargetSpec) -> Result<f64, String> {
+    if !t.value.is_finite() {
+        return Err(format!("value {} is not a finite number; give the value to reproduce (SI)", t.value));
+    }
+    let (lo, hi) = RESIDUAL_SCALE_RANGE;
+    match (t.sigma, t.weight) {
+        (Some(s), None) if s > 0.0 && s.is_finite() => {
+            if (lo..=hi).contains(&s) {
+                Ok(s)
+            } else {
+                Err(format!(
+                    "sigma {s:e} is outside {lo:e} to {hi:e} (SI): the residual (model − value) / sigma would \
+                     overflow or vanish; give the value's actual uncertainty, in SI units"
+                ))
+            }
+        }
+        (None, w) if t.value != 0.0 && w.is_none_or(|w| w > 0.0 && w.is_finite()) => {
+            let scale = t.value.abs() / w.unwrap_or(1.0);
+            if (lo..=hi).contains(&scale) {
+                Ok(scale)
+            } else {
+                Err(format!(
+                    "the residual scale |value| / weight = {scale:e} is outside {lo:e} to {hi:e} (SI): the \
+                     weighted residual would overflow or vanish; give a weight between {:.3e} and {:.3e} (default 1), \
+                     or a sigma",
+                    t.value.abs() / hi,
+                    t.value.abs() / lo
+                ))
+            }
+        }
+        _ => Err("give either sigma > 0 (SI) or, for a non-zero value, a weight > 0 (or neither)".into()),
+    }
+}
+
+/// Checks that every fitted parameter and every target condition is one of the model's; else
+/// the calibration file's item (location) and what to do.
+fn check_names<O>(spec: &CalibrationSpec<O>, model: &Model) -> Result<(), (String, String)> {
+    let params = model.parameters();
+    let unknown = |name: &str, what: &str| {
+        format!("unknown parameter `{name}`; the model defines: {}; {what} one of these", params.names().join(", "))
+    };
+    for (k, f) in spec.fit.iter().enumerate() {
+        if params.index(&f.param).is_none() {
+            return Err((format!("fit[{k}] (parameter \"{}\")", f.param), unknown(&f.param, "fit")));
+        }
+    }
+    for (k, t) in spec.targets.iter().enumerate() {
+        if let Some((name, _)) = t.at.iter().find(|(name, _)| params.index(name).is_none()) {
+            return Err((format!("targets[{k}].at (parameter \"{name}\")"), unknown(name, "set")));
+        }
+    }
+    Ok(())
 }
 
 fn half_sum_sq(r: &[f64]) -> f64 {
@@ -607,15 +864,17 @@ fn half_sum_sq(r: &[f64]) -> f64 {
 struct Problem<'c, P: Plugin> {
     cal: &'c Calibration<P>,
     worker: RefCell<StudyWorker<'c, P>>,
-    error: RefCell<Option<ModelError>>,
+    /// Model evaluations so far.
     count: RefCell<u64>,
+    /// The starting simplex's points and costs, evaluated before Nelder–Mead asks for them.
+    pending: RefCell<VecDeque<(Vec<f64>, f64)>>,
+    /// Points the optimiser met where the model cannot be solved: how many, and the first.
+    failures: RefCell<(u64, Option<String>)>,
 }
 
-impl<P: Plugin> CostFunction for &Problem<'_, P> {
-    type Param = Vec<f64>;
-    type Output = f64;
-
-    fn cost(&self, u: &Vec<f64>) -> Result<f64, argmin::core::Error> {
+impl<P: Plugin> Problem<'_, P> {
+    /// The cost at `u` (one counted evaluation); an error names the point and ends with `hint`.
+    fn evaluate(&self, u: &[f64], hint: &str) -> Result<f64, ModelError> {
         let cal = self.cal;
         let inside = cal.clamp(u);
         let outside: f64 = cal
@@ -627,15 +886,38 @@ impl<P: Plugin> CostFunction for &Problem<'_, P> {
                 ((a - b) / (hi - lo)).powi(2)
             })
             .sum();
-        let values: Vec<f64> = cal.fit.iter().zip(&inside).map(|(f, &u)| f.value_at(u)).collect();
+        let values = cal.values_at(&inside);
         *self.count.borrow_mut() += 1;
-        match cal.evaluate(&mut self.worker.borrow_mut(), &values) {
-            Ok(model) => Ok(half_sum_sq(&cal.residuals_of(&model)) * (1.0 + 1e6 * outside) + 1e6 * outside),
+        let model = cal.evaluate(&mut self.worker.borrow_mut(), &values, hint)?;
+        Ok(half_sum_sq(&cal.residuals_of(&model)) * (1.0 + 1e6 * outside) + 1e6 * outside)
+    }
+}
+
+impl<P: Plugin> CostFunction for &Problem<'_, P> {
+    type Param = Vec<f64>;
+    type Output = f64;
+
+    fn cost(&self, u: &Vec<f64>) -> Result<f64, argmin::core::Error> {
+        let mut pending = self.pending.borrow_mut();
+        if pending.front().is_some_and(|(v, _)| v == u) {
+            return Ok(pending.pop_front().map_or(f64::INFINITY, |(_, c)| c));
+        }
+        drop(pending);
+        // A point the model cannot solve (a mechanism, an invalid property) or whose cost is no
+        // number is infinitely costly: Nelder–Mead moves away from it, as from any worse point.
+        match self.evaluate(u, "") {
+            Ok(cost) if cost.is_finite() => Ok(cost),
+            Ok(_) => Ok(f64::INFINITY),
             Err(e) => {
-                // A point the model cannot solve (a mechanism, say) ends the fit with its error.
-                let message = e.to_string();
-                *self.error.borrow_mut() = Some(e);
-                Err(argmin::core::Error::msg(message))
+                let mut failures = self.failures.borrow_mut();
+                failures.0 += 1;
+                if failures.1.is_none() {
+                    failures.1 = Some(match e {
+                        ModelError::Invalid { location, .. } => location,
+                        other => other.to_string(),
+                    });
+                }
+                Ok(f64::INFINITY)
             }
         }
     }
@@ -748,6 +1030,38 @@ fn symmetric_eigen(mut a: Vec<Vec<f64>>) -> (Vec<f64>, Vec<Vec<f64>>) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    fn target(value: f64, sigma: Option<f64>, weight: Option<f64>) -> TargetSpec {
+        TargetSpec { output: "y".into(), at: Vec::new(), value, sigma, weight, source: String::new() }
+    }
+
+    #[test]
+    fn residual_scales_are_accepted_exactly_within_the_documented_range() {
+        let (lo, hi) = RESIDUAL_SCALE_RANGE;
+        // The ends are in; just past them, or where 1/σ² overflows (1e-300, subnormals), out.
+        for s in [lo, 1.0, hi] {
+            assert_eq!(check_target(&target(2.0, Some(s), None)), Ok(s));
+        }
+        for s in [lo / 2.0, 2.0 * hi, 1e-300, 5e-324] {
+            let err = check_target(&target(2.0, Some(s), None)).unwrap_err();
+            assert!(err.contains("sigma") && err.contains("outside"), "{s:e}: {err}");
+        }
+        // With a weight the scale is |value| / weight: 2 / 1e308 is far below the range.
+        assert_eq!(check_target(&target(-2.0, None, Some(4.0))), Ok(0.5));
+        let err = check_target(&target(2.0, None, Some(1e308))).unwrap_err();
+        assert!(err.contains("|value| / weight") && err.contains("give a weight"), "{err}");
+    }
+
+    #[test]
+    fn a_linear_range_must_have_a_finite_width() {
+        let fit = |from: f64, to: f64| FitSpec { param: "x".into(), start: 0.0, from, to, scale: Some(Scale::Linear) };
+        assert_eq!(check_fit(&fit(-1e308, 1e307)), Ok(Scale::Linear));
+        // −1.7e308 to 1.7e308: both finite, the width is not.
+        let err = check_fit(&fit(-1.7e308, 1.7e308)).unwrap_err();
+        assert!(err.contains("too wide"), "{err}");
+        let err = check_fit(&FitSpec { start: f64::NAN, ..fit(-1.0, 1.0) }).unwrap_err();
+        assert!(err.contains("start is NaN"), "{err}");
+    }
 
     #[test]
     fn jacobi_eigen_of_a_known_matrix() {

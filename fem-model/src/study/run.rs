@@ -101,14 +101,15 @@ impl<P: Plugin> Study<P> {
     }
 
     /// Solves the model at `point` (its overrides; its variables are not recorded) and returns
-    /// the outputs, in [`Study::outputs`] order (SI).
+    /// the outputs, in [`Study::outputs`] order (SI). An error is the model's own: the caller
+    /// (a calibration, which has no grid) names the point.
     pub(crate) fn solve_at<'w>(
         &self,
         w: &'w mut StudyWorker<'_, P>,
         point: GridPoint,
     ) -> Result<&'w [f64], ModelError> {
         w.point = point;
-        self.solve_current(w).map_err(|e| self.at_point(&w.point, e))?;
+        self.solve_current(w)?;
         Ok(&w.outputs)
     }
 
