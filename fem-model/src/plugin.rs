@@ -322,6 +322,11 @@ pub trait StudyExtension<P: Plugin>: Debug + Clone + Send + Sync {
     fn needs_results(&self) -> bool {
         false
     }
+    /// Bytes of heap memory each kept point's record holds (e.g. a sampled profile), for the
+    /// memory budget of runs that keep every point ([`crate::cli::study::MAX_KEPT_BYTES`]).
+    fn kept_bytes_per_point(&self) -> usize {
+        0
+    }
 }
 
 /// The plain framework: no sections, no plugin study items.

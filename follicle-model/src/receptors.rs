@@ -221,22 +221,55 @@ pub struct Receptors {
     pub types: Vec<ReceptorDef>,
 }
 
+/// Most PSTH bins of a run (t_end / psth_bin): the PSTHs, `psth.csv` and the figures are sized
+/// by it.
+pub const MAX_PSTH_BINS: usize = 100_000;
+
+/// Most Poisson trials per condition (`spikes.trials`).
+pub const MAX_TRIALS: usize = 100_000;
+
+/// Most Bernoulli draws of one run: trials × time steps × receptor types × conditions (about a
+/// second per 10⁸ on one core).
+pub const MAX_SPIKE_DRAWS: f64 = 1e9;
+
 /// Resolves `spec` against `model` (names, expressions and value ranges checked, errors located).
 pub fn resolve(model: &Model, spec: &ReceptorsSpec) -> Result<Receptors, ModelError> {
     let bad = |loc: String, m: String| model.invalid(loc, m);
     if !(spec.psth_bin > 0.0 && spec.psth_bin.is_finite()) {
         return Err(bad("receptors field psth_bin".into(), format!("{} s must be positive and finite", spec.psth_bin)));
     }
-    if let Some(s) = spec.spikes
-        && s.trials == 0
-    {
-        return Err(bad("receptors field spikes".into(), "give at least one trial".into()));
+    if let Some(s) = spec.spikes {
+        if s.trials == 0 {
+            return Err(bad("receptors field spikes".into(), "give at least one trial".into()));
+        }
+        if s.trials > MAX_TRIALS {
+            return Err(bad(
+                "receptors field spikes.trials".into(),
+                format!(
+                    "{} trials are more than the {MAX_TRIALS} allowed per condition; use at most {MAX_TRIALS} \
+                     trials (the PSTH's noise falls as 1/√trials)",
+                    s.trials
+                ),
+            ));
+        }
     }
     if spec.conditions.is_empty() {
         return Err(bad("receptors field conditions".into(), "give at least one condition".into()));
     }
     let mut conditions = Vec::new();
     for (k, c) in spec.conditions.iter().enumerate() {
+        if let Some(j) = spec.conditions[..k].iter().position(|o| column(&o.name) == column(&c.name)) {
+            return Err(bad(
+                format!("receptors condition #{} \"{}\"", k + 1, c.name),
+                format!(
+                    "the name is the same as condition #{} \"{}\" in CSV columns (`{}`); give each condition a \
+                     distinct name",
+                    j + 1,
+                    spec.conditions[j].name,
+                    column(&c.name)
+                ),
+            ));
+        }
         let o = model
             .overrides(&c.set)
             .map_err(|e| bad(format!("receptors condition #{} \"{}\"", k + 1, c.name), e.to_string()))?;
@@ -245,15 +278,32 @@ pub fn resolve(model: &Model, spec: &ReceptorsSpec) -> Result<Receptors, ModelEr
     let mut types = Vec::new();
     for (k, r) in spec.types.iter().enumerate() {
         let loc = format!("receptors type #{} \"{}\"", k + 1, r.name);
+        if let Some(j) = spec.types[..k].iter().position(|o| column(&o.name) == column(&r.name)) {
+            return Err(bad(
+                loc,
+                format!(
+                    "the name is the same as type #{} \"{}\" in CSV columns and figure files (`{}`); give each \
+                     receptor type a distinct name",
+                    j + 1,
+                    spec.types[j].name,
+                    column(&r.name)
+                ),
+            ));
+        }
         let signal = match &r.signal {
             SignalSpec::R { at, side } => {
-                if crate::sections::follicle(model).is_none() {
+                let Some(f) = crate::sections::follicle(model) else {
                     return Err(bad(loc, "an `R` signal needs a `follicle` section".into()));
-                }
+                };
                 if side.abs() != 1.0 {
                     return Err(bad(format!("{loc} field side"), format!("{side}: use +1 or -1")));
                 }
-                Signal::R { at: model.compile(at, &format!("{loc} field at"))?, side: *side }
+                let at = model.compile(at, &format!("{loc} field at"))?;
+                let base = model.evaluate(&[])?;
+                let xs = model.node_positions(&base)?;
+                let span = (xs[f.whisker[0].0], xs[f.whisker[f.whisker.len() - 1].0]);
+                check_depth(at.eval(&base), span).map_err(|m| bad(format!("{loc} field at"), m))?;
+                Signal::R { at, side: *side }
             }
             SignalSpec::Dof { node, dof, sign } => {
                 let n = model.node(node, &format!("{loc} field node"))?;
@@ -297,6 +347,60 @@ pub fn resolve(model: &Model, spec: &ReceptorsSpec) -> Result<Receptors, ModelEr
     Ok(Receptors { conditions, psth_bin: spec.psth_bin, spikes: spec.spikes, types })
 }
 
+/// A receptor depth `x` (m) must be finite and on the whisker chain `span` (m, base to entrance).
+fn check_depth(x: f64, span: (f64, f64)) -> Result<(), String> {
+    if !x.is_finite() {
+        return Err(format!("the depth evaluates to {x} m; give a finite depth inside the follicle"));
+    }
+    if x < span.0 || x > span.1 {
+        return Err(format!(
+            "depth {x} m lies outside the follicle's whisker chain [{} m, {} m]; give a depth inside it",
+            span.0, span.1
+        ));
+    }
+    Ok(())
+}
+
+/// Refuses a run of `rec` with `settings` whose PSTHs or spike trains would be too large
+/// ([`MAX_PSTH_BINS`], [`MAX_SPIKE_DRAWS`]), before anything is allocated.
+pub fn check_run(model: &Model, rec: &Receptors, settings: TransientSettings) -> Result<(), ModelError> {
+    let (t_end, dt) = (settings.t_end, settings.dt);
+    // A bad --t-end or --dt is the transient's to report.
+    if !(t_end > 0.0 && t_end.is_finite() && dt > 0.0 && dt.is_finite()) {
+        return Ok(());
+    }
+    let bins = (t_end / rec.psth_bin).ceil();
+    if bins > MAX_PSTH_BINS as f64 {
+        return Err(model.invalid(
+            "receptors field psth_bin".into(),
+            format!(
+                "{:e} s gives {} PSTH bins over --t-end {t_end} s, more than the {MAX_PSTH_BINS} allowed; use \
+                 psth_bin ≥ {:e} s or a shorter --t-end",
+                rec.psth_bin,
+                if bins < 1e15 { format!("{bins}") } else { format!("{bins:.3e}") },
+                t_end / MAX_PSTH_BINS as f64
+            ),
+        ));
+    }
+    if let Some(sp) = rec.spikes {
+        let steps = (t_end / dt).ceil() + 1.0;
+        let draws = sp.trials as f64 * steps * rec.types.len() as f64 * rec.conditions.len() as f64;
+        if draws > MAX_SPIKE_DRAWS {
+            return Err(model.invalid(
+                "receptors field spikes.trials".into(),
+                format!(
+                    "{} trials × {steps} time steps × {} types × {} conditions = {draws:.3e} random draws, more than \
+                     the {MAX_SPIKE_DRAWS:e} allowed per run; use fewer trials, a larger --dt or a shorter --t-end",
+                    sp.trials,
+                    rec.types.len(),
+                    rec.conditions.len()
+                ),
+            ));
+        }
+    }
+    Ok(())
+}
+
 /// The receptors of `model`, if it has the section.
 pub fn receptors(model: &Model) -> Option<&Receptors> {
     model.extension::<crate::sections::Follicles>()?.receptors.as_ref()
@@ -323,6 +427,14 @@ impl SignalProbe {
             None => None,
         };
         let map = model.dof_map();
+        if let Some(p) = &probe {
+            for (k, t) in types.iter().enumerate() {
+                if let Signal::R { at, .. } = &t.signal {
+                    check_depth(at.eval(&instance.parameters), p.span())
+                        .map_err(|m| model.invalid(format!("receptors type #{} \"{}\" field at", k + 1, t.name), m))?;
+                }
+            }
+        }
         let reads = types
             .iter()
             .map(|t| match &t.signal {
@@ -429,6 +541,22 @@ pub fn psth(trains: &[Vec<f64>], bin: f64, t_end: f64) -> Vec<f64> {
     counts.iter().map(|c| c / (trains.len() as f64 * bin)).collect()
 }
 
+/// The PSTH (Hz per bin, as [`psth`]) of `trials` spike trains drawn by [`spikes`] from `rng`,
+/// counted as they are drawn (no train is kept).
+pub fn poisson_psth(rate: &[f64], dt: f64, trials: usize, rng: &mut SplitMix64, bin: f64, t_end: f64) -> Vec<f64> {
+    let n = (t_end / bin).ceil().max(1.0) as usize;
+    let mut counts = vec![0.0; n];
+    for _ in 0..trials {
+        for (k, r) in rate.iter().enumerate() {
+            if rng.uniform() < *r * dt {
+                let t = k as f64 * dt;
+                counts[((t / bin) as usize).min(n - 1)] += 1.0;
+            }
+        }
+    }
+    counts.iter().map(|c| c / (trials as f64 * bin)).collect()
+}
+
 /// The bin-averaged rate (Hz) of a rate sampled every `dt` s, in bins of `bin` s.
 pub fn binned(rate: &[f64], dt: f64, bin: f64, t_end: f64) -> Vec<f64> {
     let n = (t_end / bin).ceil().max(1.0) as usize;
@@ -479,6 +607,7 @@ pub fn respond_with(
     overrides: &[(usize, f64)],
     settings: TransientSettings,
 ) -> Result<Vec<ConditionResponse>, ModelError> {
+    check_run(model, rec, settings)?;
     let mut out = Vec::new();
     for (c, (name, set)) in rec.conditions.iter().enumerate() {
         let mut o = overrides.to_vec();
@@ -514,8 +643,7 @@ pub fn respond_with(
                 Some(sp) => {
                     // One stream per (condition, type), so that adding a type changes no other's spikes.
                     let mut rng = SplitMix64::new(sp.seed ^ ((c as u64) << 32) ^ k as u64);
-                    let trains: Vec<Vec<f64>> = (0..sp.trials).map(|_| spikes(r, settings.dt, &mut rng)).collect();
-                    psth(&trains, rec.psth_bin, settings.t_end)
+                    poisson_psth(r, settings.dt, sp.trials, &mut rng, rec.psth_bin, settings.t_end)
                 }
                 None => binned(r, settings.dt, rec.psth_bin, settings.t_end),
             })
@@ -673,7 +801,15 @@ pub fn run(args: &ReceptorsArgs) -> Result<(), ModelError> {
     let overrides = model.overrides(&pairs)?;
     let settings = TransientSettings { dt: args.dt, t_end: args.t_end, integrator: Integrator::AverageAcceleration };
     let t_ramp = match args.t_ramp {
-        Some(t) => t,
+        Some(t) => {
+            if !(t > 0.0 && t.is_finite() && t <= args.t_end) {
+                return Err(model.invalid(
+                    "option --t-ramp".into(),
+                    format!("{t:e} s: give a finite ramp duration with 0 < t_ramp ≤ --t-end ({} s), in s", args.t_end),
+                ));
+            }
+            t
+        }
         None => {
             let values = model.evaluate(&overrides)?;
             model.parameters().index("t_ramp").map(|i| values[i]).ok_or_else(|| {
@@ -681,29 +817,40 @@ pub fn run(args: &ReceptorsArgs) -> Result<(), ModelError> {
             })?
         }
     };
+    // The sweep is parsed and checked before anything runs or is written.
+    let sweep_values = match &args.sweep {
+        Some(sw) => {
+            let (name, list) = sw
+                .split_once('=')
+                .ok_or_else(|| model.invalid("option --sweep".into(), format!("`{sw}`: write NAME=V1,V2,...")))?;
+            let values = list
+                .split(',')
+                .map(|v| {
+                    v.trim()
+                        .parse::<f64>()
+                        .map_err(|_| model.invalid("option --sweep".into(), format!("`{v}` is not a number")))
+                })
+                .collect::<Result<Vec<_>, _>>()?;
+            check_sweep(&model, name)?;
+            Some((name, values))
+        }
+        None => None,
+    };
     let responses = respond(&model, &overrides, settings)?;
     let rec = receptors(&model).expect("checked by respond");
     let mut text = summary(&model, rec, &responses, t_ramp);
+    let rows = match &sweep_values {
+        Some((name, values)) => Some(sweep(&model, &overrides, settings, name, values, t_ramp)?),
+        None => None,
+    };
     if let Some(dir) = &args.out {
         write_outputs(&model, rec, &responses, dir)?;
     }
-    if let Some(sw) = &args.sweep {
-        let (name, list) = sw
-            .split_once('=')
-            .ok_or_else(|| model.invalid("option --sweep".into(), format!("`{sw}`: write NAME=V1,V2,...")))?;
-        let values = list
-            .split(',')
-            .map(|v| {
-                v.trim()
-                    .parse::<f64>()
-                    .map_err(|_| model.invalid("option --sweep".into(), format!("`{v}` is not a number")))
-            })
-            .collect::<Result<Vec<_>, _>>()?;
-        let rows = sweep(&model, &overrides, settings, name, &values, t_ramp)?;
-        text.push_str(&sweep_table(rec, &responses, name, &rows));
+    if let (Some((name, _)), Some(rows)) = (&sweep_values, &rows) {
+        text.push_str(&sweep_table(rec, &responses, name, rows));
         if let Some(dir) = &args.out {
-            fem_model::output::write_atomic(&dir.join("sweep.csv"), &sweep_csv(rec, &responses, name, &rows))?;
-            let fig = sweep_figure(&model, rec, &responses, name, &rows);
+            fem_model::output::write_atomic(&dir.join("sweep.csv"), &sweep_csv(rec, &responses, name, rows))?;
+            let fig = sweep_figure(&model, rec, &responses, name, rows);
             fig.write(&dir.join(format!("sweep_{}", column(name))), (1000, 640))?;
         }
     }
@@ -730,6 +877,24 @@ pub fn write_outputs(
 /// One row of a sweep: the value and, per (condition, type), (peak, hold) rates in Hz.
 pub type SweepRow = (f64, Vec<Vec<(f64, f64)>>);
 
+/// The index of the swept parameter `name`, refused if a receptors condition sets it (the
+/// condition's value would replace every swept one).
+pub fn check_sweep(model: &Model, name: &str) -> Result<usize, ModelError> {
+    let i = model.overrides(&[(name.to_string(), 0.0)])?[0].0;
+    if let Some(rec) = receptors(model)
+        && let Some((c, _)) = rec.conditions.iter().find(|(_, set)| set.iter().any(|&(j, _)| j == i))
+    {
+        return Err(model.invalid(
+            "option --sweep".into(),
+            format!(
+                "the receptors condition \"{c}\" sets `{name}`, which would override every swept value; sweep \
+                 another parameter or remove `{name}` from the conditions' `set`"
+            ),
+        ));
+    }
+    Ok(i)
+}
+
 /// The experiment at each value of parameter `name`.
 pub fn sweep(
     model: &Model,
@@ -739,7 +904,7 @@ pub fn sweep(
     values: &[f64],
     t_ramp: f64,
 ) -> Result<Vec<SweepRow>, ModelError> {
-    let i = model.overrides(&[(name.to_string(), 0.0)])?[0].0;
+    let i = check_sweep(model, name)?;
     values
         .iter()
         .map(|&v| {

@@ -229,6 +229,7 @@ pub const ROW_STUDIES: [&str; 4] = ["fig5.ron", "fig7e.ron", "fig7f.ron", "fig8.
 /// 7 and 8 from the shipped studies in `studies_dir` run at that geometry and k2.
 pub fn geometry_search(search: &StudyResults<'_>, studies_dir: &Path) -> Result<Vec<GeometryPoint>, ModelError> {
     let study = search.study;
+    check_geometry_study(study)?;
     let invalid = |m: String| ModelError::Invalid { path: study.path.clone(), location: "vary".into(), message: m };
     let (j2, j3) = match (study.variable("k2"), study.variable("k3")) {
         (Some(a), Some(b)) => (a, b),
@@ -244,15 +245,7 @@ pub fn geometry_search(search: &StudyResults<'_>, studies_dir: &Path) -> Result<
             None => groups.push((k, vec![i])),
         }
     }
-    let row_specs = ROW_STUDIES
-        .iter()
-        .map(|f| {
-            let path = studies_dir.join(f);
-            let label = path.display().to_string();
-            parse_ron::<StudySpec<OutputSpec, RuleSpec, FigureSpec>>(&read_file(&path)?, &label, "Study")
-                .map(|s| (s, label))
-        })
-        .collect::<Result<Vec<_>, _>>()?;
+    let row_specs = load_row_specs(studies_dir)?;
     let mut out = Vec::new();
     for (values, members) in groups {
         let geometry: Vec<(String, f64)> =
@@ -293,13 +286,49 @@ pub fn geometry_search(search: &StudyResults<'_>, studies_dir: &Path) -> Result<
     Ok(out)
 }
 
-/// The paper's rows of Figs 5, 7, 8 with the row studies run at `fixed` (name, SI value).
-pub fn rows_at(
+/// The specs of [`ROW_STUDIES`] in `studies_dir`, with their labels.
+pub fn load_row_specs(
+    studies_dir: &Path,
+) -> Result<Vec<(StudySpec<OutputSpec, RuleSpec, FigureSpec>, String)>, ModelError> {
+    ROW_STUDIES
+        .iter()
+        .map(|f| {
+            let path = studies_dir.join(f);
+            let label = path.display().to_string();
+            parse_ron::<StudySpec<OutputSpec, RuleSpec, FigureSpec>>(&read_file(&path)?, &label, "Study")
+                .map(|s| (s, label))
+        })
+        .collect()
+}
+
+/// Refuses row studies whose kept results would exceed `follicle study`'s limits (before any
+/// geometry is run).
+pub fn rows_at_check(
+    specs: &[(StudySpec<OutputSpec, RuleSpec, FigureSpec>, String)],
+    dir: &Path,
+) -> Result<(), ModelError> {
+    for s in row_studies(specs, dir, &[])? {
+        check_row_study(&s)?;
+    }
+    Ok(())
+}
+
+fn check_row_study(s: &Study) -> Result<(), ModelError> {
+    fem_model::cli::study::check_kept(
+        s,
+        s.points.len(),
+        "vary",
+        "`follicle geometry` runs this study at every geometry and keeps its points: use fewer points on its `vary` \
+         axes",
+    )
+}
+
+fn row_studies(
     specs: &[(StudySpec<OutputSpec, RuleSpec, FigureSpec>, String)],
     dir: &Path,
     fixed: &[(String, f64)],
-) -> Result<Vec<Row>, ModelError> {
-    let studies = specs
+) -> Result<Vec<Study>, ModelError> {
+    specs
         .iter()
         .map(|(spec, label)| {
             let mut spec = spec.clone();
@@ -308,7 +337,19 @@ pub fn rows_at(
             spec.figures.clear();
             Study::try_from_spec(spec, label, dir)
         })
-        .collect::<Result<Vec<_>, _>>()?;
+        .collect()
+}
+
+/// The paper's rows of Figs 5, 7, 8 with the row studies run at `fixed` (name, SI value).
+pub fn rows_at(
+    specs: &[(StudySpec<OutputSpec, RuleSpec, FigureSpec>, String)],
+    dir: &Path,
+    fixed: &[(String, f64)],
+) -> Result<Vec<Row>, ModelError> {
+    let studies = row_studies(specs, dir, fixed)?;
+    for s in &studies {
+        check_row_study(s)?;
+    }
     let results = studies.iter().map(|s| s.run(Some(1), false)).collect::<Result<Vec<_>, _>>()?;
     rows(&results)
 }
@@ -353,6 +394,45 @@ pub fn fit_k2(study: &Study, geometry: &[(String, f64)]) -> Result<Option<f64>, 
         prev = (k, e);
     }
     Ok(None)
+}
+
+/// A geometry search counts feasible C shapes at 12 µm (Fig 9A) and, among them, those below
+/// 4.8 µm (Fig 6B): it needs the Fig 9A rules (the 12 µm bound on |r(RS)| and the sign rule near
+/// the RS) and the shape class. Without them every point would count as feasible.
+pub fn check_geometry_study(study: &Study) -> Result<(), ModelError> {
+    let ext = study.ext();
+    // The bound must be read where r(RS) is: at a parameter equal to the follicle's RS depth.
+    let base = study.model.evaluate(&[])?;
+    let x_rs = crate::sections::follicle(&study.model).map(|f| f.rs.eval(&base));
+    let bound = ext.rules.iter().any(|r| {
+        matches!(*r, crate::study::Rule::MaxAbsR { at: crate::study::Depth::Param(i), below }
+            if Some(base[i]) == x_rs && (below - BOUND_MAX).abs() <= 1e-9 * BOUND_MAX)
+    });
+    let sign = ext.rules.iter().any(|r| matches!(r, crate::study::Rule::OneSign { .. }));
+    let mut missing = Vec::new();
+    if !bound {
+        missing.push("MaxAbsR(at: Param(\"x_rs\"), below: 12e-6) (the Fig 9A bound on |r(RS)|)");
+    }
+    if !sign {
+        missing.push(
+            "a OneSign rule (e.g. OneSign(from: Metres(0.55e-3), to: Metres(0.65e-3), side: OppositeToDeflection))",
+        );
+    }
+    if !ext.record_shape {
+        missing.push("the `Shape` output");
+    }
+    if missing.is_empty() {
+        return Ok(());
+    }
+    Err(ModelError::Invalid {
+        path: study.path.clone(),
+        location: if bound && sign { "outputs".into() } else { "feasible".into() },
+        message: format!(
+            "a geometry search needs the Fig 9A rules in `feasible` and the `Shape` output; missing: {}; see \
+             models/studies/fig9-geometry.ron (without them every point would count as feasible)",
+            missing.join("; ")
+        ),
+    })
 }
 
 /// Lines of the search report.
@@ -539,6 +619,17 @@ pub fn run(args: &GeometryArgs) -> Result<(), ModelError> {
     };
     let path = args.study.clone().unwrap_or_else(|| models.join("studies").join("fig9-geometry.ron"));
     let study = Study::from_file(&path)?;
+    check_geometry_study(&study)?;
+    // The search keeps every point's results: the limits of `follicle study`, before it runs.
+    fem_model::cli::study::check_kept(
+        &study,
+        study.points.len(),
+        "vary",
+        "`follicle geometry` keeps every point of the search: use fewer values on the `vary` axes",
+    )?;
+    // So do the row studies at each geometry (as `rows_at` runs them).
+    let studies_dir = models.join("studies");
+    rows_at_check(&load_row_specs(&studies_dir)?, &studies_dir)?;
     let results = study.run(None, false)?;
     let points = geometry_search(&results, &models.join("studies"))?;
     if let Some(dir) = &args.out {

@@ -62,6 +62,17 @@ pub fn reproduce(studies_dir: &Path, out: &Path) -> Result<Vec<Row>, ModelError>
 /// As [`reproduce`], also returning the qualitative claims of Figs 6B and 9A.
 pub fn reproduce_with_claims(studies_dir: &Path, out: &Path) -> Result<(Vec<Row>, Vec<Claim>), ModelError> {
     let studies = load_studies(studies_dir)?;
+    // Every point of every study is kept (for the rows, claims and figures): the same limits as
+    // `follicle study`'s, checked before anything runs.
+    for s in &studies {
+        fem_model::cli::study::check_kept(
+            s,
+            s.points.len(),
+            "vary",
+            "`follicle reproduce` keeps every point for its rows and figures: use fewer points on the `vary` axes \
+             (or run the study alone with `follicle study`)",
+        )?;
+    }
     let results = run_all(&studies)?;
     let rows = rows(&results)?;
     let claims = claims(&results)?;

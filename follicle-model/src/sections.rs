@@ -170,16 +170,51 @@ fn resolve(model: &Model, f: &FollicleSpec, at: &str) -> Result<FollicleDef, Mod
         }
         Ok(e)
     };
+    let (whisker, wall) = (chain(&f.whisker, "whisker")?, chain(&f.wall, "wall")?);
+    // r = u − f compares two different chains: a node in both would make r vanish there.
+    if let Some(n) = whisker.iter().find(|n| wall.contains(n)) {
+        return Err(model.invalid(
+            format!("{at} field wall"),
+            format!(
+                "node \"{}\" is in both `whisker` and `wall`, so r = u − f is 0 there; list the whisker's nodes in \
+                 `whisker` and the follicle wall's in `wall`",
+                model.node_names()[n.0]
+            ),
+        ));
+    }
+    // Landmarks are drawn at depths inside the follicle: on the span of the two chains.
+    let ends = |c: &[NodeId]| (xs[c[0].0], xs[c[c.len() - 1].0]);
+    let ((w0, w1), (f0, f1)) = (ends(&whisker), ends(&wall));
+    let (lo, hi) = (w0.min(f0), w1.max(f1));
+    let mut landmarks: Vec<(String, Expr)> = Vec::new();
+    for (k, (name, v)) in f.landmarks.iter().enumerate() {
+        let loc = format!("{at} landmark \"{name}\"");
+        if let Some(j) = f.landmarks[..k].iter().position(|(n, _)| n == name) {
+            return Err(model.invalid(
+                loc,
+                format!(
+                    "landmarks #{} and #{} are both called \"{name}\"; give each landmark a distinct name",
+                    j + 1,
+                    k + 1
+                ),
+            ));
+        }
+        let e = depth(v, loc.clone())?;
+        let x = e.eval(&base);
+        if x < lo || x > hi {
+            return Err(model.invalid(
+                loc,
+                format!("depth {x} m lies outside the follicle [{lo} m, {hi} m] (its chains); give a depth inside it"),
+            ));
+        }
+        landmarks.push((name.clone(), e));
+    }
     Ok(FollicleDef {
         name: f.name.clone().unwrap_or_default(),
-        whisker: chain(&f.whisker, "whisker")?,
-        wall: chain(&f.wall, "wall")?,
+        whisker,
+        wall,
         rs: depth(&f.rs, format!("{at} field rs"))?,
-        landmarks: f
-            .landmarks
-            .iter()
-            .map(|(name, v)| Ok((name.clone(), depth(v, format!("{at} landmark \"{name}\""))?)))
-            .collect::<Result<_, ModelError>>()?,
+        landmarks,
         direction: direction(model, f, at)?,
     })
 }

@@ -461,6 +461,11 @@ impl StudyExtension<Follicle> for FollicleStudy {
         self.keeps_profiles() || !self.figures.is_empty()
     }
 
+    fn kept_bytes_per_point(&self) -> usize {
+        // x and r of every profile sample, as `evaluate` keeps them.
+        if self.keeps_profiles() { 2 * PROFILE_POINTS * std::mem::size_of::<f64>() } else { 0 }
+    }
+
     fn files(&self, results: &Results<'_>) -> Vec<(String, Vec<u8>)> {
         self.profiles_csv(results).map(|p| ("profiles.csv".to_string(), p)).into_iter().collect()
     }

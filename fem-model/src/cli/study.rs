@@ -96,6 +96,39 @@ fn write_extras<P: Plugin>(results: &StudyResults<'_, P>, dir: &std::path::Path)
 /// every point; a results.csv alone is streamed at any size).
 pub const MAX_KEPT_POINTS: usize = 1_000_000;
 
+/// Most bytes the kept results of a run may hold: the records of [`MAX_KEPT_POINTS`] points
+/// without profiles, or fewer points that each keep more (a profile per point).
+pub const MAX_KEPT_BYTES: usize = 2 << 30;
+
+/// Refuses to keep the results of `points` points of `study` in memory (for figures, plugin
+/// files and sensitivity indices) beyond [`MAX_KEPT_POINTS`] or [`MAX_KEPT_BYTES`], before any
+/// point is solved. The error is at `location` and ends with `how` (what to do instead).
+pub fn check_kept<P: Plugin>(study: &Study<P>, points: usize, location: &str, how: &str) -> Result<(), ModelError> {
+    let invalid =
+        |message: String| ModelError::Invalid { path: study.path.clone(), location: location.into(), message };
+    if points > MAX_KEPT_POINTS {
+        return Err(invalid(format!(
+            "{points} points are more than the {MAX_KEPT_POINTS} whose results the figures, profiles and sensitivity \
+             indices may hold in memory; {how}"
+        )));
+    }
+    let per_point = std::mem::size_of::<crate::study::PointResult<P>>()
+        + 8 * (study.variables.len() + study.varied_params.len() + study.outputs.len())
+        + study.ext().kept_bytes_per_point();
+    let bytes = points.saturating_mul(per_point);
+    if bytes > MAX_KEPT_BYTES {
+        return Err(invalid(format!(
+            "{points} points keep about {per_point} B each in memory (with what the plugin records per point, e.g. \
+             a sampled profile), {:.2} GB in all: more than the {:.2} GB budget of kept results, i.e. at most {} \
+             such points; {how}",
+            bytes as f64 / 1e9,
+            MAX_KEPT_BYTES as f64 / 1e9,
+            MAX_KEPT_BYTES / per_point
+        )));
+    }
+    Ok(())
+}
+
 /// Runs `study`.
 pub fn run<P: Plugin>(args: &StudyArgs) -> Result<(), ModelError> {
     let reading = Instant::now();
@@ -124,17 +157,13 @@ pub fn run<P: Plugin>(args: &StudyArgs) -> Result<(), ModelError> {
     // A shard writes only its rows; a whole run also draws, which needs every point.
     let saltelli = matches!(study.design, DesignSpec::Saltelli { .. });
     let keep = args.shard.is_none() && (!study.figures.is_empty() || study.ext().needs_results() || saltelli);
-    if keep && range.len() > MAX_KEPT_POINTS {
-        return Err(ModelError::Invalid {
-            path: study.path.clone(),
-            location: "figures".into(),
-            message: format!(
-                "{} points are more than the {MAX_KEPT_POINTS} whose results the figures, profiles and sensitivity \
-                 indices may hold in memory; remove `figures` and `Profiles` to stream results.csv alone, or use \
-                 fewer points",
-                range.len()
-            ),
-        });
+    if keep {
+        check_kept(
+            &study,
+            range.len(),
+            "figures",
+            "remove `figures` and `Profiles` to stream results.csv alone, or use fewer points",
+        )?;
     }
     ensure_dir(&dir)?;
     let plan = estimate(&study, range.clone(), threads)?;

@@ -17,6 +17,7 @@ mod fig9a_relaxed;
 mod figure_render;
 mod fine_mesh_model;
 mod follicle_3d;
+mod follicle_input_limits;
 mod frame_chains;
 mod frames;
 mod generic_study;
