@@ -286,10 +286,11 @@ pub fn geometry_search(search: &StudyResults<'_>, studies_dir: &Path) -> Result<
     Ok(out)
 }
 
+/// A parsed study file and its label (the path, for messages).
+pub type LabelledSpec = (StudySpec<OutputSpec, RuleSpec, FigureSpec>, String);
+
 /// The specs of [`ROW_STUDIES`] in `studies_dir`, with their labels.
-pub fn load_row_specs(
-    studies_dir: &Path,
-) -> Result<Vec<(StudySpec<OutputSpec, RuleSpec, FigureSpec>, String)>, ModelError> {
+pub fn load_row_specs(studies_dir: &Path) -> Result<Vec<LabelledSpec>, ModelError> {
     ROW_STUDIES
         .iter()
         .map(|f| {
@@ -303,10 +304,7 @@ pub fn load_row_specs(
 
 /// Refuses row studies whose kept results would exceed `follicle study`'s limits (before any
 /// geometry is run).
-pub fn rows_at_check(
-    specs: &[(StudySpec<OutputSpec, RuleSpec, FigureSpec>, String)],
-    dir: &Path,
-) -> Result<(), ModelError> {
+pub fn rows_at_check(specs: &[LabelledSpec], dir: &Path) -> Result<(), ModelError> {
     for s in row_studies(specs, dir, &[])? {
         check_row_study(&s)?;
     }
@@ -323,11 +321,7 @@ fn check_row_study(s: &Study) -> Result<(), ModelError> {
     )
 }
 
-fn row_studies(
-    specs: &[(StudySpec<OutputSpec, RuleSpec, FigureSpec>, String)],
-    dir: &Path,
-    fixed: &[(String, f64)],
-) -> Result<Vec<Study>, ModelError> {
+fn row_studies(specs: &[LabelledSpec], dir: &Path, fixed: &[(String, f64)]) -> Result<Vec<Study>, ModelError> {
     specs
         .iter()
         .map(|(spec, label)| {
@@ -341,11 +335,7 @@ fn row_studies(
 }
 
 /// The paper's rows of Figs 5, 7, 8 with the row studies run at `fixed` (name, SI value).
-pub fn rows_at(
-    specs: &[(StudySpec<OutputSpec, RuleSpec, FigureSpec>, String)],
-    dir: &Path,
-    fixed: &[(String, f64)],
-) -> Result<Vec<Row>, ModelError> {
+pub fn rows_at(specs: &[LabelledSpec], dir: &Path, fixed: &[(String, f64)]) -> Result<Vec<Row>, ModelError> {
     let studies = row_studies(specs, dir, fixed)?;
     for s in &studies {
         check_row_study(s)?;
