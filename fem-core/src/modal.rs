@@ -244,7 +244,7 @@ fn lowest_modes(kc: &Mat<f64>, mc: &Mat<f64>, count: usize) -> Result<Shifted, C
 /// if fewer free DOFs carry mass. A mode is reported as rigid (ω² = 0 exactly, 0 Hz) only if its
 /// energy passes the static solver's mechanism test: its Jacobi-scaled Rayleigh quotient on the
 /// reduced stiffness, computed in compensated arithmetic, is within the rounding noise of that
-/// energy (|ρ| ≤ ν, see [`crate::linalg::mechanism`]'s rule). A mode between ν and
+/// energy (|ρ| ≤ ν, the static mechanism check's rule). A mode between ν and
 /// [`crate::ROUNDING_MARGIN`]·ν cannot be told from a rigid one and is refused; one with ρ < −ν
 /// shows an indefinite K.
 pub fn try_modes(
