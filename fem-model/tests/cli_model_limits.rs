@@ -2,30 +2,15 @@
 //! bounded, not only each generator's, includes of includes cannot multiply without end, and a
 //! file that is not a model is not quoted.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
-struct Dir(PathBuf);
+mod common;
 
-impl Dir {
-    fn new(tag: &str) -> Self {
-        let d = std::env::temp_dir().join(format!("fem-model-limits-{tag}-{}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&d);
-        std::fs::create_dir_all(&d).unwrap();
-        Dir(d)
-    }
-    fn file(&self, name: &str, text: &str) -> PathBuf {
-        let p = self.0.join(name);
-        std::fs::write(&p, text).unwrap();
-        p
-    }
-}
-
-impl Drop for Dir {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.0);
-    }
+/// A temporary folder for test `tag`.
+fn dir(tag: &str) -> common::Dir {
+    common::Dir::new("model-limits", tag)
 }
 
 /// `fem solve <model>`: exit code and stderr.
@@ -45,7 +30,7 @@ const SPRING: &str = r#"Model(schema_version: 1, name: "s",
 
 #[test]
 fn several_chains_are_limited_together() {
-    let d = Dir::new("chains");
+    let d = dir("chains");
     // Four chains of 10⁶ elements: each within its own limit, 4·10⁶ in all.
     let chain = |k: usize| {
         format!(
@@ -75,7 +60,7 @@ fn several_chains_are_limited_together() {
 
 #[test]
 fn includes_of_includes_are_limited_in_number() {
-    let d = Dir::new("includes");
+    let d = dir("includes");
     d.file("y12.ron", SPRING);
     // Each level includes the next three times: 3¹² reads of the spring at the bottom.
     for i in (0..12).rev() {
@@ -95,7 +80,7 @@ fn includes_of_includes_are_limited_in_number() {
 
 #[test]
 fn a_file_that_starts_with_a_bare_parenthesis_is_not_quoted() {
-    let d = Dir::new("bare");
+    let d = dir("bare");
     d.file("secret.txt", "(SECRET_TOKEN_abc123: 5)");
     let model = d.file("m.ron", &SPRING.replacen("name: \"s\",", "name: \"s\", extends: \"secret.txt\",", 1));
     let (code, err) = solve(&model);
@@ -106,7 +91,7 @@ fn a_file_that_starts_with_a_bare_parenthesis_is_not_quoted() {
 
 #[test]
 fn a_byte_order_mark_before_the_model_is_skipped() {
-    let d = Dir::new("bom");
+    let d = dir("bom");
     let model = d.file("m.ron", &format!("\u{feff}{SPRING}"));
     let (code, err) = solve(&model);
     assert_eq!(code, 0, "{err}");
@@ -114,7 +99,7 @@ fn a_byte_order_mark_before_the_model_is_skipped() {
 
 #[test]
 fn a_value_of_the_wrong_type_says_what_a_value_may_be() {
-    let d = Dir::new("value");
+    let d = dir("value");
     let model = d.file("m.ron", &SPRING.replace("stiffness: 100.0", "stiffness: true"));
     let (code, err) = solve(&model);
     assert_eq!(code, 1, "{err}");

@@ -5,21 +5,11 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
-struct Dir(PathBuf);
+mod common;
 
-impl Dir {
-    fn new(tag: &str) -> Self {
-        let d = std::env::temp_dir().join(format!("fem-study-limits-{tag}-{}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&d);
-        std::fs::create_dir_all(&d).unwrap();
-        Dir(d)
-    }
-}
-
-impl Drop for Dir {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.0);
-    }
+/// A temporary folder for test `tag`.
+fn dir(tag: &str) -> common::Dir {
+    common::Dir::new("study-limits", tag)
 }
 
 /// A study of the shipped cantilever with `design` over its length.
@@ -46,7 +36,7 @@ fn files_in(dir: &Path) -> Vec<String> {
 
 #[test]
 fn an_interrupted_run_removes_its_temporary_file() {
-    let d = Dir::new("interrupt");
+    let d = dir("interrupt");
     // 5·10⁷ points take minutes: the run is stopped while it writes.
     let s = study(&d.0, "Random(points: 50000000, seed: 1)");
     let out = d.0.join("out");
@@ -80,7 +70,7 @@ fn an_interrupted_run_removes_its_temporary_file() {
 
 #[test]
 fn a_run_refused_before_it_writes_leaves_no_folder() {
-    let d = Dir::new("refused");
+    let d = dir("refused");
     // The cantilever cannot be solved at length 0: the estimate's probe fails.
     let model = Path::new(env!("CARGO_MANIFEST_DIR")).join("../models/examples/cantilever.ron");
     let text = format!(
@@ -102,7 +92,7 @@ fn a_run_refused_before_it_writes_leaves_no_folder() {
 
 #[test]
 fn out_naming_a_file_is_refused_as_not_a_folder() {
-    let d = Dir::new("outfile");
+    let d = dir("outfile");
     let s = study(&d.0, "Random(points: 3, seed: 1)");
     let file = d.0.join("a-file");
     std::fs::write(&file, "keep me").unwrap();

@@ -1,29 +1,14 @@
 //! Hostile and careless input to the `fem` command (issue #14): every case exits non-zero with
 //! a located message and writes nothing outside `--out`; none panics.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Command, Stdio};
 
-struct Dir(PathBuf);
+mod common;
 
-impl Dir {
-    fn new(tag: &str) -> Self {
-        let d = std::env::temp_dir().join(format!("fem-hostile-{tag}-{}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&d);
-        std::fs::create_dir_all(&d).unwrap();
-        Dir(d)
-    }
-    fn file(&self, name: &str, text: &str) -> PathBuf {
-        let p = self.0.join(name);
-        std::fs::write(&p, text).unwrap();
-        p
-    }
-}
-
-impl Drop for Dir {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.0);
-    }
+/// A temporary folder for test `tag`.
+fn dir(tag: &str) -> common::Dir {
+    common::Dir::new("hostile", tag)
 }
 
 fn fem(args: &[&str]) -> (i32, String, String) {
@@ -53,7 +38,7 @@ const SPRING: &str = r#"Model(schema_version: 1, name: "s",
 
 #[test]
 fn files_that_are_not_models_are_refused_without_echo() {
-    let d = Dir::new("files");
+    let d = dir("files");
     refused(&["solve", "/dev/zero"], &["/dev/zero", "not a regular file"]);
     refused(&["solve", d.0.to_str().unwrap()], &["is a folder"]);
     let secret = d.file("secret.txt", "root:x:0:0:TOPSECRET\n");
@@ -72,7 +57,7 @@ fn files_that_are_not_models_are_refused_without_echo() {
 #[cfg(unix)]
 #[test]
 fn a_fifo_does_not_hang() {
-    let d = Dir::new("fifo");
+    let d = dir("fifo");
     let fifo = d.0.join("f.ron");
     assert!(Command::new("mkfifo").arg(&fifo).status().unwrap().success());
     refused(&["solve", fifo.to_str().unwrap()], &["not a regular file"]);
@@ -80,7 +65,7 @@ fn a_fifo_does_not_hang() {
 
 #[test]
 fn a_closed_stdout_is_an_error_not_a_panic() {
-    let d = Dir::new("pipe");
+    let d = dir("pipe");
     let m = d.file("s.ron", SPRING);
     let mut child = Command::new(env!("CARGO_BIN_EXE_fem"))
         .args(["solve", m.to_str().unwrap(), "--json"])
@@ -103,7 +88,7 @@ fn a_closed_stdout_is_an_error_not_a_panic() {
 
 #[test]
 fn limits_are_checked_before_allocating() {
-    let d = Dir::new("limits");
+    let d = dir("limits");
     d.file("s.ron", SPRING);
     d.file(
         "p.ron",
@@ -143,7 +128,7 @@ fn limits_are_checked_before_allocating() {
 
 #[test]
 fn outputs_stay_inside_the_output_folder() {
-    let d = Dir::new("paths");
+    let d = dir("paths");
     d.file("p.ron", &SPRING.replace("nodes:", "parameters: [Param(name: \"k\", value: 100.0, unit: \"N/m\")], nodes:"));
     for (name, file) in [("st", "../../x"), ("st", "/abs/x"), ("st", ""), ("..", "ok"), ("a/b", "ok")] {
         let s = d.file(
@@ -163,7 +148,7 @@ fn outputs_stay_inside_the_output_folder() {
 
 #[test]
 fn study_typos_are_located() {
-    let d = Dir::new("typos");
+    let d = dir("typos");
     d.file("p.ron", &SPRING.replace("nodes:", "parameters: [Param(name: \"k\", value: 100.0, unit: \"N/m\")], nodes:"));
     let s = d.file(
         "st.ron",
@@ -179,7 +164,7 @@ fn study_typos_are_located() {
 
 #[test]
 fn merge_checks_each_shard() {
-    let d = Dir::new("merge");
+    let d = dir("merge");
     d.file("p.ron", &SPRING.replace("nodes:", "parameters: [Param(name: \"k\", value: 100.0, unit: \"N/m\")], nodes:"));
     let study = |name: &str, n: usize| {
         d.file(
@@ -239,7 +224,7 @@ fn merge_checks_each_shard() {
 #[test]
 fn modal_of_a_spring_and_mass_writes_its_figure() {
     // Once a panic (no beam chain to draw). The frequency is √(k/m)/2π = √100/2π = 1.5915 Hz.
-    let d = Dir::new("modal");
+    let d = dir("modal");
     let m = d.file(
         "sm.ron",
         r#"Model(schema_version: 1, name: "sm", nodes: [Node(name: "A", x: 0.0), Node(name: "B", x: 1.0)],
@@ -258,7 +243,7 @@ fn modal_of_a_spring_and_mass_writes_its_figure() {
 
 #[test]
 fn errors_in_inherited_entries_name_the_file_that_declared_them() {
-    let d = Dir::new("origins");
+    let d = dir("origins");
     // The parent's load is on a DOF no element of the child's model uses (the child removes the
     // spring): the error is in the parent's entry, so it must name the parent file.
     d.file(

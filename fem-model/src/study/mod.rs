@@ -385,10 +385,11 @@ fn table(
     }
     let mut values = Vec::with_capacity(cells as usize);
     for (n, line) in lines {
-        let start = values.len();
+        let mut count = 0;
         for (k, field) in line.split(',').enumerate() {
-            if k == columns.len() {
-                break; // counted below without storing
+            count = k + 1;
+            if k >= columns.len() {
+                continue; // only counted: the row is refused below
             }
             let v: f64 = field.trim().parse().map_err(|_| at(n + 1, format!("value {} is not a number", k + 1)))?;
             if !v.is_finite() {
@@ -396,11 +397,9 @@ fn table(
             }
             values.push(v);
         }
-        let count = line.split(',').count();
         if count != columns.len() {
             return Err(at(n + 1, format!("{count} values for {} columns; give one value per column", columns.len())));
         }
-        debug_assert_eq!(values.len() - start, columns.len());
     }
     if rows == 0 {
         return Err(invalid(
