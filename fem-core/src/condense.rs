@@ -79,6 +79,8 @@ pub(crate) struct Condensation {
     start: Vec<f64>,
     probe_v: Vec<f64>,
     x_v: Vec<f64>,
+    /// An S-vector: x_S of the back-substitution, or the probe's S part.
+    x_s: Vec<f64>,
     probe: Vec<f64>,
 }
 
@@ -170,6 +172,7 @@ impl Condensation {
             start,
             probe_v: vec![0.0; nv],
             x_v: vec![0.0; nv],
+            x_s: vec![0.0; ns],
             probe: vec![0.0; n],
             v,
             s,
@@ -293,12 +296,10 @@ impl Condensation {
             *z = w * a[diagonal[i]].sqrt();
         }
         dense_solve(&self.schur, nv, &mut self.probe_v);
-        for (k, &i) in self.s.iter().enumerate() {
-            let mut sum = 0.0;
-            for (j, &yj) in self.probe_v.iter().enumerate() {
-                sum -= self.b[j * ns + k] * yj;
-            }
-            self.probe[i] = sum;
+        self.x_s.fill(0.0);
+        subtract_columns(&mut self.x_s, &self.b, &self.probe_v, ns);
+        for (&i, &y) in self.s.iter().zip(&self.x_s) {
+            self.probe[i] = y;
         }
         for (&i, &y) in self.v.iter().zip(&self.probe_v) {
             self.probe[i] = y;
@@ -315,15 +316,27 @@ impl Condensation {
             *xv = rhs[i] - d;
         }
         dense_solve(&self.schur, nv, &mut self.x_v);
-        for (k, &i) in self.s.iter().enumerate() {
-            let mut sum = self.y_s[k];
-            for (j, &xj) in self.x_v.iter().enumerate() {
-                sum -= self.b[j * ns + k] * xj;
-            }
-            x[i] = sum;
+        self.x_s.copy_from_slice(&self.y_s);
+        subtract_columns(&mut self.x_s, &self.b, &self.x_v, ns);
+        for (&i, &xs) in self.s.iter().zip(&self.x_s) {
+            x[i] = xs;
         }
         for (&i, &xv) in self.v.iter().zip(&self.x_v) {
             x[i] = xv;
+        }
+    }
+}
+
+/// t −= B y for B of `ns` rows, column-major: column by column, so that the loop over the rows
+/// vectorizes, while each entry still subtracts its terms in column order (the same sums, bit
+/// for bit, as a row-by-row loop).
+fn subtract_columns(t: &mut [f64], b: &[f64], y: &[f64], ns: usize) {
+    if ns == 0 {
+        return;
+    }
+    for (column, &yj) in b.chunks_exact(ns).zip(y) {
+        for (t, &bij) in t.iter_mut().zip(column) {
+            *t -= bij * yj;
         }
     }
 }
@@ -406,21 +419,35 @@ impl Certificate {
     fn lower_bound(&self, c: &Condensation, diagonal: &[usize], a: &[f64]) -> f64 {
         // Scratch of three V-vectors on the stack, sized for the common few varying rows: zeroing
         // the largest size at every solve was measurable in a sweep of two springs.
-        if c.v.len() <= SMALL_CONDENSED_DOFS {
-            self.lower_bound_with(c, diagonal, a, &mut [0.0; 3 * SMALL_CONDENSED_DOFS])
-        } else {
-            self.lower_bound_with(c, diagonal, a, &mut [0.0; 3 * MAX_CONDENSED_DOFS])
+        // The sizes of one to four two-DOF springs get a constant n_V (unrolled, fewer bounds
+        // checks; the same operations).
+        let nv = c.v.len();
+        match nv {
+            2 => self.lower_bound_fixed::<2>(c, diagonal, a),
+            4 => self.lower_bound_fixed::<4>(c, diagonal, a),
+            6 => self.lower_bound_fixed::<6>(c, diagonal, a),
+            8 => self.lower_bound_fixed::<8>(c, diagonal, a),
+            _ if nv <= SMALL_CONDENSED_DOFS => {
+                self.lower_bound_with(c, nv, diagonal, a, &mut [0.0; 3 * SMALL_CONDENSED_DOFS])
+            }
+            _ => self.lower_bound_with(c, nv, diagonal, a, &mut [0.0; 3 * MAX_CONDENSED_DOFS]),
         }
     }
 
-    /// [`Certificate::lower_bound`] with `scratch` of at least three times n_V entries.
-    fn lower_bound_with(&self, c: &Condensation, diagonal: &[usize], a: &[f64], scratch: &mut [f64]) -> f64 {
-        let (nv, ns) = (c.v.len(), c.s.len());
+    /// [`Certificate::lower_bound`] for n_V = `N` (at most [`SMALL_CONDENSED_DOFS`]).
+    fn lower_bound_fixed<const N: usize>(&self, c: &Condensation, diagonal: &[usize], a: &[f64]) -> f64 {
+        self.lower_bound_with(c, N, diagonal, a, &mut [0.0; 3 * SMALL_CONDENSED_DOFS])
+    }
+
+    /// [`Certificate::lower_bound`] for `nv` = n_V, with `scratch` of at least 3 n_V entries.
+    #[inline(always)]
+    fn lower_bound_with(&self, c: &Condensation, nv: usize, diagonal: &[usize], a: &[f64], scratch: &mut [f64]) -> f64 {
+        let ns = c.s.len();
         let (scale, rest) = scratch.split_at_mut(nv);
         let (pivot_inverse, rest) = rest.split_at_mut(nv);
         let work = &mut rest[..nv];
         // 1/√d of the V rows (these diagonal entries vary).
-        for (s, &i) in scale.iter_mut().zip(&c.v) {
+        for (s, &i) in scale.iter_mut().zip(&c.v[..nv]) {
             *s = 1.0 / a[diagonal[i]].sqrt();
         }
         let scale = &*scale;
@@ -429,9 +456,9 @@ impl Certificate {
         let vv_hat =
             c.vv.iter().map(|&(p, i, j)| (a[p as usize] * scale[i as usize] * scale[j as usize]).powi(2)).sum::<f64>();
         let mut c_hat = 0.0;
-        for l in 0..nv {
-            for k in 0..nv {
-                c_hat += (self.c_abs[l * nv + k] * scale[k] * scale[l]).powi(2);
+        for (column, &scale_l) in self.c_abs[..nv * nv].chunks_exact(nv).zip(scale) {
+            for (&c_kl, &scale_k) in column.iter().zip(scale) {
+                c_hat += (c_kl * scale_k * scale_l).powi(2);
             }
         }
         let (l_hat, l_inv_hat) = scaled_factor_norms(&c.schur, nv, scale, (pivot_inverse, work));
@@ -447,7 +474,9 @@ impl Certificate {
 
 /// ‖L̂‖_F² and ‖L̂⁻¹‖_F² for L̂ = diag(scale) L, L the lower factor of [`dense_cholesky`]
 /// (column-major, n × n), with two n-vectors of scratch (their contents are not read).
+#[inline(always)]
 fn scaled_factor_norms(l: &[f64], n: usize, scale: &[f64], (pivot_inverse, x): (&mut [f64], &mut [f64])) -> (f64, f64) {
+    let (l, scale, pivot_inverse, x) = (&l[..n * n], &scale[..n], &mut pivot_inverse[..n], &mut x[..n]);
     let mut forward = 0.0;
     for j in 0..n {
         for i in j..n {

@@ -266,6 +266,29 @@ impl Points {
         }
     }
 
+    /// For a grid: calls `visit(column, vars)` for each value that an axis takes at the points
+    /// in `range` (each such value at least once, in no set order; `column` is the index of the
+    /// axis's first variable among all variables), and returns true. Other designs visit
+    /// nothing and return false. The values a point loop would see, in O(axis lengths): the
+    /// points of a range take the quotients `i / stride` of an axis from `start / stride` to
+    /// `(end − 1) / stride`, and its values are those quotients modulo the axis length.
+    pub fn visit_grid_values(&self, range: std::ops::Range<usize>, mut visit: impl FnMut(usize, &[f64])) -> bool {
+        let Kind::Grid { axes, strides } = &self.kind else { return false };
+        if range.is_empty() {
+            return true;
+        }
+        let mut column = 0;
+        for (axis, &stride) in axes.iter().zip(strides) {
+            let (first, last) = (range.start / stride, (range.end - 1) / stride);
+            let count = (last - first + 1).min(axis.len());
+            for q in first..first + count {
+                visit(column, &axis[q % axis.len()].vars);
+            }
+            column += axis.first().map_or(0, |v| v.vars.len());
+        }
+        true
+    }
+
     /// The first point, or None when there are none.
     pub fn first(&self) -> Option<GridPoint> {
         self.get(0)
@@ -373,6 +396,43 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// The values a grid's axes take over any range of points, as `visit_grid_values` lists
+    /// them, are the set the points themselves hold (a second method: filling every point).
+    #[test]
+    fn a_grids_values_over_a_range_are_those_of_its_points() {
+        let axis = |n: usize, vars: usize, base: f64| -> Vec<AxisValue> {
+            (0..n)
+                .map(|k| AxisValue {
+                    vars: (0..vars).map(|v| base + (k * 10 + v) as f64).collect(),
+                    overrides: vec![(0, k as f64)],
+                })
+                .collect()
+        };
+        let p = Points::grid(vec![], vec![axis(3, 1, 100.0), axis(4, 2, 200.0), axis(5, 1, 300.0)]);
+        let n = p.len();
+        let mut point = GridPoint { vars: Vec::new(), overrides: Vec::new() };
+        for start in 0..n {
+            for end in start..=n {
+                let mut expected: Vec<(usize, u64)> = Vec::new();
+                for i in start..end {
+                    p.fill(i, &mut point);
+                    expected.extend(point.vars.iter().enumerate().map(|(c, x)| (c, x.to_bits())));
+                }
+                let mut visited: Vec<(usize, u64)> = Vec::new();
+                assert!(p.visit_grid_values(start..end, |column, vars| {
+                    visited.extend(vars.iter().enumerate().map(|(c, x)| (column + c, x.to_bits())))
+                }));
+                for list in [&mut expected, &mut visited] {
+                    list.sort_unstable();
+                    list.dedup();
+                }
+                assert_eq!(visited, expected, "points {start}..{end}");
+            }
+        }
+        let sampled = Points::sampled(vec![], Sampling::Random, 1, 10, vec![]);
+        assert!(!sampled.visit_grid_values(0..10, |_, _| panic!("a sampled design has no axes to visit")));
     }
 
     #[test]

@@ -130,6 +130,14 @@ impl Region {
         }
     }
 
+    /// Pass 1 for some columns: widens the ranges of the variables from `first` on to `values`.
+    pub fn widen_columns(&mut self, first: usize, values: &[f64]) {
+        for (a, &x) in self.axes.iter_mut().skip(first).zip(values) {
+            a.min = a.min.min(x);
+            a.max = a.max.max(x);
+        }
+    }
+
     /// Ends pass 1: each variable is binned in log10 if its values are all positive and span
     /// more than a decade, else linearly.
     pub fn fix_scales(&mut self) {

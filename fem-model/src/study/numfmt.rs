@@ -42,6 +42,26 @@ pub fn push_f64(out: &mut Vec<u8>, v: f64) {
         Some((b'-', rest)) => (true, rest),
         _ => (false, s),
     };
+    if negative {
+        out.push(b'-');
+    }
+    // "0.000ddd" (1e-5 ≤ |v| < 1, as most r values in mm-sized models are): the digits after
+    // the zeros, exponent −(zeros + 1), without taking the text apart in general.
+    if let [b'0', b'.', rest @ ..] = s
+        && let zeros = rest.iter().take_while(|&&c| c == b'0').count()
+        && let digits = &rest[zeros..]
+        && let Some(&first) = digits.first()
+    {
+        let end = digits.iter().rposition(|&c| c != b'0').map_or(1, |k| k + 1);
+        out.push(first);
+        if end > 1 {
+            out.push(b'.');
+            out.extend_from_slice(&digits[1..end]);
+        }
+        out.extend_from_slice(b"e-");
+        push_usize(out, zeros + 1);
+        return;
+    }
     // ryu writes either a plain decimal ("123.456", "0.001", "1000.0") or "d.ddde±x"; both
     // reduce to significant digits and a decimal exponent.
     let (mantissa, exp) = match s.iter().position(|&c| c == b'e') {
@@ -61,9 +81,6 @@ pub fn push_f64(out: &mut Vec<u8>, v: f64) {
         end -= 1;
     }
     let e10 = exp + point as i32 - 1 - lead as i32;
-    if negative {
-        out.push(b'-');
-    }
     out.push(digits[lead]);
     if end > lead + 1 {
         out.push(b'.');

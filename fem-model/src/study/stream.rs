@@ -302,6 +302,12 @@ impl<P: Plugin> Study<P> {
     fn input_ranges(&self, range: Range<usize>, layout: &CsvLayout) -> Result<Region, ModelError> {
         let names = layout.input_names();
         let coupled = layout.has_coupled();
+        // A grid's ranges follow from its axes: no pass over the points.
+        let mut region = Region::new(names);
+        if !coupled && self.points.visit_grid_values(range.clone(), |column, vars| region.widen_columns(column, vars)) {
+            region.fix_scales();
+            return Ok(region);
+        }
         let mut region = (0..range.len().div_ceil(CHUNK))
             .into_par_iter()
             .map(|c| -> Result<Region, ModelError> {
