@@ -877,13 +877,13 @@ pub fn follicle_chains_indexed_into(
 ) -> Result<(), ModelError> {
     let (x, d) = (&solution.instance.node_x, &solution.solution.displacements);
     for (what, nodes, out) in [("whisker", &indices.whisker, &mut *whisker), ("wall", &indices.wall, &mut *wall)] {
-        out.x.clear();
-        out.u.clear();
-        out.theta.clear();
-        for &[n, u, theta] in nodes {
-            out.x.push(x[n]);
-            out.u.push(d[u]);
-            out.theta.push(d[theta]);
+        // Sized once, then written in place: no capacity check per value.
+        for buffer in [&mut out.x, &mut out.u, &mut out.theta] {
+            buffer.resize(nodes.len(), 0.0);
+        }
+        let written = out.x.iter_mut().zip(out.u.iter_mut()).zip(out.theta.iter_mut());
+        for (&[n, u, theta], ((x_out, u_out), theta_out)) in nodes.iter().zip(written) {
+            (*x_out, *u_out, *theta_out) = (x[n], d[u], d[theta]);
         }
         check_increasing(model, what, out)?;
     }
