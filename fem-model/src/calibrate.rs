@@ -253,100 +253,10 @@ impl<P: Plugin> Calibration<P> {
 
     fn try_from_spec(spec: CalibrationSpec<P::Output>, path: &str, dir: &Path) -> Result<Self, ModelError> {
         let invalid = |location: String, message: String| ModelError::Invalid { path: path.into(), location, message };
-        if spec.schema_version != 1 {
-            return Err(invalid(
-                "schema_version".into(),
-                format!("version {} is not supported; use 1", spec.schema_version),
-            ));
-        }
-        if spec.fit.is_empty() || spec.targets.is_empty() {
-            return Err(invalid("fit".into(), "give at least one parameter in `fit` and one target".into()));
-        }
         // The checks that need no model come first: the evaluating study below names its items
         // `vary[k]`, which a calibration file does not have, so it must only see valid values.
-        let min_evaluations = min_evaluations(spec.fit.len());
-        if let Some(m) = spec.max_evaluations.filter(|&m| m < min_evaluations) {
-            return Err(invalid(
-                "max_evaluations".into(),
-                format!(
-                    "{m} is too few for p = {p} fitted parameter(s): Nelder–Mead evaluates the p + 1 = {} points \
-                     of its starting simplex and runs max_evaluations / 2 iterations, at least p + 1; give at \
-                     least 2 (p + 1) = {min_evaluations} (or leave it out for the default {DEFAULT_MAX_EVALUATIONS})",
-                    spec.fit.len() + 1,
-                    p = spec.fit.len(),
-                ),
-            ));
-        }
-        for (k, (name, _)) in spec.fixed.iter().enumerate() {
-            if spec.fixed[..k].iter().any(|(n, _)| n == name) {
-                return Err(invalid(format!("fixed[{k}] (parameter \"{name}\")"), "set twice; list it once".into()));
-            }
-        }
-        let mut scales = Vec::new();
-        for (k, f) in spec.fit.iter().enumerate() {
-            let loc = format!("fit[{k}] (parameter \"{}\")", f.param);
-            if spec.fit[..k].iter().any(|g| g.param == f.param) {
-                return Err(invalid(loc, "fitted twice; list it once".into()));
-            }
-            if spec.fixed.iter().any(|(n, _)| *n == f.param) {
-                return Err(invalid(
-                    loc,
-                    "is also in `fixed`; a parameter is either fitted or held fixed: remove it from one".into(),
-                ));
-            }
-            scales.push(check_fit(f).map_err(|m| invalid(loc, m))?);
-        }
-        let mut scale_of_residual = Vec::new();
-        for (k, t) in spec.targets.iter().enumerate() {
-            for (j, (name, v)) in t.at.iter().enumerate() {
-                let loc = format!("targets[{k}].at (parameter \"{name}\")");
-                if t.at[..j].iter().any(|(n, _)| n == name) {
-                    return Err(invalid(loc, "set twice in this target's conditions; list it once".into()));
-                }
-                if !v.is_finite() {
-                    return Err(invalid(loc, format!("{v} is not a finite number; give the condition's value (SI)")));
-                }
-            }
-            let loc = format!("targets[{k}] (output \"{}\")", t.output);
-            scale_of_residual.push(check_target(t).map_err(|m| invalid(loc, m))?);
-        }
-        // Every parameter a fit or a target sets is an axis of the evaluating study (one value
-        // each), so that its sweep solver knows what varies.
-        let mut axes: Vec<(String, f64)> = spec.fit.iter().map(|f| (f.param.clone(), f.start)).collect();
-        for t in &spec.targets {
-            for (name, v) in &t.at {
-                if !axes.iter().any(|(n, _)| n == name) {
-                    axes.push((name.clone(), *v));
-                }
-            }
-        }
-        let study_spec = StudySpec::<P::Output, P::Rule, P::Figure> {
-            schema_version: 1,
-            name: spec.name.clone(),
-            description: spec.description.clone(),
-            model: spec.model.clone(),
-            fixed: spec.fixed.clone(),
-            design: DesignSpec::Grid,
-            vary: axes
-                .iter()
-                .map(|(n, v)| AxisSpec::Param { name: n.clone(), values: ValuesSpec::List(vec![*v]) })
-                .collect(),
-            max_points: None,
-            outputs: spec.outputs.clone(),
-            feasible: Vec::new(),
-            figures: Vec::new(),
-        };
-        let study = match Study::<P>::try_from_spec(study_spec, path, dir) {
-            Ok(study) => study,
-            Err(e) => {
-                // An unknown name is reported by the study as one of its `vary[k]` axes: name the
-                // calibration file's own item instead (the model loads again only on this path).
-                if let Ok(model) = Model::load::<P>(dir.join(&spec.model), None) {
-                    check_names(&spec, &model).map_err(|(location, message)| invalid(location, message))?;
-                }
-                return Err(e);
-            }
-        };
+        let (scales, scale_of_residual) = check_spec(&spec, &invalid)?;
+        let study = evaluating_study::<P>(&spec, path, dir, &invalid)?;
         let model = &study.model;
         check_names(&spec, model).map_err(|(location, message)| invalid(location, message))?;
         let fixed = model.overrides(&spec.fixed)?;
@@ -366,35 +276,7 @@ impl<P: Plugin> Calibration<P> {
                 index,
             });
         }
-        let mut targets = Vec::new();
-        for ((k, t), scale) in spec.targets.iter().enumerate().zip(scale_of_residual) {
-            let loc = format!("targets[{k}] (output \"{}\")", t.output);
-            let column = study.output(&t.output).ok_or_else(|| {
-                let names: Vec<&str> = study.outputs.iter().map(|o| o.name.as_str()).collect();
-                invalid(loc.clone(), format!("no output of that name; name one of: {}", names.join(", ")))
-            })?;
-            let conditions = model.overrides(&t.at)?;
-            let mut overrides = fixed.clone();
-            let mut fitted = Vec::new();
-            for (k, f) in fit.iter().enumerate() {
-                if !conditions.iter().any(|c| c.0 == f.index) {
-                    fitted.push((overrides.len(), k));
-                    overrides.push((f.index, f.start));
-                }
-            }
-            overrides.extend(conditions);
-            targets.push(Target {
-                output: t.output.clone(),
-                at: t.at.clone(),
-                value: t.value,
-                scale,
-                has_sigma: t.sigma.is_some(),
-                source: t.source.clone(),
-                column,
-                overrides,
-                fitted,
-            });
-        }
+        let targets = targets_of(&spec, &study, &fit, &fixed, scale_of_residual, &invalid)?;
         Ok(Calibration {
             name: spec.name,
             description: spec.description,
@@ -472,6 +354,17 @@ impl<P: Plugin> Calibration<P> {
             pending: RefCell::new(VecDeque::new()),
             failures: RefCell::new((0, None)),
         };
+        let (best_u, iterations, stopped) = self.nelder_mead(&problem)?;
+        let mut w = problem.worker.borrow_mut();
+        let (u, polish, why) = self.polish(&mut w, self.clamp(&best_u))?;
+        let stopped = format!("Nelder–Mead: {stopped}; then {polish} Levenberg–Marquardt steps: {why}");
+        let evaluations = *problem.count.borrow();
+        self.fitted_at(&mut w, &u, (evaluations, iterations, stopped))
+    }
+
+    /// Nelder–Mead from the starting values, with restarts: the best scaled coordinates, the
+    /// iterations and why it stopped.
+    fn nelder_mead(&self, problem: &Problem<'_, P>) -> Result<(Vec<f64>, u64, String), ModelError> {
         let p = self.fit.len();
         let start: Vec<f64> = self.fit.iter().map(|f| f.coordinate(f.start)).collect();
         // Nelder–Mead can stall in a curved valley: restart from the best point with a fresh
@@ -485,7 +378,7 @@ impl<P: Plugin> Calibration<P> {
             }
             // argmin unwraps the cost of every starting point: they are evaluated here first.
             // At the start a failure is the user's to fix; a restart just ends the restarts.
-            let simplex = match self.start_simplex(&problem, &best_u, step) {
+            let simplex = match self.start_simplex(problem, &best_u, step) {
                 Ok(simplex) => simplex,
                 Err(e) if restart == 0 => return Err(e),
                 Err(_) => break,
@@ -493,7 +386,7 @@ impl<P: Plugin> Calibration<P> {
             let solver = NelderMead::new(simplex).with_sd_tolerance(1e-9).map_err(|e| self.error(e.to_string()))?;
             // An iteration costs one to p + 2 evaluations; most take one or two.
             let iters = (budget / 2).max(p as u64 + 1);
-            let result = Executor::new(&problem, solver).configure(|s| s.max_iters(iters)).run();
+            let result = Executor::new(problem, solver).configure(|s| s.max_iters(iters)).run();
             problem.pending.borrow_mut().clear();
             let result = result.map_err(|e| self.error(e.to_string()))?;
             let state = result.state();
@@ -515,18 +408,26 @@ impl<P: Plugin> Calibration<P> {
                 " ({n} points where the model cannot be solved were treated as infinitely costly; the first: {first})"
             );
         }
-        let mut w = problem.worker.borrow_mut();
-        let (u, polish, why) = self.polish(&mut w, self.clamp(&best_u))?;
-        let stopped = format!("Nelder–Mead: {stopped}; then {polish} Levenberg–Marquardt steps: {why}");
-        let values = self.values_at(&u);
-        let model = self.evaluate(&mut w, &values, FIT_HINT)?;
+        Ok((best_u, iterations, stopped))
+    }
+
+    /// The fit at scaled coordinates `u`: outputs, residuals, costs (also at the start and the
+    /// model's values), linearised errors; `(evaluations, iterations, stopped)` as reported.
+    fn fitted_at(
+        &self,
+        w: &mut StudyWorker<'_, P>,
+        u: &[f64],
+        (evaluations, iterations, stopped): (u64, u64, String),
+    ) -> Result<Fitted, ModelError> {
+        let values = self.values_at(u);
+        let model = self.evaluate(w, &values, FIT_HINT)?;
         let residuals = self.residuals_of(&model);
         let cost = half_sum_sq(&residuals);
         let starts: Vec<f64> = self.fit.iter().map(|f| f.start).collect();
-        let start_cost = half_sum_sq(&self.residuals_of(&self.evaluate(&mut w, &starts, START_HINT)?));
+        let start_cost = half_sum_sq(&self.residuals_of(&self.evaluate(w, &starts, START_HINT)?));
         let shipped: Vec<f64> = self.fit.iter().map(|f| f.model_value).collect();
-        let model_cost = half_sum_sq(&self.residuals_of(&self.evaluate(&mut w, &shipped, MODEL_HINT)?));
-        let jac = self.jacobian(&mut w, &u, &residuals)?;
+        let model_cost = half_sum_sq(&self.residuals_of(&self.evaluate(w, &shipped, MODEL_HINT)?));
+        let jac = self.jacobian(w, u, &residuals)?;
         // Non-finite derivatives would give NaN errors: refuse them rather than report those.
         let jtj_finite = jac.iter().all(|row| row.iter().all(|d| (d * d * self.targets.len() as f64).is_finite()));
         if !(cost.is_finite() && start_cost.is_finite() && model_cost.is_finite() && jtj_finite) {
@@ -545,13 +446,12 @@ impl<P: Plugin> Calibration<P> {
         let at_bound = self
             .fit
             .iter()
-            .zip(&u)
+            .zip(u)
             .map(|(f, &u)| {
                 let (lo, hi) = f.bounds_u();
                 (u - lo).abs() < 1e-6 * (hi - lo) || (hi - u).abs() < 1e-6 * (hi - lo)
             })
             .collect();
-        let evaluations = *problem.count.borrow();
         Ok(Fitted {
             values,
             std_errors,
@@ -770,6 +670,160 @@ pub fn min_evaluations(p: usize) -> u64 {
 /// residual (model − value) / scale and its square neither overflow nor vanish for any output
 /// of a realistic size (below 1e50 SI), so the cost keeps its meaning.
 pub const RESIDUAL_SCALE_RANGE: (f64, f64) = (1e-100, 1e100);
+
+/// The checks of a calibration file that need no model: per fitted parameter its scale, per
+/// target the scale of its residual.
+fn check_spec<O>(
+    spec: &CalibrationSpec<O>,
+    invalid: &dyn Fn(String, String) -> ModelError,
+) -> Result<(Vec<Scale>, Vec<f64>), ModelError> {
+    if spec.schema_version != 1 {
+        return Err(invalid(
+            "schema_version".into(),
+            format!("version {} is not supported; use 1", spec.schema_version),
+        ));
+    }
+    if spec.fit.is_empty() || spec.targets.is_empty() {
+        return Err(invalid("fit".into(), "give at least one parameter in `fit` and one target".into()));
+    }
+    let min_evaluations = min_evaluations(spec.fit.len());
+    if let Some(m) = spec.max_evaluations.filter(|&m| m < min_evaluations) {
+        return Err(invalid(
+            "max_evaluations".into(),
+            format!(
+                "{m} is too few for p = {p} fitted parameter(s): Nelder–Mead evaluates the p + 1 = {} points \
+                     of its starting simplex and runs max_evaluations / 2 iterations, at least p + 1; give at \
+                     least 2 (p + 1) = {min_evaluations} (or leave it out for the default {DEFAULT_MAX_EVALUATIONS})",
+                spec.fit.len() + 1,
+                p = spec.fit.len(),
+            ),
+        ));
+    }
+    for (k, (name, _)) in spec.fixed.iter().enumerate() {
+        if spec.fixed[..k].iter().any(|(n, _)| n == name) {
+            return Err(invalid(format!("fixed[{k}] (parameter \"{name}\")"), "set twice; list it once".into()));
+        }
+    }
+    let mut scales = Vec::new();
+    for (k, f) in spec.fit.iter().enumerate() {
+        let loc = format!("fit[{k}] (parameter \"{}\")", f.param);
+        if spec.fit[..k].iter().any(|g| g.param == f.param) {
+            return Err(invalid(loc, "fitted twice; list it once".into()));
+        }
+        if spec.fixed.iter().any(|(n, _)| *n == f.param) {
+            return Err(invalid(
+                loc,
+                "is also in `fixed`; a parameter is either fitted or held fixed: remove it from one".into(),
+            ));
+        }
+        scales.push(check_fit(f).map_err(|m| invalid(loc, m))?);
+    }
+    let mut scale_of_residual = Vec::new();
+    for (k, t) in spec.targets.iter().enumerate() {
+        for (j, (name, v)) in t.at.iter().enumerate() {
+            let loc = format!("targets[{k}].at (parameter \"{name}\")");
+            if t.at[..j].iter().any(|(n, _)| n == name) {
+                return Err(invalid(loc, "set twice in this target's conditions; list it once".into()));
+            }
+            if !v.is_finite() {
+                return Err(invalid(loc, format!("{v} is not a finite number; give the condition's value (SI)")));
+            }
+        }
+        let loc = format!("targets[{k}] (output \"{}\")", t.output);
+        scale_of_residual.push(check_target(t).map_err(|m| invalid(loc, m))?);
+    }
+    Ok((scales, scale_of_residual))
+}
+
+/// The study that evaluates a calibration's outputs: every parameter a fit or a target sets is
+/// one of its axes.
+fn evaluating_study<P: Plugin>(
+    spec: &CalibrationSpec<P::Output>,
+    path: &str,
+    dir: &Path,
+    invalid: &dyn Fn(String, String) -> ModelError,
+) -> Result<Study<P>, ModelError> {
+    // Every parameter a fit or a target sets is an axis of the evaluating study (one value
+    // each), so that its sweep solver knows what varies.
+    let mut axes: Vec<(String, f64)> = spec.fit.iter().map(|f| (f.param.clone(), f.start)).collect();
+    for t in &spec.targets {
+        for (name, v) in &t.at {
+            if !axes.iter().any(|(n, _)| n == name) {
+                axes.push((name.clone(), *v));
+            }
+        }
+    }
+    let study_spec = StudySpec::<P::Output, P::Rule, P::Figure> {
+        schema_version: 1,
+        name: spec.name.clone(),
+        description: spec.description.clone(),
+        model: spec.model.clone(),
+        fixed: spec.fixed.clone(),
+        design: DesignSpec::Grid,
+        vary: axes
+            .iter()
+            .map(|(n, v)| AxisSpec::Param { name: n.clone(), values: ValuesSpec::List(vec![*v]) })
+            .collect(),
+        max_points: None,
+        outputs: spec.outputs.clone(),
+        feasible: Vec::new(),
+        figures: Vec::new(),
+    };
+    match Study::<P>::try_from_spec(study_spec, path, dir) {
+        Ok(study) => Ok(study),
+        Err(e) => {
+            // An unknown name is reported by the study as one of its `vary[k]` axes: name the
+            // calibration file's own item instead (the model loads again only on this path).
+            if let Ok(model) = Model::load::<P>(dir.join(&spec.model), None) {
+                check_names(spec, &model).map_err(|(location, message)| invalid(location, message))?;
+            }
+            Err(e)
+        }
+    }
+}
+
+/// The targets of `spec` for the evaluating `study` and the fitted parameters `fit`, under the
+/// `fixed` overrides.
+fn targets_of<P: Plugin>(
+    spec: &CalibrationSpec<P::Output>,
+    study: &Study<P>,
+    fit: &[FitParam],
+    fixed: &[(usize, f64)],
+    scale_of_residual: Vec<f64>,
+    invalid: &dyn Fn(String, String) -> ModelError,
+) -> Result<Vec<Target>, ModelError> {
+    let model = &study.model;
+    let mut targets = Vec::new();
+    for ((k, t), scale) in spec.targets.iter().enumerate().zip(scale_of_residual) {
+        let loc = format!("targets[{k}] (output \"{}\")", t.output);
+        let column = study.output(&t.output).ok_or_else(|| {
+            let names: Vec<&str> = study.outputs.iter().map(|o| o.name.as_str()).collect();
+            invalid(loc.clone(), format!("no output of that name; name one of: {}", names.join(", ")))
+        })?;
+        let conditions = model.overrides(&t.at)?;
+        let mut overrides = fixed.to_vec();
+        let mut fitted = Vec::new();
+        for (k, f) in fit.iter().enumerate() {
+            if !conditions.iter().any(|c| c.0 == f.index) {
+                fitted.push((overrides.len(), k));
+                overrides.push((f.index, f.start));
+            }
+        }
+        overrides.extend(conditions);
+        targets.push(Target {
+            output: t.output.clone(),
+            at: t.at.clone(),
+            value: t.value,
+            scale,
+            has_sigma: t.sigma.is_some(),
+            source: t.source.clone(),
+            column,
+            overrides,
+            fitted,
+        });
+    }
+    Ok(targets)
+}
 
 /// Checks a fit's start and bounds; its scale, or what is wrong and how to fix it.
 fn check_fit(f: &FitSpec) -> Result<Scale, String> {
