@@ -221,9 +221,16 @@ impl Points {
         p.vars.clear();
         p.overrides.clear();
         p.overrides.extend_from_slice(&self.fixed);
+        // Most axis values hold one variable and one override: a push, not a memcpy call.
         let mut push = |v: &AxisValue| {
-            p.vars.extend_from_slice(&v.vars);
-            p.overrides.extend_from_slice(&v.overrides);
+            match v.vars.as_slice() {
+                [x] => p.vars.push(*x),
+                xs => p.vars.extend_from_slice(xs),
+            }
+            match v.overrides.as_slice() {
+                [o] => p.overrides.push(*o),
+                os => p.overrides.extend_from_slice(os),
+            }
         };
         match &self.kind {
             // Mixed-radix digits, last axis fastest: one division per axis (none for a stride
