@@ -675,8 +675,12 @@ impl SignScan<'_> {
             }
             s = next;
         }
-        // Two and a half sample spacings either side: about five samples evaluated.
-        let half = 2.5 / (self.inv_dx * (q - p));
+        // A quarter of a sample spacing either side: the samples next to the crossing are then
+        // settled by the outer parts' ranges (r is a quarter spacing's change away from zero at
+        // the cuts), and at most one sample is evaluated. A missed root costs a split of the part
+        // holding it, never the count. (Two and a half spacings, five samples evaluated, took
+        // 4.5 % more instructions on a fig6 grid.)
+        let half = 0.25 / (self.inv_dx * (q - p));
         let (a, b) = (s - half, s + half);
         (a > 0.0 && b < 1.0).then_some([0.0, a, b, 1.0])
     }
