@@ -168,3 +168,58 @@ pub enum CoreError {
 fn list(dofs: &[Dof]) -> String {
     dofs.iter().map(ToString::to_string).collect::<Vec<_>>().join(", ")
 }
+
+/// A value for an error message: as `{}` writes it when that is short (`0.25`, `3500000000`),
+/// otherwise with at most 6 significant digits (`0.3`, `1234.57`; in scientific notation below
+/// 1e-4 and from 1e12: `1e298`, `1.74533e298`, `1e-320`), so that an absurd input does not print as a 300-digit decimal. The unit is the
+/// caller's. Not for result files, which keep every digit.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Compact(pub f64);
+
+impl std::fmt::Display for Compact {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let plain = self.0.to_string();
+        // 12 characters hold any value `{}` writes without exponent that a user would type
+        // (3.5e9 is "3500000000"); longer, it is either huge, tiny or carries 17 digits.
+        if plain.len() <= 12 {
+            return f.write_str(&plain);
+        }
+        let magnitude = self.0.abs();
+        if (1e-4..1e12).contains(&magnitude) {
+            // Six significant digits without exponent: 0.30000000000000004 reads 0.3.
+            let decimals = (5 - magnitude.log10().floor() as i32).max(0) as usize;
+            let fixed = format!("{:.decimals$}", self.0);
+            let fixed = if fixed.contains('.') { fixed.trim_end_matches('0').trim_end_matches('.') } else { &fixed };
+            return f.write_str(fixed);
+        }
+        // The shortest exact form when it is short (a subnormal 1e-320 is 9.99989e-321 to six
+        // digits, but reads back as the 1e-320 the user wrote).
+        let shortest = format!("{:e}", self.0);
+        if shortest.len() <= 12 {
+            return f.write_str(&shortest);
+        }
+        let sci = format!("{:.5e}", self.0);
+        let (mantissa, exponent) = sci.split_once('e').expect("`{:e}` writes an exponent");
+        let mantissa = mantissa.trim_end_matches('0').trim_end_matches('.');
+        write!(f, "{mantissa}e{exponent}")
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::Compact;
+
+    #[test]
+    fn compact_values_are_short_and_keep_six_digits() {
+        assert_eq!(Compact(0.25).to_string(), "0.25");
+        assert_eq!(Compact(3.5e9).to_string(), "3500000000");
+        assert_eq!(Compact(1e298).to_string(), "1e298");
+        assert_eq!(Compact(-1e-320).to_string(), "-1e-320");
+        // pi/180 · 1e300: six significant digits, rounded.
+        assert_eq!(Compact(1.7453292519943294e298).to_string(), "1.74533e298");
+        assert_eq!(Compact(0.1 + 0.2).to_string(), "0.3");
+        assert_eq!(Compact(1234.56789012345).to_string(), "1234.57");
+        assert_eq!(Compact(f64::INFINITY).to_string(), "inf");
+        assert_eq!(Compact(f64::NAN).to_string(), "NaN");
+    }
+}

@@ -102,7 +102,7 @@ pub use condense::MAX_CONDENSED_DOFS;
 pub use constraints::{Constraint, ConstraintMethod, ConstraintStrategy, Elimination, Penalty};
 pub use dof::{Dof, DofKind, NodeId};
 pub use element::{Element, MassLumping, MatrixKind};
-pub use error::CoreError;
+pub use error::{Compact, CoreError};
 pub use linalg::{
     CholeskySolver, DENSE_DIAGNOSIS_LIMIT, FactorError, MIN_SCALED_EIGENVALUE, ROUNDING_MARGIN, STIFFNESS_RATIO_LIMIT,
     Skyline, mechanism_rows,

@@ -24,6 +24,8 @@ use crate::params::{Parameters, compile_value};
 use crate::plugin::{NoPlugin, Plugin};
 use crate::spec::{ConstraintSpec, Dimension, LoadSpec, ModelSpec, SCHEMA_VERSION, TimeSpec, ValueSpec};
 
+mod magnitude;
+
 /// How Dirichlet constraints are imposed.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum, serde::Serialize)]
 #[serde(rename_all = "lowercase")]
@@ -1405,6 +1407,6 @@ impl ModelSolver<'_> {
                 &mut out.solution,
             )
             .map(|_| ())
-            .map_err(|e| model.core_error(e))
+            .map_err(|e| model.explain_failure(e, instance, &self.k, method))
     }
 }
