@@ -160,6 +160,22 @@ pub enum CoreError {
         /// Why the last attempt failed (iteration limit, non-finite state, singular tangent).
         reason: String,
     },
+    /// The effective stiffness of a time step, M/(β·Δt²) + (1 − α)(γ·C/(β·Δt) + K), overflows
+    /// f64 (an entry above 1.8e308) at `dof`; `term` names the part that does.
+    #[error(
+        "the effective stiffness of a time step dt = {} s overflows f64 at {dof}: its {term} exceeds 1.8e308, the largest f64; {fix}",
+        Compact(*dt)
+    )]
+    EffectiveOverflow {
+        /// The DOF of the first entry that overflows.
+        dof: Dof,
+        /// The term: "mass term M/(β·dt²)", "damping term γ·C/(β·dt)" or "stiffness K".
+        term: &'static str,
+        /// How to fix it.
+        fix: &'static str,
+        /// The time step, in s.
+        dt: f64,
+    },
     /// A failure inside the linear-algebra backend (out of memory, invalid structure).
     #[error("linear-algebra backend failed: {0}")]
     Backend(String),

@@ -53,6 +53,7 @@ use crate::assembly::SparsePattern;
 use crate::constraints::{ConstraintStrategy, Elimination};
 use crate::diagnosis::Failed;
 use crate::dof::Dof;
+use crate::error::Compact;
 use crate::error::CoreError;
 use crate::linalg::CholeskySolver;
 use crate::numbering::DofMap;
@@ -108,11 +109,23 @@ impl TimeFunction {
         match *self {
             TimeFunction::Constant => Ok(()),
             TimeFunction::RampHold { ramp } if ramp.is_finite() && ramp > 0.0 => Ok(()),
-            TimeFunction::RampHold { ramp } => Err(format!("RampHold ramp = {ramp} s must be finite and > 0")),
-            TimeFunction::Sine { frequency, phase } if frequency.is_finite() && phase.is_finite() => Ok(()),
-            TimeFunction::Sine { frequency, phase } => {
-                Err(format!("Sine frequency = {frequency} Hz and phase = {phase} rad must be finite"))
+            TimeFunction::RampHold { ramp } => {
+                Err(format!("RampHold ramp = {} s must be finite and > 0", Compact(ramp)))
             }
+            TimeFunction::Sine { frequency, phase } if !(frequency.is_finite() && phase.is_finite()) => Err(format!(
+                "Sine frequency = {} Hz and phase = {} rad must be finite",
+                Compact(frequency),
+                Compact(phase)
+            )),
+            // The acceleration h″ = −(2π f)² h must be finite too (f up to about 2e153 Hz).
+            TimeFunction::Sine { frequency, .. } if !(2.0 * std::f64::consts::PI * frequency).powi(2).is_finite() => {
+                Err(format!(
+                    "Sine frequency = {} Hz is too large: its acceleration factor (2π f)² overflows f64 (f must be \
+                     below about 2e153 Hz, and well below 1 / dt to be resolved)",
+                    Compact(frequency)
+                ))
+            }
+            TimeFunction::Sine { .. } => Ok(()),
         }
     }
 }
@@ -270,6 +283,7 @@ impl TransientSolver {
         for (((e, &k), &m), &c) in self.effective.iter_mut().zip(&self.kr).zip(&self.mr).zip(&self.cr) {
             *e = a0 * m + w * (a1 * c + k);
         }
+        self.check_effective(dt, a0, a1)?;
         if let Err(failure) = self.cholesky.factor(&self.effective) {
             // Stiffness ratios are judged on the reduced K (constraints are eliminated exactly).
             let reduced = self.elimination.pattern();
@@ -285,6 +299,30 @@ impl TransientSolver {
         }
         self.dt = dt;
         Ok(())
+    }
+
+    /// An overflow of the effective stiffness (coefficients `a0` = 1/(β Δt²), `a1` = γ/(β Δt)),
+    /// by its term: a huge mass or damping is named as such, not as a stiffness problem.
+    fn check_effective(&self, dt: f64, a0: f64, a1: f64) -> Result<(), CoreError> {
+        let reduced = self.elimination.pattern();
+        let Some((row, p)) =
+            (0..reduced.n()).flat_map(|j| reduced.column(j)).find(|&(_, p)| !self.effective[p].is_finite())
+        else {
+            return Ok(());
+        };
+        let w = 1.0 - self.alpha;
+        let (mass, damping) = ((a0 * self.mr[p]).abs(), (w * a1 * self.cr[p]).abs());
+        let (term, fix) = if !(mass < f64::MAX) || mass >= damping.max((w * self.kr[p]).abs()) {
+            ("mass term M/(β·dt²)", "check the masses and densities there (and the unit of mass), or use a larger dt")
+        } else if !(damping < f64::MAX) || damping >= (w * self.kr[p]).abs() {
+            (
+                "damping term γ·C/(β·dt)",
+                "check the damping there: the Rayleigh coefficients rayleigh_mass (1/s) and rayleigh_stiffness (s), and the dashpots",
+            )
+        } else {
+            ("stiffness K", "check the element parameters there")
+        };
+        Err(CoreError::EffectiveOverflow { dof: self.dofs[self.free[row]], term, fix, dt })
     }
 
     /// Number of steps a run to `t_end` (s) takes: ⌈t_end / Δt⌉, ignoring a remainder below

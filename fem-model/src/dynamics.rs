@@ -65,8 +65,31 @@ pub(crate) fn assemble(model: &Model, values: &[f64]) -> Result<(Instance, Dynam
         for ((c, m), k) in damping.iter_mut().zip(&mass).zip(&stiffness) {
             *c += alpha * m + beta * k;
         }
+        if let Some(p) = damping.iter().position(|c| !c.is_finite()) {
+            return Err(rayleigh_overflow(model, (alpha, beta), mass[p], stiffness[p]));
+        }
     }
     Ok((instance, data, DynamicMatrices { stiffness, mass, damping }))
+}
+
+/// The error for Rayleigh damping α M + β K that overflows f64 at an entry with mass `m` and
+/// stiffness `k`: names the coefficient whose product does.
+fn rayleigh_overflow(model: &Model, (alpha, beta): (f64, f64), m: f64, k: f64) -> ModelError {
+    let (field, coefficient, unit, other, value) = if !((alpha * m).abs() < (beta * k).abs()) {
+        ("rayleigh_mass", alpha, "1/s", "mass", m)
+    } else {
+        ("rayleigh_stiffness", beta, "s", "stiffness", k)
+    };
+    model.invalid(
+        format!("dynamics field {field}"),
+        format!(
+            "{field} = {} {unit} times a {other} entry of {} overflows f64 (above 1.8e308) in the damping C = \
+             rayleigh_mass·M + rayleigh_stiffness·K; check the value (typical: rayleigh_mass ≈ 2ζω, \
+             rayleigh_stiffness ≈ 2ζ/ω)",
+            fem_core::Compact(coefficient),
+            fem_core::Compact(value)
+        ),
+    )
 }
 
 pub(crate) fn constrained_dofs(model: &Model) -> Vec<Dof> {

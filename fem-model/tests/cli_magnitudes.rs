@@ -107,3 +107,60 @@ fn a_real_mechanism_keeps_its_message_even_with_a_huge_load() {
         assert!(err.contains("the model is singular: a mechanism moves"), "P = {p}: {err}");
     }
 }
+
+/// `fem transient <model> --t-end 0.01 --dt 1e-4`: exit code and stderr.
+fn transient(model: &Path) -> (i32, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_fem"))
+        .arg("transient")
+        .arg(model)
+        .args(["--t-end", "0.01", "--dt", "1e-4"])
+        .stdin(Stdio::null())
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr).into_owned();
+    assert!(!err.contains("panicked"), "{err}");
+    (out.status.code().unwrap_or(-1), err)
+}
+
+/// A mass `m` on a spring of 1e10 N/m, forced with history `time`, with `dynamics` settings.
+fn oscillator(m: &str, time: &str, dynamics: &str) -> String {
+    format!(
+        r#"Model(schema_version: 1, name: "o",
+    nodes: [Node(name: "A", x: 0.0), Node(name: "B", x: 1.0)],
+    elements: [
+        Spring(name: "k", from: "A", to: "B", stiffness: 1e10),
+        PointMass(name: "m", node: "B", mass: {m}),
+    ],
+    constraints: [Fix(node: "A", dof: Uy)],
+    loads: [Force(node: "B", dof: Uy, value: 1.0, time: {time})],
+    dynamics: Dynamics(mass_lumping: Consistent{dynamics}),
+)"#
+    )
+}
+
+#[test]
+fn transient_overflows_name_the_mass_the_damping_or_the_frequency() {
+    let d = common::Dir::new("magnitudes", "transient");
+    let ramp = "RampHold(ramp: 1e-3)";
+    // Sanity: the oscillator itself runs.
+    assert_eq!(transient(&d.file("ok.ron", &oscillator("1.0", ramp, ""))).0, 0);
+    // M/(β dt²) = 1e308 · 4e8: the mass term of the effective stiffness overflows.
+    let (code, err) = transient(&d.file("m.ron", &oscillator("1e308", ramp, "")));
+    assert_eq!(code, 1, "{err}");
+    assert!(err.contains(r#"overflows f64 at node "B" Uy: its mass term"#), "{err}");
+    // C = 1e300 · 1e10 overflows already: the coefficient is named.
+    let (code, err) = transient(&d.file("c.ron", &oscillator("1.0", ramp, ", rayleigh_stiffness: 1e300")));
+    assert_eq!(code, 1, "{err}");
+    assert!(err.contains("dynamics field rayleigh_stiffness: rayleigh_stiffness = 1e300 s"), "{err}");
+    // C = 1e305 · 1 fits, γ C / (β dt) = 2e4 · 1e305 does not: the damping term is named.
+    let (code, err) = transient(&d.file("a.ron", &oscillator("1.0", ramp, ", rayleigh_mass: 1e305")));
+    assert_eq!(code, 1, "{err}");
+    assert!(err.contains("its damping term") && err.contains("rayleigh_mass"), "{err}");
+    // (2π · 1e300)² overflows: the frequency is refused where it is written.
+    let (code, err) = transient(&d.file("f.ron", &oscillator("1.0", "Sine(frequency: 1e300)", "")));
+    assert_eq!(code, 1, "{err}");
+    assert!(err.contains("load #1 field time: Sine frequency = 1e300 Hz is too large"), "{err}");
+    for e in [&err] {
+        assert!(!e.contains("stiffness with the constraints imposed"), "{e}");
+    }
+}
