@@ -197,7 +197,7 @@ fn invalid(path: &Path, location: String, message: String) -> ModelError {
 
 /// Reads a model file and resolves `extends` and `generators`, returning a plain specification.
 pub fn load_spec<S: Sections>(path: &Path) -> Result<ModelSpec<S>, ModelError> {
-    load_at_depth(path, &mut Composing::default())
+    load_at_depth(path, None, &mut Composing::default())
 }
 
 /// Resolves `extends` and `generators` of a parsed specification read from `path`.
@@ -209,20 +209,27 @@ fn canonical(path: &Path) -> PathBuf {
     std::fs::canonicalize(path).unwrap_or_else(|_| path.to_path_buf())
 }
 
-fn load_at_depth<S: Sections>(path: &Path, c: &mut Composing) -> Result<ModelSpec<S>, ModelError> {
+/// Reads and resolves the model file `path`, which the file `via.0` names in its `via.1`
+/// (`extends` or a generator's `Include`): where a cycle or a limit is reported.
+fn load_at_depth<S: Sections>(
+    path: &Path,
+    via: Option<(&Path, &str)>,
+    c: &mut Composing,
+) -> Result<ModelSpec<S>, ModelError> {
+    let (referrer, via) = via.unwrap_or((path, "extends"));
     let key = canonical(path);
     if c.stack.contains(&key) {
         let chain: Vec<String> = c.stack.iter().chain(std::iter::once(&key)).map(|p| p.display().to_string()).collect();
-        return Err(invalid(path, "extends".into(), format!("circular inclusion: {}", chain.join(" -> "))));
+        return Err(invalid(referrer, via.into(), format!("circular inclusion: {}", chain.join(" -> "))));
     }
     if c.stack.len() >= MAX_DEPTH {
-        return Err(invalid(path, "extends".into(), format!("models nest more than {MAX_DEPTH} deep")));
+        return Err(invalid(referrer, via.into(), format!("models nest more than {MAX_DEPTH} deep")));
     }
     c.reads += 1;
     if c.reads > MAX_FILE_READS {
         return Err(invalid(
-            path,
-            "extends".into(),
+            referrer,
+            via.into(),
             format!(
                 "the model reads more than {MAX_FILE_READS} files (counting each include of a file); include \
                  fewer files, or generate repeated parts with generators"
@@ -242,7 +249,7 @@ fn relative(path: &Path, file: &str) -> PathBuf {
 
 fn resolve<S: Sections>(mut spec: ModelSpec<S>, path: &Path, c: &mut Composing) -> Result<ModelSpec<S>, ModelError> {
     if let Some(base_file) = spec.extends.take() {
-        let base = load_at_depth(&relative(path, &base_file), c)
+        let base = load_at_depth(&relative(path, &base_file), Some((path, "extends")), c)
             .map_err(|e| e.referred_from(&path.display().to_string(), "extends"))?;
         spec = merge(base, spec, path)?;
     } else if !spec.remove.is_empty() {
@@ -275,8 +282,10 @@ fn resolve<S: Sections>(mut spec: ModelSpec<S>, path: &Path, c: &mut Composing) 
         ));
     }
     for (i, g) in generators.iter().enumerate() {
+        // Errors of this file's generator; an included file's own errors keep their location.
+        let here = path.display().to_string();
         expand(&mut spec, g, path, c).map_err(|e| match e {
-            ModelError::Invalid { path, location, message } => {
+            ModelError::Invalid { path, location, message } if path == here => {
                 ModelError::Invalid { path, location: format!("generator #{} ({location})", i + 1), message }
             }
             other => other,
@@ -536,7 +545,7 @@ fn expand_one<S: Sections>(
             Ok(())
         }
         GeneratorSpec::Include { file, prefix, constraints, loads } => {
-            let mut other: ModelSpec<S> = load_at_depth(&relative(path, file), c)
+            let mut other: ModelSpec<S> = load_at_depth(&relative(path, file), Some((path, "Include")), c)
                 .map_err(|e| e.referred_from(&path.display().to_string(), "file"))?;
             prefix_names(&mut other, prefix);
             for (key, file) in std::mem::take(&mut other.origins.entries) {

@@ -106,3 +106,20 @@ fn a_value_of_the_wrong_type_says_what_a_value_may_be() {
     assert!(err.contains("m.ron:3:") && err.contains("a number") && err.contains("expression"), "{err}");
     assert!(!err.contains("untagged"), "{err}");
 }
+
+#[test]
+fn an_include_cycle_is_labelled_as_an_include() {
+    let d = dir("include-cycle");
+    // a includes b, b includes a: the cycle is met at an `Include`, not at an `extends`.
+    d.file("a.ron", r#"Model(schema_version: 1, name: "a", generators: [Include(file: "b.ron", prefix: "B_")])"#);
+    d.file("b.ron", r#"Model(schema_version: 1, name: "b", generators: [Include(file: "a.ron", prefix: "A_")])"#);
+    let (code, err) = solve(&d.0.join("a.ron"));
+    assert_eq!(code, 1, "{err}");
+    assert!(err.contains("generator #1 (Include): circular inclusion"), "{err}");
+    assert!(!err.contains("(extends)"), "{err}");
+    // An `extends` cycle keeps its label.
+    d.file("c.ron", r#"Model(schema_version: 1, name: "c", extends: "c.ron")"#);
+    let (code, err) = solve(&d.0.join("c.ron"));
+    assert_eq!(code, 1, "{err}");
+    assert!(err.contains("extends: circular inclusion"), "{err}");
+}
