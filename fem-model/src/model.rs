@@ -26,6 +26,38 @@ use crate::spec::{ConstraintSpec, Dimension, LoadSpec, ModelSpec, SCHEMA_VERSION
 
 mod magnitude;
 
+/// Refuses the name of the `i`-th node (0-based) if it is empty or holds a ':', which the
+/// outputs use between a node and a DOF kind (`--history W5:Uy`, `W5:Uy` columns).
+fn check_node_name(name: &str, i: usize) -> Result<(), String> {
+    if name.is_empty() {
+        return Err(format!(
+            "the {} entry of `nodes` has an empty name; give it a name (letters, digits, '_')",
+            ordinal(i + 1)
+        ));
+    }
+    if name.contains(':') {
+        return Err(format!(
+            "node name \"{name}\" (the {} entry of `nodes`) contains ':', which separates a node from its DOF \
+             in outputs and options (`W5:Uy`); rename it, e.g. \"{}\"",
+            ordinal(i + 1),
+            name.replace(':', "_")
+        ));
+    }
+    Ok(())
+}
+
+/// "1st", "2nd", "3rd", "4th", ..., "11th", "21st".
+fn ordinal(n: usize) -> String {
+    let suffix = match (n % 10, n % 100) {
+        (_, 11..=13) => "th",
+        (1, _) => "st",
+        (2, _) => "nd",
+        (3, _) => "rd",
+        _ => "th",
+    };
+    format!("{n}{suffix}")
+}
+
 /// How Dirichlet constraints are imposed.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum, serde::Serialize)]
 #[serde(rename_all = "lowercase")]
@@ -399,7 +431,9 @@ impl Model {
         let mut node_x = Vec::new();
         let mut node_yz = Vec::new();
         let dimension = spec.dimension.unwrap_or_default();
-        for n in &spec.nodes {
+        for (i, n) in spec.nodes.iter().enumerate() {
+            check_node_name(&n.name, i)
+                .map_err(|m| invalid(format!("node #{}{}", i + 1, from(&format!("node {}", n.name))), m))?;
             if node_index.insert(n.name.clone(), NodeId(node_names.len())).is_some() {
                 return Err(invalid(
                     format!("node \"{}\"", n.name),

@@ -123,3 +123,18 @@ fn an_include_cycle_is_labelled_as_an_include() {
     assert_eq!(code, 1, "{err}");
     assert!(err.contains("extends: circular inclusion"), "{err}");
 }
+
+#[test]
+fn empty_node_names_and_names_with_a_colon_are_refused_by_position() {
+    let d = dir("node-names");
+    // ':' separates node and DOF in `--history W5:Uy` and in output columns.
+    for (name, expected) in [
+        ("", r#"node #2: the 2nd entry of `nodes` has an empty name"#),
+        ("B:Uy", r#"node #2: node name "B:Uy" (the 2nd entry of `nodes`) contains ':'"#),
+    ] {
+        let text = SPRING.replace(r#""B""#, &format!("{name:?}"));
+        let (code, err) = solve(&d.file("m.ron", &text));
+        assert_eq!(code, 1, "{err}");
+        assert!(err.contains(expected), "{name:?}: {err}");
+    }
+}
