@@ -52,6 +52,16 @@ pub enum ModelError {
         /// What is wrong.
         message: String,
     },
+    /// One parameter given twice by repeated `--set` options (only one value could hold).
+    #[error("`--set {first}` and `--set {second}` both set parameter `{name}`; give each parameter once")]
+    RepeatedOverride {
+        /// The parameter.
+        name: String,
+        /// The first option's text.
+        first: String,
+        /// The repeated option's text.
+        second: String,
+    },
     /// The model has a mechanism: the DOFs named can move without resistance.
     #[error(
         "{path}: the model is singular: a mechanism moves {}; constrain one of these DOFs or connect it with a \

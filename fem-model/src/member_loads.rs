@@ -236,6 +236,14 @@ pub(crate) fn terms(
                     _ => {}
                 }
             }
+            if out.members.is_empty() && out.weights.is_empty() && g.iter().any(|&v| v != 0.0) {
+                return Err(model.invalid(
+                    label.clone(),
+                    "no element carries mass (no beam or bar with a `density`, no `PointMass`), so this \
+                     SelfWeight would add no load; give the elements a density or remove the load"
+                        .into(),
+                ));
+            }
         }
     }
     Ok(out)

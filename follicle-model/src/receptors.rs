@@ -797,7 +797,7 @@ fn summary(model: &Model, rec: &Receptors, responses: &[ConditionResponse], t_ra
 /// Runs `follicle receptors`.
 pub fn run(args: &ReceptorsArgs) -> Result<(), ModelError> {
     let model = crate::load(&args.model)?;
-    let pairs = args.set.iter().map(|s| fem_model::cli::parse_override(s)).collect::<Result<Vec<_>, _>>()?;
+    let pairs = fem_model::cli::parse_overrides(&args.set)?;
     let overrides = model.overrides(&pairs)?;
     let settings = TransientSettings { dt: args.dt, t_end: args.t_end, integrator: Integrator::AverageAcceleration };
     let t_ramp = match args.t_ramp {

@@ -127,6 +127,20 @@ pub fn parse_override(text: &str) -> Result<(String, f64), ModelError> {
     Ok((name.to_string(), value))
 }
 
+/// Every `--set NAME=VALUE` of `set` parsed ([`parse_override`]); a parameter set twice is
+/// refused rather than letting the last value win unnoticed.
+pub fn parse_overrides(set: &[String]) -> Result<Vec<(String, f64)>, ModelError> {
+    let mut pairs: Vec<(String, f64)> = Vec::with_capacity(set.len());
+    for (i, text) in set.iter().enumerate() {
+        let (name, value) = parse_override(text)?;
+        if let Some(j) = pairs.iter().position(|(n, _)| *n == name) {
+            return Err(ModelError::RepeatedOverride { name, first: set[j].clone(), second: set[i].clone() });
+        }
+        pairs.push((name, value));
+    }
+    Ok(pairs)
+}
+
 /// Common output options.
 #[derive(Debug, Clone, clap::Args)]
 pub struct OutputArgs {

@@ -6,7 +6,7 @@ use std::path::PathBuf;
 use fem_core::{Dof, DofKind, Modes};
 use serde::Serialize;
 
-use super::{OutputArgs, parse_override};
+use super::{OutputArgs, parse_overrides};
 use crate::dynamics::modal;
 use crate::error::ModelError;
 use crate::model::{Instance, Model};
@@ -22,7 +22,8 @@ pub struct ModalArgs {
     /// Override a parameter, e.g. `--set density=1300` (value in the parameter's unit; repeatable).
     #[arg(long = "set", value_name = "NAME=VALUE")]
     pub set: Vec<String>,
-    /// Number of modes to report (lowest first).
+    /// Number of modes to report (lowest first); more than the model has reports all of them,
+    /// with a note on stderr.
     #[arg(long, default_value_t = 6)]
     pub modes: usize,
     /// Output options.
@@ -55,9 +56,19 @@ pub struct ModalReport {
 /// Runs `modal`.
 pub fn run<P: Plugin>(args: &ModalArgs) -> Result<(), ModelError> {
     let model = Model::load::<P>(&args.model, None)?;
-    let pairs = args.set.iter().map(|s| parse_override(s)).collect::<Result<Vec<_>, _>>()?;
+    let pairs = parse_overrides(&args.set)?;
     let values = model.evaluate(&model.overrides(&pairs)?)?;
     let (instance, modes) = modal(&model, &values, args.modes)?;
+    if modes.frequencies_hz.len() < args.modes {
+        // Clamped, not refused: "as many as there are" is what asking for many means.
+        eprintln!(
+            "note: --modes {} is more than the model has: {} (one per free DOF that carries mass); all {} are \
+             reported",
+            args.modes,
+            modes.frequencies_hz.len(),
+            modes.frequencies_hz.len()
+        );
+    }
     let map = model.dof_map();
     let report = ModalReport {
         model: model.name.clone(),

@@ -4,7 +4,7 @@
 use std::fmt::Write as _;
 use std::path::PathBuf;
 
-use super::{OutputArgs, parse_override};
+use super::{OutputArgs, parse_overrides};
 use crate::error::ModelError;
 use crate::model::{BcMethod, Model, Solution};
 use crate::output::{SolveReport, ensure_dir, write_atomic};
@@ -53,7 +53,7 @@ pub fn solve_model<P: Plugin>(
     case: Option<&str>,
 ) -> Result<(Model, Solution), ModelError> {
     let model = Model::load::<P>(path, case)?;
-    let pairs = set.iter().map(|s| parse_override(s)).collect::<Result<Vec<_>, _>>()?;
+    let pairs = parse_overrides(set)?;
     let overrides = model.overrides(&pairs)?;
     let solution = model.solve(&overrides, bc)?;
     Ok((model, solution))
@@ -62,7 +62,7 @@ pub fn solve_model<P: Plugin>(
 /// Runs `solve`.
 pub fn run<P: Plugin>(args: &SolveArgs) -> Result<(), ModelError> {
     let model = Model::load::<P>(&args.model, args.case.as_deref())?;
-    let pairs = args.set.iter().map(|s| parse_override(s)).collect::<Result<Vec<_>, _>>()?;
+    let pairs = parse_overrides(&args.set)?;
     let overrides = model.overrides(&pairs)?;
     let nonlinear = args.nonlinear || model.analysis().is_some();
     if !nonlinear && (args.steps.is_some() || args.tolerance.is_some()) {

@@ -7,7 +7,7 @@ use std::time::Instant;
 
 use fem_core::{DofKind, Integrator};
 
-use super::{OutputArgs, parse_override};
+use super::{OutputArgs, parse_overrides};
 use crate::dynamics::{Transient, TransientResult, TransientSettings};
 use crate::error::ModelError;
 use crate::model::{BcMethod, Model};
@@ -36,8 +36,8 @@ pub struct TransientArgs {
     #[arg(long, default_value_t = 1, value_name = "N")]
     pub stride: usize,
     /// Also draw the history of this DOF, `NODE:DOF` (DOF `Ux`, `Uy` or `Rz`), as
-    /// `history_NODE_DOF.svg/png` in `--out` (repeatable).
-    #[arg(long, value_name = "NODE:DOF")]
+    /// `history_NODE_DOF.svg/png` in `--out` (repeatable; needs `--out`, where the figures go).
+    #[arg(long, value_name = "NODE:DOF", requires = "out")]
     pub history: Vec<String>,
     /// Override a parameter, e.g. `--set tau_tissue=2e-3` (value in the parameter's unit; repeatable).
     #[arg(long = "set", value_name = "NAME=VALUE")]
@@ -60,7 +60,7 @@ pub struct TransientArgs {
 /// Runs `transient`.
 pub fn run<P: Plugin>(args: &TransientArgs) -> Result<(), ModelError> {
     let model = Model::load::<P>(&args.model, None)?;
-    let pairs = args.set.iter().map(|s| parse_override(s)).collect::<Result<Vec<_>, _>>()?;
+    let pairs = parse_overrides(&args.set)?;
     let overrides = model.overrides(&pairs)?;
     let values = model.evaluate(&overrides)?;
     if args.stride == 0 {
@@ -77,6 +77,7 @@ pub fn run<P: Plugin>(args: &TransientArgs) -> Result<(), ModelError> {
     let histories = args.history.iter().map(|h| history_dof(&model, h)).collect::<Result<Vec<_>, _>>()?;
     let settings = TransientSettings { dt: args.dt, t_end: args.t_end, integrator };
     let o = NonlinearOverrides { steps: None, tolerance: args.tolerance };
+    note_if_quasi_static(&model, &values)?;
     let started = Instant::now();
     let (result, nl) = integrate(&model, &values, settings, args)?;
     let elapsed = started.elapsed().as_secs_f64();
@@ -262,6 +263,20 @@ fn history_figure(model: &Model, result: &TransientResult, i: usize) -> LineFigu
 
 /// Integrates linearly, or nonlinearly with `--nonlinear` or when the model has contacts or
 /// declares `analysis: Nonlinear(...)` (then with the run's report).
+/// A note on stderr when the model has neither mass nor damping: the run is then a sequence of
+/// static solutions, which a user asking for dynamics should know.
+fn note_if_quasi_static(model: &Model, values: &[f64]) -> Result<(), ModelError> {
+    let (_, _, mats) = crate::dynamics::assemble(model, values)?;
+    if mats.mass.iter().chain(&mats.damping).all(|&v| v == 0.0) {
+        eprintln!(
+            "note: the model has no mass and no damping (no beam or bar `density`, no `PointMass`, no \
+             `Dashpot`, no Rayleigh damping): each step is the static solution under that time's loads \
+             (quasi-static); give the elements a density or point masses for a dynamic response"
+        );
+    }
+    Ok(())
+}
+
 fn integrate(
     model: &Model,
     values: &[f64],
