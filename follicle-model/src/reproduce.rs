@@ -25,8 +25,9 @@ pub struct ReproduceArgs {
     /// repository's `models/`, searched from the current folder and the program's location).
     #[arg(long, value_name = "DIR")]
     pub models: Option<PathBuf>,
-    /// The studies folder itself (default: `<models>/studies`).
-    #[arg(long, value_name = "DIR")]
+    /// The studies folder itself (default: `<models>/studies`); not with `--models`, which it
+    /// would override.
+    #[arg(long, value_name = "DIR", conflicts_with = "models")]
     pub studies: Option<PathBuf>,
 }
 
