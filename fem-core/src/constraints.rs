@@ -282,7 +282,10 @@ impl Penalty {
     ) -> Result<Self, CoreError> {
         if !(beta.is_finite() && beta > 0.0) {
             return Err(CoreError::NonFinite {
-                what: format!("the penalty stiffness β = {beta} (must be finite and > 0)"),
+                what: format!(
+                    "the penalty stiffness β = {beta} (must be finite and > 0)",
+                    beta = crate::error::Compact(beta)
+                ),
             });
         }
         let constrained = constrained_indices(map, constrained)?;

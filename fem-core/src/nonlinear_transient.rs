@@ -122,7 +122,10 @@ impl NonlinearTransientSettings {
             [("residual_tolerance", self.residual_tolerance), ("increment_tolerance", self.increment_tolerance)]
         {
             if !(v > 0.0 && v < 1.0) {
-                return bad(format!("{name} = {v} is invalid; it must be in (0, 1), e.g. 1e-8"));
+                return bad(format!(
+                    "{name} = {v} is invalid; it must be in (0, 1), e.g. 1e-8",
+                    v = crate::error::Compact(v)
+                ));
             }
         }
         Ok(())

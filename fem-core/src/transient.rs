@@ -162,7 +162,10 @@ impl Integrator {
         };
         if !(0.0..=1.0 / 3.0).contains(&alpha) {
             return Err(CoreError::InvalidAnalysis {
-                message: format!("HHT α = {alpha} is out of range; use 0 ≤ α ≤ 1/3 (e.g. 0.05)"),
+                message: format!(
+                    "HHT α = {alpha} is out of range; use 0 ≤ α ≤ 1/3 (e.g. 0.05)",
+                    alpha = crate::error::Compact(alpha)
+                ),
             });
         }
         Ok((alpha, 0.25 * (1.0 + alpha) * (1.0 + alpha), 0.5 + alpha))
@@ -217,7 +220,9 @@ pub(crate) fn check_step(dt: f64) -> Result<(), CoreError> {
     if dt.is_finite() && dt > 0.0 {
         Ok(())
     } else {
-        Err(CoreError::InvalidAnalysis { message: format!("time step dt = {dt} s must be finite and > 0") })
+        Err(CoreError::InvalidAnalysis {
+            message: format!("time step dt = {dt} s must be finite and > 0", dt = crate::error::Compact(dt)),
+        })
     }
 }
 
@@ -370,7 +375,11 @@ impl TransientSolver {
 pub(crate) fn steps_to(t_end: f64, dt: f64) -> Result<usize, CoreError> {
     if !(t_end.is_finite() && t_end >= dt) {
         return Err(CoreError::InvalidAnalysis {
-            message: format!("end time t_end = {t_end} s must be finite and at least one time step (dt = {dt} s)"),
+            message: format!(
+                "end time t_end = {t_end} s must be finite and at least one time step (dt = {dt} s)",
+                t_end = crate::error::Compact(t_end),
+                dt = crate::error::Compact(dt)
+            ),
         });
     }
     Ok((t_end / dt - 1e-9).ceil() as usize)

@@ -262,7 +262,10 @@ pub fn build(model: &Model, def: &ContactDef, instance: &Instance) -> Result<Pol
     if radius < 0.0 {
         return Err(model.invalid(
             at("radius"),
-            format!("radius = {radius} m is negative; give the pole's radius ≥ 0 m (0 for a point pole)"),
+            format!(
+                "radius = {radius} m is negative; give the pole's radius ≥ 0 m (0 for a point pole)",
+                radius = fem_core::Compact(radius)
+            ),
         ));
     }
     let penalty = match &def.penalty {
@@ -272,7 +275,10 @@ pub fn build(model: &Model, def: &ContactDef, instance: &Instance) -> Result<Pol
     if penalty <= 0.0 {
         return Err(model.invalid(
             at("penalty"),
-            format!("penalty = {penalty} N/m must be > 0; give a stiffness, or leave the field out for the default"),
+            format!(
+                "penalty = {penalty} N/m must be > 0; give a stiffness, or leave the field out for the default",
+                penalty = fem_core::Compact(penalty)
+            ),
         ));
     }
     let chain: Vec<(NodeId, [f64; 2])> = def.chain.iter().map(|&n| (n, position(n))).collect();

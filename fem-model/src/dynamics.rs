@@ -185,7 +185,11 @@ impl TransientSettings {
         if let Integrator::Hht { alpha } = self.integrator
             && !(0.0..=1.0 / 3.0).contains(&alpha)
         {
-            return Err(invalid_option(model, "--hht", format!("α = {alpha} is out of range; use 0 ≤ α ≤ 1/3")));
+            return Err(invalid_option(
+                model,
+                "--hht",
+                format!("α = {alpha} is out of range; use 0 ≤ α ≤ 1/3", alpha = fem_core::Compact(alpha)),
+            ));
         }
         Ok(())
     }

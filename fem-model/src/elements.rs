@@ -117,7 +117,10 @@ impl Inputs<'_> {
     pub fn non_negative(&self, i: usize, unit: &str) -> Result<f64, BuildError> {
         let (field, v) = (self.fields[i].0, self.values[i]);
         if v < 0.0 {
-            return Err((Some(field), format!("{field} = {v} {unit} is invalid; it must be >= 0")));
+            return Err((
+                Some(field),
+                format!("{field} = {v} {unit} is invalid; it must be >= 0", v = fem_core::Compact(v)),
+            ));
         }
         Ok(v)
     }
@@ -126,7 +129,10 @@ impl Inputs<'_> {
     pub fn positive(&self, i: usize, unit: &str) -> Result<f64, BuildError> {
         let (field, v) = (self.fields[i].0, self.values[i]);
         if v <= 0.0 {
-            return Err((Some(field), format!("{field} = {v} {unit} is invalid; it must be > 0")));
+            return Err((
+                Some(field),
+                format!("{field} = {v} {unit} is invalid; it must be > 0", v = fem_core::Compact(v)),
+            ));
         }
         Ok(v)
     }
@@ -420,7 +426,10 @@ impl FrameFields {
                 if !(nu > -1.0 && nu < 0.5) {
                     return Err((
                         Some("poissons_ratio"),
-                        format!("poissons_ratio = {nu} is invalid; it must be in (-1, 0.5)"),
+                        format!(
+                            "poissons_ratio = {nu} is invalid; it must be in (-1, 0.5)",
+                            nu = fem_core::Compact(nu)
+                        ),
                     ));
                 }
                 Ok(e / (2.0 * (1.0 + nu)))

@@ -972,7 +972,10 @@ impl Model {
             Some(p) => {
                 let beta = self.eval_field(p, values, || "penalty".into())?;
                 if beta <= 0.0 {
-                    return Err(self.invalid("penalty".into(), format!("β = {beta} N/m is invalid; it must be > 0")));
+                    return Err(self.invalid(
+                        "penalty".into(),
+                        format!("β = {beta} N/m is invalid; it must be > 0", beta = fem_core::Compact(beta)),
+                    ));
                 }
                 Some(beta)
             }
@@ -1095,7 +1098,10 @@ impl Model {
             if v < 0.0 {
                 return Err(self.invalid(
                     format!("dynamics field {what}"),
-                    format!("{what} = {v} {unit} is invalid; Rayleigh coefficients must be >= 0"),
+                    format!(
+                        "{what} = {v} {unit} is invalid; Rayleigh coefficients must be >= 0",
+                        v = fem_core::Compact(v)
+                    ),
                 ));
             }
             Ok(v)

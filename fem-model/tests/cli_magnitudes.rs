@@ -164,3 +164,16 @@ fn transient_overflows_name_the_mass_the_damping_or_the_frequency() {
         assert!(!e.contains("stiffness with the constraints imposed"), "{e}");
     }
 }
+
+#[test]
+fn huge_values_in_errors_are_printed_compactly() {
+    let d = common::Dir::new("magnitudes", "compact");
+    // `{}` writes -1e300 as a 301-digit decimal; the messages keep six significant digits.
+    let (code, err) = transient(&d.file("r.ron", &oscillator("1.0", "Constant", ", rayleigh_mass: -1e300")));
+    assert_eq!(code, 1, "{err}");
+    assert!(err.contains("rayleigh_mass = -1e300 1/s is invalid"), "{err}");
+    let (code, err) = solve(&d.file("p.ron", &cantilever("1e9", "1.0", "", "penalty: -1.234567891e300,")), &[]);
+    assert_eq!(code, 1, "{err}");
+    assert!(err.contains("β = -1.23457e300 N/m is invalid"), "{err}");
+    assert!(!err.contains("00000000"), "{err}");
+}

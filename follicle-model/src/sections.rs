@@ -204,7 +204,10 @@ fn resolve(model: &Model, f: &FollicleSpec, at: &str) -> Result<FollicleDef, Mod
         if x < lo || x > hi {
             return Err(model.invalid(
                 loc,
-                format!("depth {x} m lies outside the follicle [{lo} m, {hi} m] (its chains); give a depth inside it"),
+                format!(
+                    "depth {x} m lies outside the follicle [{lo} m, {hi} m] (its chains); give a depth inside it",
+                    x = fem_core::Compact(x)
+                ),
             ));
         }
         landmarks.push((name.clone(), e));
