@@ -317,9 +317,9 @@ impl TransientSolver {
         };
         let w = 1.0 - self.alpha;
         let (mass, damping) = ((a0 * self.mr[p]).abs(), (w * a1 * self.cr[p]).abs());
-        let (term, fix) = if !(mass < f64::MAX) || mass >= damping.max((w * self.kr[p]).abs()) {
+        let (term, fix) = if !mass.is_finite() || mass >= damping.max((w * self.kr[p]).abs()) {
             ("mass term M/(β·dt²)", "check the masses and densities there (and the unit of mass), or use a larger dt")
-        } else if !(damping < f64::MAX) || damping >= (w * self.kr[p]).abs() {
+        } else if !damping.is_finite() || damping >= (w * self.kr[p]).abs() {
             (
                 "damping term γ·C/(β·dt)",
                 "check the damping there: the Rayleigh coefficients rayleigh_mass (1/s) and rayleigh_stiffness (s), and the dashpots",

@@ -75,10 +75,10 @@ pub(crate) fn assemble(model: &Model, values: &[f64]) -> Result<(Instance, Dynam
 /// The error for Rayleigh damping α M + β K that overflows f64 at an entry with mass `m` and
 /// stiffness `k`: names the coefficient whose product does.
 fn rayleigh_overflow(model: &Model, (alpha, beta): (f64, f64), m: f64, k: f64) -> ModelError {
-    let (field, coefficient, unit, other, value) = if !((alpha * m).abs() < (beta * k).abs()) {
-        ("rayleigh_mass", alpha, "1/s", "mass", m)
-    } else {
+    let (field, coefficient, unit, other, value) = if (beta * k).abs() > (alpha * m).abs() {
         ("rayleigh_stiffness", beta, "s", "stiffness", k)
+    } else {
+        ("rayleigh_mass", alpha, "1/s", "mass", m)
     };
     model.invalid(
         format!("dynamics field {field}"),

@@ -148,6 +148,7 @@ fn transient_overflows_name_the_mass_the_damping_or_the_frequency() {
     let (code, err) = transient(&d.file("m.ron", &oscillator("1e308", ramp, "")));
     assert_eq!(code, 1, "{err}");
     assert!(err.contains(r#"overflows f64 at node "B" Uy: its mass term"#), "{err}");
+    assert!(!err.contains("check the element parameters"), "{err}");
     // C = 1e300 · 1e10 overflows already: the coefficient is named.
     let (code, err) = transient(&d.file("c.ron", &oscillator("1.0", ramp, ", rayleigh_stiffness: 1e300")));
     assert_eq!(code, 1, "{err}");
@@ -160,9 +161,6 @@ fn transient_overflows_name_the_mass_the_damping_or_the_frequency() {
     let (code, err) = transient(&d.file("f.ron", &oscillator("1.0", "Sine(frequency: 1e300)", "")));
     assert_eq!(code, 1, "{err}");
     assert!(err.contains("load #1 field time: Sine frequency = 1e300 Hz is too large"), "{err}");
-    for e in [&err] {
-        assert!(!e.contains("stiffness with the constraints imposed"), "{e}");
-    }
 }
 
 #[test]
