@@ -53,6 +53,7 @@ use crate::assembly::SparsePattern;
 use crate::constraints::{ConstraintStrategy, Elimination};
 use crate::diagnosis::Failed;
 use crate::dof::Dof;
+use crate::error::Compact;
 use crate::error::CoreError;
 use crate::linalg::CholeskySolver;
 use crate::numbering::DofMap;
@@ -108,11 +109,23 @@ impl TimeFunction {
         match *self {
             TimeFunction::Constant => Ok(()),
             TimeFunction::RampHold { ramp } if ramp.is_finite() && ramp > 0.0 => Ok(()),
-            TimeFunction::RampHold { ramp } => Err(format!("RampHold ramp = {ramp} s must be finite and > 0")),
-            TimeFunction::Sine { frequency, phase } if frequency.is_finite() && phase.is_finite() => Ok(()),
-            TimeFunction::Sine { frequency, phase } => {
-                Err(format!("Sine frequency = {frequency} Hz and phase = {phase} rad must be finite"))
+            TimeFunction::RampHold { ramp } => {
+                Err(format!("RampHold ramp = {} s must be finite and > 0", Compact(ramp)))
             }
+            TimeFunction::Sine { frequency, phase } if !(frequency.is_finite() && phase.is_finite()) => Err(format!(
+                "Sine frequency = {} Hz and phase = {} rad must be finite",
+                Compact(frequency),
+                Compact(phase)
+            )),
+            // The acceleration h″ = −(2π f)² h must be finite too (f up to about 2e153 Hz).
+            TimeFunction::Sine { frequency, .. } if !(2.0 * std::f64::consts::PI * frequency).powi(2).is_finite() => {
+                Err(format!(
+                    "Sine frequency = {} Hz is too large: its acceleration factor (2π f)² overflows f64 (f must be \
+                     below about 2e153 Hz, and well below 1 / dt to be resolved)",
+                    Compact(frequency)
+                ))
+            }
+            TimeFunction::Sine { .. } => Ok(()),
         }
     }
 }
@@ -149,7 +162,10 @@ impl Integrator {
         };
         if !(0.0..=1.0 / 3.0).contains(&alpha) {
             return Err(CoreError::InvalidAnalysis {
-                message: format!("HHT α = {alpha} is out of range; use 0 ≤ α ≤ 1/3 (e.g. 0.05)"),
+                message: format!(
+                    "HHT α = {alpha} is out of range; use 0 ≤ α ≤ 1/3 (e.g. 0.05)",
+                    alpha = crate::error::Compact(alpha)
+                ),
             });
         }
         Ok((alpha, 0.25 * (1.0 + alpha) * (1.0 + alpha), 0.5 + alpha))
@@ -204,7 +220,9 @@ pub(crate) fn check_step(dt: f64) -> Result<(), CoreError> {
     if dt.is_finite() && dt > 0.0 {
         Ok(())
     } else {
-        Err(CoreError::InvalidAnalysis { message: format!("time step dt = {dt} s must be finite and > 0") })
+        Err(CoreError::InvalidAnalysis {
+            message: format!("time step dt = {dt} s must be finite and > 0", dt = crate::error::Compact(dt)),
+        })
     }
 }
 
@@ -270,6 +288,7 @@ impl TransientSolver {
         for (((e, &k), &m), &c) in self.effective.iter_mut().zip(&self.kr).zip(&self.mr).zip(&self.cr) {
             *e = a0 * m + w * (a1 * c + k);
         }
+        self.check_effective(dt, a0, a1)?;
         if let Err(failure) = self.cholesky.factor(&self.effective) {
             // Stiffness ratios are judged on the reduced K (constraints are eliminated exactly).
             let reduced = self.elimination.pattern();
@@ -285,6 +304,30 @@ impl TransientSolver {
         }
         self.dt = dt;
         Ok(())
+    }
+
+    /// An overflow of the effective stiffness (coefficients `a0` = 1/(β Δt²), `a1` = γ/(β Δt)),
+    /// by its term: a huge mass or damping is named as such, not as a stiffness problem.
+    fn check_effective(&self, dt: f64, a0: f64, a1: f64) -> Result<(), CoreError> {
+        let reduced = self.elimination.pattern();
+        let Some((row, p)) =
+            (0..reduced.n()).flat_map(|j| reduced.column(j)).find(|&(_, p)| !self.effective[p].is_finite())
+        else {
+            return Ok(());
+        };
+        let w = 1.0 - self.alpha;
+        let (mass, damping) = ((a0 * self.mr[p]).abs(), (w * a1 * self.cr[p]).abs());
+        let (term, fix) = if !mass.is_finite() || mass >= damping.max((w * self.kr[p]).abs()) {
+            ("mass term M/(β·dt²)", "check the masses and densities there (and the unit of mass), or use a larger dt")
+        } else if !damping.is_finite() || damping >= (w * self.kr[p]).abs() {
+            (
+                "damping term γ·C/(β·dt)",
+                "check the damping there: the Rayleigh coefficients rayleigh_mass (1/s) and rayleigh_stiffness (s), and the dashpots",
+            )
+        } else {
+            ("stiffness K", "check the element parameters there")
+        };
+        Err(CoreError::EffectiveOverflow { dof: self.dofs[self.free[row]], term, fix, dt })
     }
 
     /// Number of steps a run to `t_end` (s) takes: ⌈t_end / Δt⌉, ignoring a remainder below
@@ -332,7 +375,11 @@ impl TransientSolver {
 pub(crate) fn steps_to(t_end: f64, dt: f64) -> Result<usize, CoreError> {
     if !(t_end.is_finite() && t_end >= dt) {
         return Err(CoreError::InvalidAnalysis {
-            message: format!("end time t_end = {t_end} s must be finite and at least one time step (dt = {dt} s)"),
+            message: format!(
+                "end time t_end = {t_end} s must be finite and at least one time step (dt = {dt} s)",
+                t_end = crate::error::Compact(t_end),
+                dt = crate::error::Compact(dt)
+            ),
         });
     }
     Ok((t_end / dt - 1e-9).ceil() as usize)
