@@ -651,9 +651,10 @@ impl SignScan<'_> {
         self.k = end;
     }
 
-    /// Cuts (fractions of the piece (p, q], increasing from 0 to 1) that isolate the samples
-    /// next to the one crossing of r on it, for a piece of `samples` samples whose r has
-    /// opposite signs at its ends: the parts on either side are then settled by their ranges,
+    /// Cuts (fractions of the piece (p, q], increasing from 0 to 1) closely around the one
+    /// crossing of r on it, for a piece of `samples` samples whose r has opposite signs at its
+    /// ends: the parts on either side, with the samples next to the crossing, are then settled
+    /// by their ranges,
     /// where quarters would take a few levels of splits. `None`: no such crossing (or it lies
     /// next to an end), split in quarters instead.
     fn around_crossing(&self, p: f64, q: f64, d: &[f64; 4], samples: usize) -> Option<[f64; 4]> {
