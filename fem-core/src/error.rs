@@ -187,8 +187,8 @@ fn list(dofs: &[Dof]) -> String {
 
 /// A value for an error message: as `{}` writes it when that is short (`0.25`, `3500000000`),
 /// otherwise with at most 6 significant digits (`0.3`, `1234.57`; in scientific notation below
-/// 1e-4 and from 1e12: `1e298`, `1.74533e298`, `1e-320`), so that an absurd input does not print as a 300-digit decimal. The unit is the
-/// caller's. Not for result files, which keep every digit.
+/// 1e-4 and from 1e12: `1e298`, `1.74533e298`, `1e-320`), so that an absurd input does not print
+/// as a 300-digit decimal. The unit is the caller's. Not for result files, which keep every digit.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Compact(pub f64);
 

@@ -261,8 +261,6 @@ fn history_figure(model: &Model, result: &TransientResult, i: usize) -> LineFigu
     }
 }
 
-/// Integrates linearly, or nonlinearly with `--nonlinear` or when the model has contacts or
-/// declares `analysis: Nonlinear(...)` (then with the run's report).
 /// A note on stderr when the model has neither mass nor damping: the run is then a sequence of
 /// static solutions, which a user asking for dynamics should know.
 fn note_if_quasi_static(model: &Model, values: &[f64]) -> Result<(), ModelError> {
@@ -277,6 +275,8 @@ fn note_if_quasi_static(model: &Model, values: &[f64]) -> Result<(), ModelError>
     Ok(())
 }
 
+/// Integrates linearly, or nonlinearly with `--nonlinear` or when the model has contacts or
+/// declares `analysis: Nonlinear(...)` (then with the run's report).
 fn integrate(
     model: &Model,
     values: &[f64],
