@@ -21,6 +21,15 @@ fn solve(model: &Path, extra: &[&str]) -> (i32, String) {
     (out.status.code().unwrap_or(-1), err)
 }
 
+/// `fem solve <model> <extra>` refused (exit 1) with a message that does not call the failure a
+/// mechanism: its stderr.
+fn refused_not_as_mechanism(model: &Path, extra: &[&str]) -> String {
+    let (code, err) = solve(model, extra);
+    assert_eq!(code, 1, "{err}");
+    assert!(!err.contains("mechanism moves"), "{extra:?}: {err}");
+    err
+}
+
 /// A cantilever of two beams (1 m, r = 1 mm) fixed at N0 with `loads` and extra `constraints`;
 /// E and P are parameters.
 fn cantilever(e: &str, p: &str, constraints: &str, extra: &str) -> String {
@@ -48,9 +57,7 @@ fn a_load_whose_displacement_overflows_is_named_not_called_a_mechanism() {
     // u = P L³ / (3 E I) with I = π (1e-3)⁴ / 4 ≈ 7.85e-13 m⁴: 1e298 / 2.4e-12 ≈ 4e309 > 1.8e308.
     let model = d.file("m.ron", &cantilever("1.0", "1e298", "", ""));
     for bc in ["penalty", "elimination"] {
-        let (code, err) = solve(&model, &["--bc", bc]);
-        assert_eq!(code, 1, "{err}");
-        assert!(!err.contains("mechanism moves"), "{bc}: {err}");
+        let err = refused_not_as_mechanism(&model, &["--bc", bc]);
         assert!(err.contains("load #1 field value: the value 1e298 (reads P) overflows f64"), "{bc}: {err}");
         assert!(err.contains("rescale the model's units"), "{bc}: {err}");
     }
@@ -64,9 +71,7 @@ fn a_prescribed_value_whose_penalty_load_overflows_is_named() {
     // β ū = 1e10 · 1e300 overflows, although u = 1e300 m would not.
     let prescribe = r#", Prescribe(node: "N2", dof: Rz, value: 1e300)"#;
     let model = d.file("m.ron", &cantilever("1e9", "1.0", prescribe, "penalty: 1e10,"));
-    let (code, err) = solve(&model, &[]);
-    assert_eq!(code, 1, "{err}");
-    assert!(!err.contains("mechanism moves"), "{err}");
+    let err = refused_not_as_mechanism(&model, &[]);
     assert!(err.contains("constraint #3") && err.contains("the value 1e300 overflows f64"), "{err}");
     assert!(err.contains("--bc elimination"), "{err}");
 }
@@ -76,9 +81,7 @@ fn a_subnormal_youngs_modulus_is_reported_as_an_underflow() {
     let d = common::Dir::new("magnitudes", "subnormal");
     // E I = 1e-320 · 7.85e-13 rounds to 0: the beams have no stiffness at all.
     let model = d.file("m.ron", &cantilever("1e-320", "1.0", "", ""));
-    let (code, err) = solve(&model, &[]);
-    assert_eq!(code, 1, "{err}");
-    assert!(!err.contains("mechanism moves"), "{err}");
+    let err = refused_not_as_mechanism(&model, &[]);
     assert!(err.contains(r#"element #1 "b1": its stiffness underflows f64"#), "{err}");
     assert!(err.contains("youngs_modulus = 1e-320") && err.contains("(reads E)"), "{err}");
 }
@@ -88,9 +91,7 @@ fn a_penalty_lost_in_rounding_is_named() {
     let d = common::Dir::new("magnitudes", "penalty");
     // β = 1e-300 next to a diagonal of 12 E I / L³ ≈ 75 N/m at N0 Uy (E = 1e9): lost.
     let model = d.file("m.ron", &cantilever("1e9", "1.0", "", "penalty: 1e-300,"));
-    let (code, err) = solve(&model, &[]);
-    assert_eq!(code, 1, "{err}");
-    assert!(!err.contains("mechanism moves"), "{err}");
+    let err = refused_not_as_mechanism(&model, &[]);
     assert!(err.contains("penalty: β = 1e-300 N/m is lost in rounding"), "{err}");
     // Elimination does not use β: the model solves.
     assert_eq!(solve(&model, &["--bc", "elimination"]).0, 0);

@@ -50,28 +50,18 @@ pub fn push_f64(out: &mut Vec<u8>, v: f64) {
     if let [b'0', b'.', rest @ ..] = s
         && let zeros = rest.iter().take_while(|&&c| c == b'0').count()
         && let digits = &rest[zeros..]
-        && let Some(&first) = digits.first()
+        && !digits.is_empty()
     {
         let end = digits.iter().rposition(|&c| c != b'0').map_or(1, |k| k + 1);
-        out.push(first);
-        if end > 1 {
-            out.push(b'.');
-            out.extend_from_slice(&digits[1..end]);
-        }
-        out.extend_from_slice(b"e-");
-        push_usize(out, zeros + 1);
+        push_scientific(out, &digits[..end], -(zeros as i32 + 1));
         return;
     }
-    // ryu writes either a plain decimal ("123.456", "0.001", "1000.0") or "d.ddde±x"; both
-    // reduce to significant digits and a decimal exponent.
-    let (mantissa, exp) = match s.iter().position(|&c| c == b'e') {
-        Some(k) => (&s[..k], parse_exponent(&s[k + 1..])),
-        None => (s, 0),
-    };
-    let point = mantissa.iter().position(|&c| c == b'.').unwrap_or(mantissa.len());
+    // What is left is a plain decimal ("123.456", "1000.0"; the scientific form returned
+    // above): significant digits and the place of the point.
+    let point = s.iter().position(|&c| c == b'.').unwrap_or(s.len());
     let mut digits = [0u8; 32];
     let mut n = 0;
-    for &c in mantissa.iter().filter(|c| **c != b'.') {
+    for &c in s.iter().filter(|c| **c != b'.') {
         digits[n] = c;
         n += 1;
     }
@@ -80,11 +70,16 @@ pub fn push_f64(out: &mut Vec<u8>, v: f64) {
     while end > lead + 1 && digits[end - 1] == b'0' {
         end -= 1;
     }
-    let e10 = exp + point as i32 - 1 - lead as i32;
-    out.push(digits[lead]);
-    if end > lead + 1 {
+    push_scientific(out, &digits[lead..end], point as i32 - 1 - lead as i32);
+}
+
+/// Appends significant `digits` (at least one; no leading or trailing zeros) times 10^`e10` as
+/// `{:e}` writes them: "d.ddde-x", "de", no exponent sign when positive.
+fn push_scientific(out: &mut Vec<u8>, digits: &[u8], e10: i32) {
+    out.push(digits[0]);
+    if digits.len() > 1 {
         out.push(b'.');
-        out.extend_from_slice(&digits[lead + 1..end]);
+        out.extend_from_slice(&digits[1..]);
     }
     out.push(b'e');
     if e10 < 0 {
@@ -110,14 +105,6 @@ fn may_tie(v: f64) -> bool {
     let m_bits = 64 - m.leading_zeros();
     // log10 5 = 1 − log10 2 (a constant: `5f64.log10()` is a libm call at every value).
     f64::from(m_bits - 1) * std::f64::consts::LOG10_2 + f64::from(-e) * (1.0 - std::f64::consts::LOG10_2) < 18.5
-}
-
-fn parse_exponent(s: &[u8]) -> i32 {
-    let (sign, digits) = match s.split_first() {
-        Some((b'-', rest)) => (-1, rest),
-        _ => (1, s),
-    };
-    sign * digits.iter().fold(0i32, |acc, &d| acc * 10 + i32::from(d - b'0'))
 }
 
 /// Appends `n` in decimal.
